@@ -1,0 +1,356 @@
+//! Batching: turning a scan into the free and occupied key sets of OctoMap's `computeUpdate`.
+//!
+//! An [`Updater`] holds the resolution, the [`Options`] (method, threads, strictness) and scratch
+//! buffers that repeated calls reuse. [`Updater::compute_update`] validates the scan, applies the
+//! frame pose and `discretize`, casts every ray with OctoMap's semantics and returns a [`Batch`]:
+//! disjoint free and occupied keys, each sorted in Morton order, with statistics.
+
+mod cast;
+mod keyset;
+mod prepare;
+mod serial;
+
+pub use keyset::MortonSet;
+
+use std::time::Instant;
+
+use crate::error::{Error, Result};
+use crate::key::{KeyMath, OcTreeKey, Point3};
+use crate::scan::Scan;
+use cast::{BoxLimit, Caster};
+
+/// How the rays of a scan are distributed over threads and batched.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The reference: one thread, OctoMap's `computeUpdate` semantics.
+    Serial,
+    /// OctoMap's own OpenMP scheme: parallel rays, one locked set (the paper's baseline).
+    Shared,
+    /// The paper's spherical k-d ray distribution with midpoint splits.
+    KdMidpoint,
+    /// The paper's spherical k-d ray distribution with workload-balanced splits.
+    KdBalanced,
+    /// The fastest exact method this build has (today: [`Method::Serial`]).
+    #[default]
+    Auto,
+}
+
+impl Method {
+    /// Every method, in the order of the C ABI's `OB_METHOD_*` codes.
+    pub const ALL: [Method; 5] = [
+        Method::Serial,
+        Method::Shared,
+        Method::KdMidpoint,
+        Method::KdBalanced,
+        Method::Auto,
+    ];
+
+    /// The method's name as the benchmark and the command line spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Serial => "serial",
+            Method::Shared => "shared",
+            Method::KdMidpoint => "kd_midpoint",
+            Method::KdBalanced => "kd_balanced",
+            Method::Auto => "auto",
+        }
+    }
+
+    /// True when this build implements the method.
+    pub fn is_available(self) -> bool {
+        matches!(self, Method::Serial | Method::Auto)
+    }
+}
+
+/// Settings of an [`Updater`] that hold for every scan it batches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Options {
+    /// Worker threads; 0 means one per core.
+    pub threads: usize,
+    /// The batching method.
+    pub method: Method,
+    /// Reject scans with non-finite or out-of-range points instead of skipping those points.
+    pub strict: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            threads: 0,
+            method: Method::Auto,
+            strict: false,
+        }
+    }
+}
+
+/// The most threads an [`Updater`] accepts.
+pub const MAX_THREADS: usize = 1024;
+
+/// An axis-aligned box in world coordinates (OctoMap's `setBBXMin`/`setBBXMax`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoundingBox {
+    /// The minimum corner.
+    pub min: Point3,
+    /// The maximum corner.
+    pub max: Point3,
+}
+
+/// Per-scan settings: OctoMap's `maxrange`, `discretize` and bounding-box limit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateParams {
+    /// Rays longer than this are cut there and add no occupied cell; negative means no limit.
+    pub maxrange: f64,
+    /// Reduce the end points to one per voxel, at the voxel centre (`computeDiscreteUpdate`).
+    pub discretize: bool,
+    /// Limit the update to this box, as `OcTree::useBBXLimit(true)`.
+    pub bbx: Option<BoundingBox>,
+}
+
+impl Default for UpdateParams {
+    fn default() -> Self {
+        Self {
+            maxrange: -1.0,
+            discretize: false,
+            bbx: None,
+        }
+    }
+}
+
+/// Counts and timings of one batch (the C ABI's `ob_batch_stats`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BatchStats {
+    /// Points handed in.
+    pub points: u64,
+    /// Rays cast (after `discretize`, one per distinct end voxel).
+    pub rays: u64,
+    /// Points that were skipped: non-finite, or with an end point outside the key range.
+    pub skipped_points: u64,
+    /// Of the skipped points, those with a NaN or infinite coordinate.
+    pub nonfinite_points: u64,
+    /// Of the skipped points, those whose end point lies outside the key range. Such a point adds
+    /// no occupied cell; beyond `maxrange` its cut ray still adds free cells, as in OctoMap.
+    pub out_of_range_points: u64,
+    /// Rays cut at `maxrange`.
+    pub clipped_rays: u64,
+    /// Free cells traversed, counted with duplicates.
+    pub traversed_cells: u64,
+    /// Distinct free keys in the batch.
+    pub free_keys: u64,
+    /// Distinct occupied keys in the batch.
+    pub occupied_keys: u64,
+    /// Keys found by more than one thread (0 for one thread).
+    pub cross_thread_duplicates: u64,
+    /// Threads that worked on the batch.
+    pub threads: u32,
+    /// Seconds spent preparing and distributing the rays.
+    pub distribute_seconds: f64,
+    /// Seconds spent casting rays and batching keys.
+    pub batch_seconds: f64,
+    /// Seconds spent merging and sorting the keys.
+    pub merge_seconds: f64,
+}
+
+/// The result of batching one scan: disjoint free and occupied keys, each in Morton order.
+#[derive(Clone, Debug, Default)]
+pub struct Batch {
+    free: Vec<OcTreeKey>,
+    occupied: Vec<OcTreeKey>,
+    stats: BatchStats,
+}
+
+impl Batch {
+    /// An empty batch.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The free keys, in ascending Morton order, none of them occupied.
+    pub fn free(&self) -> &[OcTreeKey] {
+        &self.free
+    }
+
+    /// The occupied keys, in ascending Morton order.
+    pub fn occupied(&self) -> &[OcTreeKey] {
+        &self.occupied
+    }
+
+    /// Counts and timings.
+    pub fn stats(&self) -> &BatchStats {
+        &self.stats
+    }
+}
+
+/// Scratch space that stays with an [`Updater`] between calls.
+#[derive(Debug, Default)]
+struct Scratch {
+    points: Vec<Point3>,
+    endpoints: MortonSet,
+    free: MortonSet,
+    occupied: MortonSet,
+    ray: Vec<OcTreeKey>,
+    codes: Vec<u64>,
+}
+
+/// Computes OctoMap-exact key batches for one resolution.
+///
+/// One `Updater` is used by one thread at a time; it keeps its buffers between calls.
+#[derive(Debug)]
+pub struct Updater {
+    keys: KeyMath,
+    options: Options,
+    scratch: Scratch,
+}
+
+impl Updater {
+    /// An updater for cells of `resolution` metres.
+    ///
+    /// Fails when the resolution is not finite and positive, when `threads` exceeds
+    /// [`MAX_THREADS`], or when the method is not available in this build.
+    pub fn new(resolution: f64, options: Options) -> Result<Self> {
+        let keys = KeyMath::new(resolution)?;
+        if options.threads > MAX_THREADS {
+            return Err(Error::invalid(format!(
+                "threads must be at most {MAX_THREADS}, got {}",
+                options.threads
+            )));
+        }
+        if !options.method.is_available() {
+            return Err(Error::invalid(format!(
+                "method {} is not available in this build",
+                options.method.name()
+            )));
+        }
+        Ok(Self {
+            keys,
+            options,
+            scratch: Scratch::default(),
+        })
+    }
+
+    /// The key math of this updater's resolution.
+    pub fn keys(&self) -> &KeyMath {
+        &self.keys
+    }
+
+    /// The cell size in metres.
+    pub fn resolution(&self) -> f64 {
+        self.keys.resolution()
+    }
+
+    /// The options this updater was made with.
+    pub fn options(&self) -> &Options {
+        &self.options
+    }
+
+    /// Batches `scan` into a new [`Batch`].
+    pub fn compute_update(&mut self, scan: &Scan, params: &UpdateParams) -> Result<Batch> {
+        let mut batch = Batch::new();
+        self.compute_update_into(scan, params, &mut batch)?;
+        Ok(batch)
+    }
+
+    /// Batches `scan` into `batch`, reusing its buffers. On failure `batch` is left unchanged.
+    pub fn compute_update_into(
+        &mut self,
+        scan: &Scan,
+        params: &UpdateParams,
+        batch: &mut Batch,
+    ) -> Result<()> {
+        let start = Instant::now();
+        let caster = self.caster(scan, params)?;
+        let mut stats = BatchStats {
+            points: scan.points.len() as u64,
+            threads: 1,
+            ..BatchStats::default()
+        };
+        prepare::prepare_points(
+            &self.keys,
+            scan,
+            params.discretize,
+            self.options.strict,
+            &mut self.scratch,
+            &mut stats,
+        )?;
+        stats.distribute_seconds = start.elapsed().as_secs_f64();
+
+        let batched = Instant::now();
+        serial::batch(&caster, &mut self.scratch, &mut stats);
+        stats.batch_seconds = batched.elapsed().as_secs_f64();
+
+        let merged = Instant::now();
+        let scratch = &mut self.scratch;
+        sorted_keys(scratch.occupied.iter(), &mut scratch.codes, &mut batch.occupied);
+        let occupied = &scratch.occupied;
+        sorted_keys(
+            scratch.free.iter().filter(|&c| !occupied.contains(c)),
+            &mut scratch.codes,
+            &mut batch.free,
+        );
+        stats.merge_seconds = merged.elapsed().as_secs_f64();
+        stats.free_keys = batch.free.len() as u64;
+        stats.occupied_keys = batch.occupied.len() as u64;
+        batch.stats = stats;
+        Ok(())
+    }
+
+    /// Checks the scan's origin and the parameters and sets up casting.
+    fn caster(&self, scan: &Scan, params: &UpdateParams) -> Result<Caster> {
+        if let Some(pose) = &scan.frame {
+            pose.validate()?;
+        }
+        if params.maxrange.is_nan() {
+            return Err(Error::invalid("maxrange is NaN"));
+        }
+        let origin = scan.world_origin();
+        if !crate::scan::is_finite(origin) {
+            return Err(Error::invalid(format!(
+                "sensor origin {origin:?} is not finite"
+            )));
+        }
+        let key_origin = self.keys.point_to_key_checked(origin).ok_or_else(|| {
+            Error::out_of_range(format!(
+                "sensor origin {origin:?} is outside the key range at resolution {}",
+                self.resolution()
+            ))
+        })?;
+        let limit = match &params.bbx {
+            None => None,
+            Some(b) => Some(BoxLimit {
+                min: b.min,
+                max: b.max,
+                key_min: self.box_key(b.min, "minimum")?,
+                key_max: self.box_key(b.max, "maximum")?,
+            }),
+        };
+        Ok(Caster {
+            keys: self.keys,
+            origin,
+            key_origin,
+            maxrange: params.maxrange,
+            limit,
+        })
+    }
+
+    fn box_key(&self, corner: Point3, which: &str) -> Result<OcTreeKey> {
+        if !crate::scan::is_finite(corner) {
+            return Err(Error::invalid(format!(
+                "bounding box {which} {corner:?} is not finite"
+            )));
+        }
+        self.keys.point_to_key_checked(corner).ok_or_else(|| {
+            Error::out_of_range(format!(
+                "bounding box {which} {corner:?} is outside the key range"
+            ))
+        })
+    }
+}
+
+/// Sorts Morton `codes` into `out` as keys; `buf` is reused scratch.
+fn sorted_keys(codes: impl Iterator<Item = u64>, buf: &mut Vec<u64>, out: &mut Vec<OcTreeKey>) {
+    buf.clear();
+    buf.extend(codes);
+    buf.sort_unstable();
+    out.clear();
+    out.extend(buf.iter().map(|&c| OcTreeKey::from_morton(c)));
+}

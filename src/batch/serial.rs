@@ -1,0 +1,47 @@
+//! The reference method: every ray on one thread, keys into two sets.
+
+use super::cast::{Caster, KeySink, Outcome};
+use super::{BatchStats, MortonSet, Scratch};
+use crate::key::OcTreeKey;
+
+/// Collects keys into the free and occupied sets and counts traversed cells.
+struct SetSink<'a> {
+    free: &'a mut MortonSet,
+    occupied: &'a mut MortonSet,
+    traversed: u64,
+}
+
+impl KeySink for SetSink<'_> {
+    #[inline]
+    fn free(&mut self, key: OcTreeKey) {
+        self.traversed += 1;
+        self.free.insert_key(key);
+    }
+
+    #[inline]
+    fn occupied(&mut self, key: OcTreeKey) {
+        self.occupied.insert_key(key);
+    }
+}
+
+/// Casts every point of `scratch.points` in order into `scratch.free` and `scratch.occupied`.
+pub(super) fn batch(caster: &Caster, scratch: &mut Scratch, stats: &mut BatchStats) {
+    scratch.free.clear();
+    scratch.occupied.clear();
+    let mut sink = SetSink {
+        free: &mut scratch.free,
+        occupied: &mut scratch.occupied,
+        traversed: 0,
+    };
+    for &p in &scratch.points {
+        match caster.cast(p, &mut scratch.ray, &mut sink) {
+            Outcome::Ray => stats.rays += 1,
+            Outcome::Clipped => {
+                stats.rays += 1;
+                stats.clipped_rays += 1;
+            }
+            Outcome::Nothing => {}
+        }
+    }
+    stats.traversed_cells = sink.traversed;
+}

@@ -1,0 +1,106 @@
+//! `ob_batch`: the free and occupied keys of one scan, and their statistics.
+
+use super::{arg, guard, ob_status, write};
+use crate::batch::{Batch, BatchStats};
+use crate::key::OcTreeKey;
+
+/// A batch of keys. Its key arrays live as long as the batch and until it is filled again.
+///
+/// One thread at a time may use a batch; it may be moved between threads.
+pub struct ob_batch(pub(crate) Batch);
+
+/// Creates an empty batch in `*out`; free it with `ob_batch_free`.
+///
+/// # Safety
+/// `out` must be NULL or valid for writing a pointer.
+#[no_mangle]
+pub unsafe extern "C" fn ob_batch_new(out: *mut *mut ob_batch) -> ob_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(crate::Error::new(crate::ErrorKind::NullArgument, "out is NULL"));
+        }
+        out.write(Box::into_raw(Box::new(ob_batch(Batch::new()))));
+        Ok(())
+    })
+}
+
+/// Frees a batch made by `ob_batch_new`; NULL does nothing. Its key views become invalid.
+///
+/// # Safety
+/// `batch` must be NULL or a batch from `ob_batch_new` that was not freed yet.
+#[no_mangle]
+pub unsafe extern "C" fn ob_batch_free(batch: *mut ob_batch) {
+    if !batch.is_null() {
+        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(batch))));
+    }
+}
+
+/// Writes a view of the batch's free keys (Morton order) to `*keys` and their count to `*n`.
+/// `*keys` may be NULL when `*n` is 0. The view lives until the batch is freed or filled again.
+///
+/// # Safety
+/// `batch` must be NULL or a live batch; `keys` and `n` NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ob_batch_free_keys(
+    batch: *const ob_batch,
+    keys: *mut *const OcTreeKey,
+    n: *mut usize,
+) -> ob_status {
+    guard(|| {
+        let b = &arg(batch, "batch")?.0;
+        view(b.free(), keys, n)
+    })
+}
+
+/// Writes a view of the batch's occupied keys (Morton order) to `*keys` and their count to `*n`.
+/// `*keys` may be NULL when `*n` is 0. The view lives until the batch is freed or filled again.
+///
+/// # Safety
+/// `batch` must be NULL or a live batch; `keys` and `n` NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ob_batch_occupied_keys(
+    batch: *const ob_batch,
+    keys: *mut *const OcTreeKey,
+    n: *mut usize,
+) -> ob_status {
+    guard(|| {
+        let b = &arg(batch, "batch")?.0;
+        view(b.occupied(), keys, n)
+    })
+}
+
+/// Copies the batch's statistics to `*out`.
+///
+/// # Safety
+/// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ob_batch_stats(batch: *const ob_batch, out: *mut BatchStats) -> ob_status {
+    guard(|| {
+        let b = &arg(batch, "batch")?.0;
+        write(out, *b.stats(), "out")
+    })
+}
+
+/// Writes a key view to the two outputs, both or neither.
+///
+/// # Safety
+/// `keys` and `n` must be NULL or valid for writes.
+pub(crate) unsafe fn view(
+    slice: &[OcTreeKey],
+    keys: *mut *const OcTreeKey,
+    n: *mut usize,
+) -> crate::Result<()> {
+    if keys.is_null() || n.is_null() {
+        return Err(crate::Error::new(
+            crate::ErrorKind::NullArgument,
+            if keys.is_null() { "keys is NULL" } else { "n is NULL" },
+        ));
+    }
+    keys.write(if slice.is_empty() {
+        std::ptr::null()
+    } else {
+        slice.as_ptr()
+    });
+    n.write(slice.len());
+    Ok(())
+}

@@ -1,0 +1,186 @@
+//! The C ABI: status codes, the per-thread last error, the panic boundary, and one module per C
+//! type (`ob_updater`, `ob_batch`, `ob_key_ray`).
+//!
+//! Conventions, for every exported function:
+//! * the handle comes first and outputs last; outputs are written only when the call returns
+//!   `OB_OK`;
+//! * a NULL handle or buffer gives `OB_NULL_ARGUMENT`, never a crash; `*_free(NULL)` does nothing;
+//! * a failure stores a message that `ob_last_error_message` returns on the same thread;
+//! * the body runs inside a panic boundary: a panic becomes `OB_PANIC` and never unwinds into C.
+//!
+//! One handle is used by one thread at a time; different handles may be used from many threads
+//! at once.
+
+#![allow(non_camel_case_types)]
+
+mod batch;
+mod ray;
+mod updater;
+
+pub use batch::*;
+pub use ray::*;
+pub use updater::*;
+
+use std::cell::RefCell;
+use std::ffi::{c_char, c_int, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use crate::error::{Error, ErrorKind, Result};
+
+/// The result of every C ABI call. Codes are never renumbered; new ones are appended.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ob_status {
+    /// Success.
+    OB_OK = 0,
+    /// A required pointer or handle was NULL.
+    OB_NULL_ARGUMENT = 1,
+    /// An argument is not acceptable (NaN, non-positive resolution, unknown method, ...).
+    OB_INVALID_ARGUMENT = 2,
+    /// A coordinate or key lies outside the tree's key range.
+    OB_OUT_OF_RANGE = 3,
+    /// Reading or writing a file failed.
+    OB_IO = 4,
+    /// A file or buffer is not in the expected format.
+    OB_FORMAT = 5,
+    /// A panic inside octobatch was caught at the boundary (a bug: please report it).
+    OB_PANIC = 6,
+}
+
+impl From<ErrorKind> for ob_status {
+    fn from(kind: ErrorKind) -> Self {
+        match kind {
+            ErrorKind::NullArgument => ob_status::OB_NULL_ARGUMENT,
+            ErrorKind::InvalidArgument => ob_status::OB_INVALID_ARGUMENT,
+            ErrorKind::OutOfRange => ob_status::OB_OUT_OF_RANGE,
+            ErrorKind::Io => ob_status::OB_IO,
+            ErrorKind::Format => ob_status::OB_FORMAT,
+            ErrorKind::Panic => ob_status::OB_PANIC,
+        }
+    }
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+fn set_last_error(message: &str) {
+    let c = CString::new(message.replace('\0', " ")).unwrap_or_default();
+    LAST_ERROR.with(|e| *e.borrow_mut() = c);
+}
+
+/// Runs `body` inside the panic boundary and turns its result into a status code.
+pub(crate) fn guard(body: impl FnOnce() -> Result<()>) -> ob_status {
+    match catch_unwind(AssertUnwindSafe(body)) {
+        Ok(Ok(())) => ob_status::OB_OK,
+        Ok(Err(e)) => {
+            set_last_error(e.message());
+            e.kind().into()
+        }
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            set_last_error(&format!("internal error (panic): {what}"));
+            ob_status::OB_PANIC
+        }
+    }
+}
+
+/// Reads `*ptr`, or fails with `OB_NULL_ARGUMENT` naming `what`.
+///
+/// # Safety
+/// `ptr` must be NULL or valid for reads of a `T` for the lifetime `'a`.
+pub(crate) unsafe fn arg<'a, T>(ptr: *const T, what: &str) -> Result<&'a T> {
+    ptr.as_ref()
+        .ok_or_else(|| Error::new(ErrorKind::NullArgument, format!("{what} is NULL")))
+}
+
+/// Borrows `*ptr` mutably, or fails with `OB_NULL_ARGUMENT` naming `what`.
+///
+/// # Safety
+/// `ptr` must be NULL or valid for reads and writes of a `T` for `'a`, and not aliased.
+pub(crate) unsafe fn arg_mut<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T> {
+    ptr.as_mut()
+        .ok_or_else(|| Error::new(ErrorKind::NullArgument, format!("{what} is NULL")))
+}
+
+/// Reads three floats, or fails with `OB_NULL_ARGUMENT` naming `what`.
+///
+/// # Safety
+/// `ptr` must be NULL or valid for reads of three `float`s.
+pub(crate) unsafe fn point(ptr: *const f32, what: &str) -> Result<[f32; 3]> {
+    if ptr.is_null() {
+        return Err(Error::new(ErrorKind::NullArgument, format!("{what} is NULL")));
+    }
+    Ok([*ptr, *ptr.add(1), *ptr.add(2)])
+}
+
+/// Views `n` interleaved points at `xyz` (`octomap::Pointcloud`'s memory) as a slice.
+///
+/// # Safety
+/// `xyz` must be NULL only when `n` is 0, and otherwise valid for reads of `3 * n` floats for `'a`.
+pub(crate) unsafe fn points<'a>(xyz: *const f32, n: usize) -> Result<&'a [[f32; 3]]> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if xyz.is_null() {
+        return Err(Error::new(ErrorKind::NullArgument, format!("xyz is NULL with n = {n}")));
+    }
+    if (xyz as usize) % std::mem::align_of::<f32>() != 0 {
+        return Err(Error::invalid("xyz is not aligned for float"));
+    }
+    if n > isize::MAX as usize / std::mem::size_of::<[f32; 3]>() {
+        return Err(Error::invalid(format!("n = {n} points is too many")));
+    }
+    Ok(std::slice::from_raw_parts(xyz.cast::<[f32; 3]>(), n))
+}
+
+/// Writes `value` to `out`, or fails with `OB_NULL_ARGUMENT` naming `what`.
+///
+/// # Safety
+/// `out` must be NULL or valid for writes of a `T`.
+pub(crate) unsafe fn write<T>(out: *mut T, value: T, what: &str) -> Result<()> {
+    if out.is_null() {
+        return Err(Error::new(ErrorKind::NullArgument, format!("{what} is NULL")));
+    }
+    out.write(value);
+    Ok(())
+}
+
+/// The name of a status code (`"OB_OK"`, `"OB_NULL_ARGUMENT"`, ...), or `"OB_UNKNOWN_STATUS"`.
+///
+/// The string is static. Thread-safe.
+#[no_mangle]
+pub extern "C" fn ob_status_str(status: c_int) -> *const c_char {
+    let name: &'static [u8] = match status {
+        0 => b"OB_OK\0",
+        1 => b"OB_NULL_ARGUMENT\0",
+        2 => b"OB_INVALID_ARGUMENT\0",
+        3 => b"OB_OUT_OF_RANGE\0",
+        4 => b"OB_IO\0",
+        5 => b"OB_FORMAT\0",
+        6 => b"OB_PANIC\0",
+        _ => b"OB_UNKNOWN_STATUS\0",
+    };
+    name.as_ptr().cast()
+}
+
+/// The message of the last failed call on this thread ("" when none failed yet).
+///
+/// The string stays valid until the next failing call on this thread. Never NULL. Thread-safe:
+/// each thread has its own message.
+#[no_mangle]
+pub extern "C" fn ob_last_error_message() -> *const c_char {
+    LAST_ERROR.with(|e| e.borrow().as_ptr())
+}
+
+/// The library's version, `"MAJOR.MINOR.PATCH"` (compare with `OCTOBATCH_VERSION_STRING`).
+///
+/// The string is static. Thread-safe.
+#[no_mangle]
+pub extern "C" fn ob_version_string() -> *const c_char {
+    concat!(env!("CARGO_PKG_VERSION"), "\0").as_ptr().cast()
+}

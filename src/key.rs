@@ -1,0 +1,199 @@
+//! Keys and key math: `OcTreeKey`, coordinate <-> key conversion and Morton order, exactly as OctoMap.
+//!
+//! OctoMap addresses the cells of its depth-16 tree with three 16-bit keys, offset so that key
+//! 32768 holds the coordinates `[0, resolution)`. The conversions here repeat OctoMap's arithmetic
+//! operation for operation (f32 coordinates promoted to f64, `floor`, the offset), so that every
+//! key equals the one `octomap::OcTree` computes.
+
+use crate::error::{Error, Result};
+
+/// A point as OctoMap stores it (`octomap::point3d`): three `f32`, x, y, z.
+pub type Point3 = [f32; 3];
+
+/// Depth of the tree, as OctoMap's `OcTree` (16 levels).
+pub const TREE_DEPTH: u32 = 16;
+
+/// Offset of the keys: the key of coordinate 0 (OctoMap's `tree_max_val`).
+pub const TREE_MAX_VAL: i32 = 32768;
+
+/// The address of a leaf cell: the layout of `octomap::OcTreeKey` (`uint16_t k[3]`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct OcTreeKey {
+    /// The keys along x, y and z.
+    pub k: [u16; 3],
+}
+
+impl OcTreeKey {
+    /// A key from its three components.
+    pub const fn new(x: u16, y: u16, z: u16) -> Self {
+        Self { k: [x, y, z] }
+    }
+
+    /// The Morton code of the key: bit `i` of x, y and z become bits `3i`, `3i + 1` and `3i + 2`.
+    ///
+    /// Ascending Morton codes are the order in which a depth-first walk of an OctoMap tree meets
+    /// the leaves (child index = x bit + 2 * y bit + 4 * z bit).
+    #[inline]
+    pub fn morton(self) -> u64 {
+        spread(self.k[0]) | (spread(self.k[1]) << 1) | (spread(self.k[2]) << 2)
+    }
+
+    /// The key of a Morton code made by [`OcTreeKey::morton`].
+    #[inline]
+    pub fn from_morton(code: u64) -> Self {
+        Self::new(compact(code), compact(code >> 1), compact(code >> 2))
+    }
+}
+
+/// Spreads the 16 bits of `v` to every third bit of a `u64`.
+#[inline]
+fn spread(v: u16) -> u64 {
+    let mut x = v as u64;
+    x = (x | (x << 16)) & 0x0000_FF00_00FF;
+    x = (x | (x << 8)) & 0x00F0_0F00_F00F;
+    x = (x | (x << 4)) & 0x0C30_C30C_30C3;
+    x = (x | (x << 2)) & 0x2492_4924_9249;
+    x
+}
+
+/// Inverse of [`spread`]: gathers every third bit of `v` into a `u16`.
+#[inline]
+fn compact(v: u64) -> u16 {
+    let mut x = v & 0x2492_4924_9249;
+    x = (x | (x >> 2)) & 0x0C30_C30C_30C3;
+    x = (x | (x >> 4)) & 0x00F0_0F00_F00F;
+    x = (x | (x >> 8)) & 0x0000_FF00_00FF;
+    x = (x | (x >> 16)) & 0x0000_0000_FFFF;
+    x as u16
+}
+
+/// Coordinate <-> key conversion for one resolution, with OctoMap's arithmetic.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KeyMath {
+    resolution: f64,
+    resolution_factor: f64,
+}
+
+impl KeyMath {
+    /// Key math for cells of `resolution` metres; the resolution must be finite and positive.
+    pub fn new(resolution: f64) -> Result<Self> {
+        if !(resolution.is_finite() && resolution > 0.0) {
+            return Err(Error::invalid(format!(
+                "resolution must be finite and > 0, got {resolution}"
+            )));
+        }
+        Ok(Self {
+            resolution,
+            resolution_factor: 1.0 / resolution,
+        })
+    }
+
+    /// The edge length of a leaf cell in metres.
+    pub fn resolution(&self) -> f64 {
+        self.resolution
+    }
+
+    /// `floor(coordinate / resolution)` as OctoMap computes it, before the offset.
+    #[inline]
+    fn scaled(&self, coordinate: f64) -> f64 {
+        (self.resolution_factor * coordinate).floor()
+    }
+
+    /// The key of one coordinate, or `None` outside `[0, 65536)` (OctoMap's `coordToKeyChecked`).
+    #[inline]
+    pub fn coord_to_key_checked(&self, coordinate: f64) -> Option<u16> {
+        let s = self.scaled(coordinate);
+        // NaN fails both comparisons.
+        if s >= -(TREE_MAX_VAL as f64) && s < TREE_MAX_VAL as f64 {
+            Some((s as i32 + TREE_MAX_VAL) as u16)
+        } else {
+            None
+        }
+    }
+
+    /// The key of one coordinate without a range check (OctoMap's `coordToKey`): values outside
+    /// the key range wrap around as they do in OctoMap on x86-64.
+    #[inline]
+    pub fn coord_to_key(&self, coordinate: f64) -> u16 {
+        let s = self.scaled(coordinate);
+        // C++'s out-of-range float -> int conversion yields INT_MIN on x86-64.
+        let i = if s >= i32::MIN as f64 && s <= i32::MAX as f64 {
+            s as i32
+        } else {
+            i32::MIN
+        };
+        i.wrapping_add(TREE_MAX_VAL) as u16
+    }
+
+    /// The key of a point, or `None` when any coordinate is outside the key range or not finite.
+    #[inline]
+    pub fn point_to_key_checked(&self, p: Point3) -> Option<OcTreeKey> {
+        Some(OcTreeKey::new(
+            self.coord_to_key_checked(p[0] as f64)?,
+            self.coord_to_key_checked(p[1] as f64)?,
+            self.coord_to_key_checked(p[2] as f64)?,
+        ))
+    }
+
+    /// The key of a point without a range check (OctoMap's `coordToKey(point3d)`).
+    #[inline]
+    pub fn point_to_key(&self, p: Point3) -> OcTreeKey {
+        OcTreeKey::new(
+            self.coord_to_key(p[0] as f64),
+            self.coord_to_key(p[1] as f64),
+            self.coord_to_key(p[2] as f64),
+        )
+    }
+
+    /// The centre coordinate of the cell with key `key` along one axis (OctoMap's `keyToCoord`).
+    #[inline]
+    pub fn key_to_coord(&self, key: u16) -> f64 {
+        ((key as i32 - TREE_MAX_VAL) as f64 + 0.5) * self.resolution
+    }
+
+    /// The centre of the cell `key`, rounded to `f32` as OctoMap's `keyToCoord(OcTreeKey)`.
+    #[inline]
+    pub fn key_to_point(&self, key: OcTreeKey) -> Point3 {
+        [
+            self.key_to_coord(key.k[0]) as f32,
+            self.key_to_coord(key.k[1]) as f32,
+            self.key_to_coord(key.k[2]) as f32,
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn morton_round_trips_and_orders_like_octree_children() {
+        for &(x, y, z) in &[(0, 0, 0), (1, 0, 0), (65535, 1, 32768), (12345, 54321, 999)] {
+            let k = OcTreeKey::new(x, y, z);
+            assert_eq!(OcTreeKey::from_morton(k.morton()), k);
+        }
+        assert_eq!(OcTreeKey::new(1, 0, 0).morton(), 1);
+        assert_eq!(OcTreeKey::new(0, 1, 0).morton(), 2);
+        assert_eq!(OcTreeKey::new(0, 0, 1).morton(), 4);
+        assert_eq!(OcTreeKey::new(2, 0, 0).morton(), 8);
+        assert_eq!(OcTreeKey::new(65535, 65535, 65535).morton(), (1 << 48) - 1);
+    }
+
+    #[test]
+    fn coordinates_map_to_keys_as_in_octomap() {
+        let km = KeyMath::new(0.1).unwrap();
+        assert_eq!(km.coord_to_key_checked(0.0), Some(32768));
+        assert_eq!(km.coord_to_key_checked(-0.0001), Some(32767));
+        assert_eq!(km.coord_to_key_checked(f64::NAN), None);
+        assert_eq!(km.coord_to_key_checked(1e9), None);
+        assert_eq!(km.coord_to_key_checked(-3276.8), Some(0));
+        assert_eq!(km.coord_to_key_checked(3276.8), None);
+        assert_eq!(km.coord_to_key(f64::NAN), 32768);
+        assert!((km.key_to_coord(32768) - 0.05).abs() < 1e-12);
+        assert!(KeyMath::new(0.0).is_err());
+        assert!(KeyMath::new(-1.0).is_err());
+        assert!(KeyMath::new(f64::NAN).is_err());
+        assert!(KeyMath::new(f64::INFINITY).is_err());
+    }
+}

@@ -1,0 +1,144 @@
+//! OctoMap-exact ray casting: the 3D-DDA of `OcTreeBaseImpl::computeRayKeys`.
+//!
+//! The walk repeats OctoMap's mixed arithmetic step for step: the direction is an `f32` vector
+//! normalised by an `f32` length, the voxel borders and `tMax`/`tDelta` are `f64`, the half-cell
+//! offset is rounded through `f32`, and ties between axes go the way OctoMap's comparisons send
+//! them. The result is the origin's cell first, then every cell up to but excluding the end cell;
+//! it is empty when both ends lie in one cell. Unlike OctoMap there is no cap on the ray length.
+
+use crate::error::{Error, Result};
+use crate::key::{KeyMath, OcTreeKey, Point3};
+
+/// `(a - b)` componentwise in `f32`, as `octomath::Vector3::operator-`.
+#[inline]
+pub(crate) fn sub(a: Point3, b: Point3) -> Point3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// The length of `v` as `octomath::Vector3::norm`: an `f32` sum of squares, then an `f64` root.
+#[inline]
+pub(crate) fn norm(v: Point3) -> f64 {
+    ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt()
+}
+
+/// Walks the cells between `origin` (key `key_origin`) and `end` (key `key_end`) and hands each
+/// to `visit`, in OctoMap's order. The keys must be the checked keys of the two points.
+#[inline]
+pub(crate) fn walk_ray(
+    keys: &KeyMath,
+    origin: Point3,
+    end: Point3,
+    key_origin: OcTreeKey,
+    key_end: OcTreeKey,
+    mut visit: impl FnMut(OcTreeKey),
+) {
+    if key_origin == key_end {
+        return;
+    }
+    visit(key_origin);
+
+    let mut direction = sub(end, origin);
+    let length = norm(direction) as f32;
+    for d in &mut direction {
+        *d /= length;
+    }
+
+    let resolution = keys.resolution();
+    let mut step = [0i32; 3];
+    let mut t_max = [f64::MAX; 3];
+    let mut t_delta = [f64::MAX; 3];
+    for i in 0..3 {
+        if direction[i] > 0.0 {
+            step[i] = 1;
+        } else if direction[i] < 0.0 {
+            step[i] = -1;
+        }
+        if step[i] != 0 {
+            let mut voxel_border = keys.key_to_coord(key_origin.k[i]);
+            voxel_border += (step[i] as f64 * resolution * 0.5) as f32 as f64;
+            t_max[i] = (voxel_border - origin[i] as f64) / direction[i] as f64;
+            t_delta[i] = resolution / direction[i].abs() as f64;
+        }
+    }
+
+    let length = length as f64;
+    let mut current = key_origin;
+    loop {
+        let dim = if t_max[0] < t_max[1] {
+            if t_max[0] < t_max[2] {
+                0
+            } else {
+                2
+            }
+        } else if t_max[1] < t_max[2] {
+            1
+        } else {
+            2
+        };
+        current.k[dim] = current.k[dim].wrapping_add(step[dim] as u16);
+        t_max[dim] += t_delta[dim];
+        if current == key_end {
+            return;
+        }
+        let dist_from_origin = t_max[0].min(t_max[1]).min(t_max[2]);
+        if dist_from_origin > length {
+            return;
+        }
+        visit(current);
+    }
+}
+
+/// The keys of the cells a ray from `origin` to `end` traverses, as OctoMap's `computeRayKeys`:
+/// the origin's cell first, up to and excluding the end's cell. `ray` is cleared first.
+///
+/// Fails with [`crate::ErrorKind::OutOfRange`] when either end is outside the key range (or not
+/// finite); `ray` is then left empty.
+pub fn compute_ray_keys(
+    keys: &KeyMath,
+    origin: Point3,
+    end: Point3,
+    ray: &mut Vec<OcTreeKey>,
+) -> Result<()> {
+    ray.clear();
+    let key_origin = keys
+        .point_to_key_checked(origin)
+        .ok_or_else(|| Error::out_of_range(format!("ray origin {origin:?} is out of the key range")))?;
+    let key_end = keys
+        .point_to_key_checked(end)
+        .ok_or_else(|| Error::out_of_range(format!("ray end {end:?} is out of the key range")))?;
+    walk_ray(keys, origin, end, key_origin, key_end, |k| ray.push(k));
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ray(res: f64, a: Point3, b: Point3) -> Vec<OcTreeKey> {
+        let km = KeyMath::new(res).unwrap();
+        let mut out = Vec::new();
+        compute_ray_keys(&km, a, b, &mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn axis_ray_starts_at_origin_cell_and_excludes_end() {
+        let r = ray(1.0, [0.5, 0.5, 0.5], [3.5, 0.5, 0.5]);
+        let xs: Vec<u16> = r.iter().map(|k| k.k[0]).collect();
+        assert_eq!(xs, vec![32768, 32769, 32770]);
+    }
+
+    #[test]
+    fn same_cell_gives_empty_ray() {
+        assert!(ray(1.0, [0.1, 0.1, 0.1], [0.9, 0.9, 0.9]).is_empty());
+    }
+
+    #[test]
+    fn out_of_range_end_fails() {
+        let km = KeyMath::new(0.1).unwrap();
+        let mut out = vec![OcTreeKey::default()];
+        assert!(compute_ray_keys(&km, [0.0; 3], [1e6, 0.0, 0.0], &mut out).is_err());
+        assert!(out.is_empty());
+        assert!(compute_ray_keys(&km, [f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], &mut out).is_err());
+    }
+}
