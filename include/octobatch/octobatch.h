@@ -200,7 +200,7 @@ enum ob_status ob_batch_occupied_keys(const struct ob_batch *batch,
 //
 // # Safety
 // `batch` must be NULL or a live batch; `out` NULL or valid for writes.
-enum ob_status ob_batch_stats(const struct ob_batch *batch, struct ob_batch_stats *out);
+enum ob_status ob_batch_get_stats(const struct ob_batch *batch, struct ob_batch_stats *out);
 
 // Creates an empty key ray in `*out`; free it with `ob_key_ray_free`.
 //

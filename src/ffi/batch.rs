@@ -74,7 +74,7 @@ pub unsafe extern "C" fn ob_batch_occupied_keys(
 /// # Safety
 /// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
 #[no_mangle]
-pub unsafe extern "C" fn ob_batch_stats(batch: *const ob_batch, out: *mut BatchStats) -> ob_status {
+pub unsafe extern "C" fn ob_batch_get_stats(batch: *const ob_batch, out: *mut BatchStats) -> ob_status {
     guard(|| {
         let b = &arg(batch, "batch")?.0;
         write(out, *b.stats(), "out")

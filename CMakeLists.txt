@@ -1,0 +1,115 @@
+cmake_minimum_required(VERSION 3.16)
+project(octobatch VERSION 0.1.0 LANGUAGES C CXX)
+
+# octobatch is a Rust crate; this file builds it with cargo and packages it for C and C++:
+#   octobatch::octobatch  the shared library and the C header
+#   octobatch::static     the static library
+#   octobatch::cxx        the header-only C++ layer (links octobatch::octobatch)
+# `cmake --install` installs both libraries, the headers, octobatch-config.cmake, its version
+# file and octobatch.pc.
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(OCTOBATCH_BUILD_TESTS "Build the C++ tests against liboctomap" ON)
+option(OCTOBATCH_BUILD_EXAMPLES "Build the example programs" ON)
+set(OCTOBATCH_SANITIZE "" CACHE STRING "Sanitizer for the C++ tests and examples (e.g. address)")
+
+include(GNUInstallDirs)
+
+find_program(CARGO_EXECUTABLE cargo HINTS "$ENV{CARGO_HOME}/bin" "$ENV{HOME}/.cargo/bin" REQUIRED)
+
+if(CMAKE_BUILD_TYPE STREQUAL "Debug")
+  set(OCTOBATCH_CARGO_PROFILE dev)
+  set(OCTOBATCH_CARGO_DIR debug)
+else()
+  set(OCTOBATCH_CARGO_PROFILE release)
+  set(OCTOBATCH_CARGO_DIR release)
+endif()
+
+set(OCTOBATCH_CARGO_TARGET_DIR "${CMAKE_BINARY_DIR}/cargo")
+set(OCTOBATCH_LIB_DIR "${OCTOBATCH_CARGO_TARGET_DIR}/${OCTOBATCH_CARGO_DIR}")
+set(OCTOBATCH_SHARED_LIB "${OCTOBATCH_LIB_DIR}/${CMAKE_SHARED_LIBRARY_PREFIX}octobatch${CMAKE_SHARED_LIBRARY_SUFFIX}")
+set(OCTOBATCH_STATIC_LIB "${OCTOBATCH_LIB_DIR}/${CMAKE_STATIC_LIBRARY_PREFIX}octobatch${CMAKE_STATIC_LIBRARY_SUFFIX}")
+
+file(GLOB_RECURSE OCTOBATCH_RUST_SOURCES CONFIGURE_DEPENDS "${CMAKE_SOURCE_DIR}/src/*.rs")
+add_custom_command(
+  OUTPUT "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}"
+  COMMAND "${CARGO_EXECUTABLE}" build --lib --profile ${OCTOBATCH_CARGO_PROFILE}
+          --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}"
+  WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
+  DEPENDS ${OCTOBATCH_RUST_SOURCES} "${CMAKE_SOURCE_DIR}/Cargo.toml" "${CMAKE_SOURCE_DIR}/build.rs"
+  COMMENT "Building the octobatch crate with cargo (${OCTOBATCH_CARGO_PROFILE})"
+  USES_TERMINAL)
+add_custom_target(octobatch_cargo ALL DEPENDS "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}")
+
+set(OCTOBATCH_INCLUDE_DIR "${CMAKE_SOURCE_DIR}/include")
+find_package(Threads REQUIRED)
+
+add_library(octobatch SHARED IMPORTED GLOBAL)
+set_target_properties(octobatch PROPERTIES
+  IMPORTED_LOCATION "${OCTOBATCH_SHARED_LIB}"
+  IMPORTED_SONAME "${CMAKE_SHARED_LIBRARY_PREFIX}octobatch${CMAKE_SHARED_LIBRARY_SUFFIX}"
+  INTERFACE_INCLUDE_DIRECTORIES "${OCTOBATCH_INCLUDE_DIR}")
+add_dependencies(octobatch octobatch_cargo)
+add_library(octobatch::octobatch ALIAS octobatch)
+
+add_library(octobatch_static STATIC IMPORTED GLOBAL)
+set_target_properties(octobatch_static PROPERTIES
+  IMPORTED_LOCATION "${OCTOBATCH_STATIC_LIB}"
+  INTERFACE_INCLUDE_DIRECTORIES "${OCTOBATCH_INCLUDE_DIR}"
+  INTERFACE_LINK_LIBRARIES "Threads::Threads;${CMAKE_DL_LIBS};m")
+add_dependencies(octobatch_static octobatch_cargo)
+add_library(octobatch::static ALIAS octobatch_static)
+
+add_library(octobatch_cxx INTERFACE)
+target_link_libraries(octobatch_cxx INTERFACE octobatch::octobatch)
+target_compile_features(octobatch_cxx INTERFACE cxx_std_14)
+add_library(octobatch::cxx ALIAS octobatch_cxx)
+
+# --- install ---------------------------------------------------------------------------------
+install(FILES "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}")
+install(DIRECTORY include/octobatch DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+
+include(CMakePackageConfigHelpers)
+set(OCTOBATCH_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/octobatch")
+configure_package_config_file(cmake/octobatch-config.cmake.in
+  "${CMAKE_BINARY_DIR}/octobatch-config.cmake"
+  INSTALL_DESTINATION "${OCTOBATCH_CMAKE_DIR}"
+  PATH_VARS CMAKE_INSTALL_LIBDIR CMAKE_INSTALL_INCLUDEDIR)
+write_basic_package_version_file("${CMAKE_BINARY_DIR}/octobatch-config-version.cmake"
+  COMPATIBILITY SameMinorVersion)
+configure_file(cmake/octobatch.pc.in "${CMAKE_BINARY_DIR}/octobatch.pc" @ONLY)
+install(FILES "${CMAKE_BINARY_DIR}/octobatch-config.cmake" "${CMAKE_BINARY_DIR}/octobatch-config-version.cmake"
+  DESTINATION "${OCTOBATCH_CMAKE_DIR}")
+install(FILES "${CMAKE_BINARY_DIR}/octobatch.pc" DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
+
+# --- tests and examples ----------------------------------------------------------------------
+set(OCTOBATCH_WARNINGS -Wall -Wextra -Werror)
+if(OCTOBATCH_SANITIZE)
+  set(OCTOBATCH_SANITIZE_FLAGS -fsanitize=${OCTOBATCH_SANITIZE} -fno-omit-frame-pointer)
+endif()
+set(OCTOMAP_DATA_DIR "/usr/share/doc/liboctomap-dev/examples/data" CACHE PATH "Debian's OctoMap example data")
+
+if(OCTOBATCH_BUILD_TESTS OR OCTOBATCH_BUILD_EXAMPLES)
+  find_package(octomap REQUIRED)
+endif()
+
+# octobatch_program(name source...): a C++ program linked with octobatch and liboctomap.
+function(octobatch_program name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE octobatch::cxx ${OCTOMAP_LIBRARIES})
+  target_include_directories(${name} SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+  target_compile_options(${name} PRIVATE ${OCTOBATCH_WARNINGS} ${OCTOBATCH_SANITIZE_FLAGS})
+  target_link_options(${name} PRIVATE ${OCTOBATCH_SANITIZE_FLAGS})
+  target_compile_definitions(${name} PRIVATE OCTOMAP_DATA_DIR="${OCTOMAP_DATA_DIR}")
+endfunction()
+
+if(OCTOBATCH_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+if(OCTOBATCH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(cpp_tests)
+endif()

@@ -1,0 +1,1 @@
+# Example programs (see README.md).
