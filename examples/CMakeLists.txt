@@ -1,1 +1,2 @@
-# Example programs (see README.md).
+# Example programs. insert_scan is the main job (see README.md).
+octobatch_program(insert_scan insert_scan.cpp)

@@ -21,21 +21,34 @@ pub(crate) fn norm(v: Point3) -> f64 {
     ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt()
 }
 
+/// Receives the cells of a ray, one at a time, in order.
+pub(crate) trait CellVisitor {
+    /// One cell the ray crosses.
+    fn cell(&mut self, key: OcTreeKey);
+}
+
+impl CellVisitor for Vec<OcTreeKey> {
+    #[inline(always)]
+    fn cell(&mut self, key: OcTreeKey) {
+        self.push(key);
+    }
+}
+
 /// Walks the cells between `origin` (key `key_origin`) and `end` (key `key_end`) and hands each
 /// to `visit`, in OctoMap's order. The keys must be the checked keys of the two points.
-#[inline]
+#[inline(always)]
 pub(crate) fn walk_ray(
     keys: &KeyMath,
     origin: Point3,
     end: Point3,
     key_origin: OcTreeKey,
     key_end: OcTreeKey,
-    mut visit: impl FnMut(OcTreeKey),
+    visit: &mut impl CellVisitor,
 ) {
     if key_origin == key_end {
         return;
     }
-    visit(key_origin);
+    visit.cell(key_origin);
 
     let mut direction = sub(end, origin);
     let length = norm(direction) as f32;
@@ -61,30 +74,62 @@ pub(crate) fn walk_ray(
         }
     }
 
+    // The loop keeps OctoMap's order of operations: advance along the axis of the smallest
+    // tMax (ties as OctoMap's comparisons break them), stop on the end key, then stop once the
+    // smallest tMax exceeds the length. That smallest tMax is also the next step's axis, so it
+    // is computed once per step.
     let length = length as f64;
-    let mut current = key_origin;
+    let [mut t0, mut t1, mut t2] = t_max;
+    let [d0, d1, d2] = t_delta;
+    let [s0, s1, s2] = step.map(|s| s as u16);
+    let [mut k0, mut k1, mut k2] = key_origin.k;
+    let [e0, e1, e2] = key_end.k;
+    let mut dim = argmin(t0, t1, t2);
     loop {
-        let dim = if t_max[0] < t_max[1] {
-            if t_max[0] < t_max[2] {
-                0
-            } else {
-                2
+        match dim {
+            0 => {
+                k0 = k0.wrapping_add(s0);
+                t0 += d0;
             }
-        } else if t_max[1] < t_max[2] {
-            1
-        } else {
-            2
-        };
-        current.k[dim] = current.k[dim].wrapping_add(step[dim] as u16);
-        t_max[dim] += t_delta[dim];
-        if current == key_end {
+            1 => {
+                k1 = k1.wrapping_add(s1);
+                t1 += d1;
+            }
+            _ => {
+                k2 = k2.wrapping_add(s2);
+                t2 += d2;
+            }
+        }
+        if k0 == e0 && k1 == e1 && k2 == e2 {
             return;
         }
-        let dist_from_origin = t_max[0].min(t_max[1]).min(t_max[2]);
+        dim = argmin(t0, t1, t2);
+        let dist_from_origin = match dim {
+            0 => t0,
+            1 => t1,
+            _ => t2,
+        };
         if dist_from_origin > length {
             return;
         }
-        visit(current);
+        visit.cell(OcTreeKey::new(k0, k1, k2));
+    }
+}
+
+/// The axis OctoMap's `computeRayKeys` advances along: the smallest `tMax`, ties to the later axis
+/// as its nested comparisons decide.
+#[inline(always)]
+fn argmin(t0: f64, t1: f64, t2: f64) -> usize {
+    if t0 < t1 {
+        if t0 < t2 {
+            0
+        } else {
+            2
+        }
+    } else if t1 < t2 {
+        1
+    } else {
+        2
     }
 }
 
@@ -100,13 +145,13 @@ pub fn compute_ray_keys(
     ray: &mut Vec<OcTreeKey>,
 ) -> Result<()> {
     ray.clear();
-    let key_origin = keys
-        .point_to_key_checked(origin)
-        .ok_or_else(|| Error::out_of_range(format!("ray origin {origin:?} is out of the key range")))?;
+    let key_origin = keys.point_to_key_checked(origin).ok_or_else(|| {
+        Error::out_of_range(format!("ray origin {origin:?} is out of the key range"))
+    })?;
     let key_end = keys
         .point_to_key_checked(end)
         .ok_or_else(|| Error::out_of_range(format!("ray end {end:?} is out of the key range")))?;
-    walk_ray(keys, origin, end, key_origin, key_end, |k| ray.push(k));
+    walk_ray(keys, origin, end, key_origin, key_end, ray);
     Ok(())
 }
 

@@ -108,7 +108,12 @@ impl Pose {
 
     /// Checks that every component is finite.
     pub fn validate(&self) -> Result<()> {
-        if self.translation.iter().chain(&self.rotation).all(|v| v.is_finite()) {
+        if self
+            .translation
+            .iter()
+            .chain(&self.rotation)
+            .all(|v| v.is_finite())
+        {
             Ok(())
         } else {
             Err(Error::invalid(format!("frame pose {self:?} is not finite")))
@@ -167,7 +172,10 @@ mod tests {
     fn identity_pose_leaves_points_alone() {
         let p = [1.5, -2.25, 3.0];
         assert_eq!(Pose::IDENTITY.transform(p), p);
-        assert_eq!(Pose::from_xyz_rpy(0.0, 0.0, 0.0, 0.0, 0.0, 0.0), Pose::IDENTITY);
+        assert_eq!(
+            Pose::from_xyz_rpy(0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+            Pose::IDENTITY
+        );
     }
 
     #[test]

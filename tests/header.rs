@@ -9,10 +9,14 @@ fn header_is_current() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let config = cbindgen::Config::from_file(root.join("cbindgen.toml")).expect("cbindgen.toml");
     assert!(
-        config.after_includes.as_deref().unwrap_or("").contains(&format!(
-            "#define OCTOBATCH_VERSION_STRING \"{}\"",
-            env!("CARGO_PKG_VERSION")
-        )),
+        config
+            .after_includes
+            .as_deref()
+            .unwrap_or("")
+            .contains(&format!(
+                "#define OCTOBATCH_VERSION_STRING \"{}\"",
+                env!("CARGO_PKG_VERSION")
+            )),
         "the version macros in cbindgen.toml must match Cargo.toml's version"
     );
     let bindings = cbindgen::Builder::new()

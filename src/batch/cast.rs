@@ -5,7 +5,7 @@
 //! bounding-box limit with its reverse walk that stops at the box border.
 
 use crate::key::{KeyMath, OcTreeKey, Point3};
-use crate::ray::{norm, sub, walk_ray};
+use crate::ray::{norm, sub, walk_ray, CellVisitor};
 
 /// The bounding box of OctoMap's `setBBXMin`/`setBBXMax`/`useBBXLimit`, with its keys.
 #[derive(Clone, Copy, Debug)]
@@ -36,6 +36,16 @@ pub(crate) trait KeySink {
     fn free(&mut self, key: OcTreeKey);
     /// The cell of a measured end point (it may repeat).
     fn occupied(&mut self, key: OcTreeKey);
+}
+
+/// Hands the cells of a ray to a sink as free cells.
+struct Free<'a, S>(&'a mut S);
+
+impl<S: KeySink> CellVisitor for Free<'_, S> {
+    #[inline(always)]
+    fn cell(&mut self, key: OcTreeKey) {
+        self.0.free(key);
+    }
 }
 
 /// How one point was treated, for the statistics.
@@ -69,7 +79,14 @@ impl Caster {
             None if within_range => {
                 let key_end = self.keys.point_to_key_checked(p);
                 if let Some(key_end) = key_end {
-                    walk_ray(&self.keys, self.origin, p, self.key_origin, key_end, |k| sink.free(k));
+                    walk_ray(
+                        &self.keys,
+                        self.origin,
+                        p,
+                        self.key_origin,
+                        key_end,
+                        &mut Free(sink),
+                    );
                     sink.occupied(key_end);
                     Outcome::Ray
                 } else {
@@ -80,9 +97,15 @@ impl Caster {
                 let new_end = self.clip(p);
                 match self.keys.point_to_key_checked(new_end) {
                     Some(key_end) => {
-                        walk_ray(&self.keys, self.origin, new_end, self.key_origin, key_end, |k| {
-                            sink.free(k)
-                        });
+                        let mut free = Free(sink);
+                        walk_ray(
+                            &self.keys,
+                            self.origin,
+                            new_end,
+                            self.key_origin,
+                            key_end,
+                            &mut free,
+                        );
                         Outcome::Clipped
                     }
                     None => Outcome::Nothing,
@@ -94,7 +117,7 @@ impl Caster {
                 };
                 sink.occupied(key_end);
                 ray.clear();
-                walk_ray(&self.keys, self.origin, p, self.key_origin, key_end, |k| ray.push(k));
+                walk_ray(&self.keys, self.origin, p, self.key_origin, key_end, ray);
                 for &k in ray.iter().rev() {
                     if !limit.contains_key(k) {
                         break;

@@ -5,12 +5,12 @@
 //! frame pose and `discretize`, casts every ray with OctoMap's semantics and returns a [`Batch`]:
 //! disjoint free and occupied keys, each sorted in Morton order, with statistics.
 
+mod bricks;
 mod cast;
-mod keyset;
 mod prepare;
 mod serial;
 
-pub use keyset::MortonSet;
+pub use bricks::BrickSet;
 
 use std::time::Instant;
 
@@ -185,11 +185,11 @@ impl Batch {
 #[derive(Debug, Default)]
 struct Scratch {
     points: Vec<Point3>,
-    endpoints: MortonSet,
-    free: MortonSet,
-    occupied: MortonSet,
+    endpoints: BrickSet,
+    free: BrickSet,
+    occupied: BrickSet,
     ray: Vec<OcTreeKey>,
-    codes: Vec<u64>,
+    order: Vec<(u64, u32)>,
 }
 
 /// Computes OctoMap-exact key batches for one resolution.
@@ -279,14 +279,11 @@ impl Updater {
         stats.batch_seconds = batched.elapsed().as_secs_f64();
 
         let merged = Instant::now();
-        let scratch = &mut self.scratch;
-        sorted_keys(scratch.occupied.iter(), &mut scratch.codes, &mut batch.occupied);
-        let occupied = &scratch.occupied;
-        sorted_keys(
-            scratch.free.iter().filter(|&c| !occupied.contains(c)),
-            &mut scratch.codes,
-            &mut batch.free,
-        );
+        let s = &mut self.scratch;
+        s.occupied
+            .sorted_keys_into(None, &mut s.order, &mut batch.occupied);
+        s.free
+            .sorted_keys_into(Some(&s.occupied), &mut s.order, &mut batch.free);
         stats.merge_seconds = merged.elapsed().as_secs_f64();
         stats.free_keys = batch.free.len() as u64;
         stats.occupied_keys = batch.occupied.len() as u64;
@@ -344,13 +341,4 @@ impl Updater {
             ))
         })
     }
-}
-
-/// Sorts Morton `codes` into `out` as keys; `buf` is reused scratch.
-fn sorted_keys(codes: impl Iterator<Item = u64>, buf: &mut Vec<u64>, out: &mut Vec<OcTreeKey>) {
-    buf.clear();
-    buf.extend(codes);
-    buf.sort_unstable();
-    out.clear();
-    out.extend(buf.iter().map(|&c| OcTreeKey::from_morton(c)));
 }

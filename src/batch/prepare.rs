@@ -49,7 +49,7 @@ pub(super) fn prepare_points(
         }
         if discretize {
             let key = key.expect("checked above");
-            if !endpoints.insert_key(key) {
+            if !endpoints.insert_new(key) {
                 continue;
             }
             points[kept] = keys.key_to_point(key);

@@ -1,26 +1,26 @@
 //! The reference method: every ray on one thread, keys into two sets.
 
 use super::cast::{Caster, KeySink, Outcome};
-use super::{BatchStats, MortonSet, Scratch};
+use super::{BatchStats, BrickSet, Scratch};
 use crate::key::OcTreeKey;
 
 /// Collects keys into the free and occupied sets and counts traversed cells.
 struct SetSink<'a> {
-    free: &'a mut MortonSet,
-    occupied: &'a mut MortonSet,
+    free: &'a mut BrickSet,
+    occupied: &'a mut BrickSet,
     traversed: u64,
 }
 
 impl KeySink for SetSink<'_> {
-    #[inline]
+    #[inline(always)]
     fn free(&mut self, key: OcTreeKey) {
         self.traversed += 1;
-        self.free.insert_key(key);
+        self.free.insert(key);
     }
 
-    #[inline]
+    #[inline(always)]
     fn occupied(&mut self, key: OcTreeKey) {
-        self.occupied.insert_key(key);
+        self.occupied.insert(key);
     }
 }
 

@@ -17,7 +17,10 @@ pub struct ob_batch(pub(crate) Batch);
 pub unsafe extern "C" fn ob_batch_new(out: *mut *mut ob_batch) -> ob_status {
     guard(|| {
         if out.is_null() {
-            return Err(crate::Error::new(crate::ErrorKind::NullArgument, "out is NULL"));
+            return Err(crate::Error::new(
+                crate::ErrorKind::NullArgument,
+                "out is NULL",
+            ));
         }
         out.write(Box::into_raw(Box::new(ob_batch(Batch::new()))));
         Ok(())
@@ -31,7 +34,8 @@ pub unsafe extern "C" fn ob_batch_new(out: *mut *mut ob_batch) -> ob_status {
 #[no_mangle]
 pub unsafe extern "C" fn ob_batch_free(batch: *mut ob_batch) {
     if !batch.is_null() {
-        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(batch))));
+        let _ =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(batch))));
     }
 }
 
@@ -74,7 +78,10 @@ pub unsafe extern "C" fn ob_batch_occupied_keys(
 /// # Safety
 /// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
 #[no_mangle]
-pub unsafe extern "C" fn ob_batch_get_stats(batch: *const ob_batch, out: *mut BatchStats) -> ob_status {
+pub unsafe extern "C" fn ob_batch_get_stats(
+    batch: *const ob_batch,
+    out: *mut BatchStats,
+) -> ob_status {
     guard(|| {
         let b = &arg(batch, "batch")?.0;
         write(out, *b.stats(), "out")
@@ -93,7 +100,11 @@ pub(crate) unsafe fn view(
     if keys.is_null() || n.is_null() {
         return Err(crate::Error::new(
             crate::ErrorKind::NullArgument,
-            if keys.is_null() { "keys is NULL" } else { "n is NULL" },
+            if keys.is_null() {
+                "keys is NULL"
+            } else {
+                "n is NULL"
+            },
         ));
     }
     keys.write(if slice.is_empty() {

@@ -113,7 +113,10 @@ pub(crate) unsafe fn arg_mut<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T
 /// `ptr` must be NULL or valid for reads of three `float`s.
 pub(crate) unsafe fn point(ptr: *const f32, what: &str) -> Result<[f32; 3]> {
     if ptr.is_null() {
-        return Err(Error::new(ErrorKind::NullArgument, format!("{what} is NULL")));
+        return Err(Error::new(
+            ErrorKind::NullArgument,
+            format!("{what} is NULL"),
+        ));
     }
     Ok([*ptr, *ptr.add(1), *ptr.add(2)])
 }
@@ -127,7 +130,10 @@ pub(crate) unsafe fn points<'a>(xyz: *const f32, n: usize) -> Result<&'a [[f32; 
         return Ok(&[]);
     }
     if xyz.is_null() {
-        return Err(Error::new(ErrorKind::NullArgument, format!("xyz is NULL with n = {n}")));
+        return Err(Error::new(
+            ErrorKind::NullArgument,
+            format!("xyz is NULL with n = {n}"),
+        ));
     }
     if (xyz as usize) % std::mem::align_of::<f32>() != 0 {
         return Err(Error::invalid("xyz is not aligned for float"));
@@ -144,7 +150,10 @@ pub(crate) unsafe fn points<'a>(xyz: *const f32, n: usize) -> Result<&'a [[f32; 
 /// `out` must be NULL or valid for writes of a `T`.
 pub(crate) unsafe fn write<T>(out: *mut T, value: T, what: &str) -> Result<()> {
     if out.is_null() {
-        return Err(Error::new(ErrorKind::NullArgument, format!("{what} is NULL")));
+        return Err(Error::new(
+            ErrorKind::NullArgument,
+            format!("{what} is NULL"),
+        ));
     }
     out.write(value);
     Ok(())

@@ -14,7 +14,10 @@ pub struct ob_key_ray(pub(crate) Vec<OcTreeKey>);
 pub unsafe extern "C" fn ob_key_ray_new(out: *mut *mut ob_key_ray) -> ob_status {
     guard(|| {
         if out.is_null() {
-            return Err(crate::Error::new(crate::ErrorKind::NullArgument, "out is NULL"));
+            return Err(crate::Error::new(
+                crate::ErrorKind::NullArgument,
+                "out is NULL",
+            ));
         }
         out.write(Box::into_raw(Box::new(ob_key_ray(Vec::new()))));
         Ok(())

@@ -110,7 +110,10 @@ pub unsafe extern "C" fn ob_updater_new(
         if out.is_null() {
             return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
         }
-        let o = options.as_ref().copied().unwrap_or_else(|| ob_options_default());
+        let o = options
+            .as_ref()
+            .copied()
+            .unwrap_or_else(|| ob_options_default());
         let options = Options {
             threads: o.threads as usize,
             method: method(o.method)?,
@@ -184,7 +187,10 @@ pub unsafe extern "C" fn ob_updater_compute_update(
                 rotation: f.rotation,
             });
         }
-        let p = params.as_ref().copied().unwrap_or_else(|| ob_update_params_default());
+        let p = params
+            .as_ref()
+            .copied()
+            .unwrap_or_else(|| ob_update_params_default());
         let params = UpdateParams {
             maxrange: p.maxrange,
             discretize: p.discretize,
@@ -211,9 +217,10 @@ pub unsafe extern "C" fn ob_updater_coord_to_key(
     guard(|| {
         let u = &arg(updater, "updater")?.0;
         let p = point(xyz, "xyz")?;
-        let key = u.keys().point_to_key_checked(p).ok_or_else(|| {
-            Error::out_of_range(format!("point {p:?} is outside the key range"))
-        })?;
+        let key = u
+            .keys()
+            .point_to_key_checked(p)
+            .ok_or_else(|| Error::out_of_range(format!("point {p:?} is outside the key range")))?;
         write(out, key, "out")
     })
 }

@@ -1,0 +1,319 @@
+//! A set of keys stored as a hash of 8 x 8 x 8 bricks, each a 512-bit mask.
+//!
+//! Rays visit neighbouring cells one after the other, so consecutive keys nearly always fall in
+//! the brick of the previous key: an insert is then a compare and one bit-or, with no hashing and
+//! no cache miss. Within a brick the bits are in Morton order, and the brick's Morton code is the
+//! key's Morton code without its low nine bits, so walking the bricks in Morton order and their
+//! bits in index order yields the keys sorted in Morton order.
+
+use crate::key::OcTreeKey;
+
+/// Marks an empty slot of the index (no packed brick coordinate reaches it: they use 39 bits).
+const EMPTY: u64 = u64::MAX;
+
+/// The smallest index, in slots.
+const MIN_SLOTS: usize = 1 << 8;
+
+/// Morton order of the 3-bit coordinates inside a brick: bit `i` of x goes to bit `3i`.
+const SPREAD3: [u16; 8] = [0o0, 0o1, 0o10, 0o11, 0o100, 0o101, 0o110, 0o111];
+
+/// The offsets `[x, y, z]` inside a brick of each of its 512 bits (the inverse of `bit_of`).
+const INNER: [[u16; 3]; 512] = {
+    let mut table = [[0u16; 3]; 512];
+    let mut bit = 0;
+    while bit < 512 {
+        let mut axis = 0;
+        while axis < 3 {
+            let b = bit >> axis;
+            table[bit][axis] = ((b & 1) | ((b >> 2) & 2) | ((b >> 4) & 4)) as u16;
+            axis += 1;
+        }
+        bit += 1;
+    }
+    table
+};
+
+/// Packs the brick coordinates of `key` (its keys shifted right by 3) into one `u64`.
+#[inline]
+fn brick_of(key: OcTreeKey) -> u64 {
+    ((key.k[0] as u64 >> 3) << 26) | ((key.k[1] as u64 >> 3) << 13) | (key.k[2] as u64 >> 3)
+}
+
+/// The index of `key`'s bit within its brick (the low nine bits of its Morton code).
+#[inline]
+fn bit_of(key: OcTreeKey) -> usize {
+    (SPREAD3[(key.k[0] & 7) as usize]
+        | (SPREAD3[(key.k[1] & 7) as usize] << 1)
+        | (SPREAD3[(key.k[2] & 7) as usize] << 2)) as usize
+}
+
+/// The first key of the brick packed as `brick`.
+#[inline]
+fn brick_origin(brick: u64) -> OcTreeKey {
+    OcTreeKey::new(
+        ((brick >> 26) as u16) << 3,
+        (((brick >> 13) & 0x1FFF) as u16) << 3,
+        ((brick & 0x1FFF) as u16) << 3,
+    )
+}
+
+/// One brick's cells.
+pub type Mask = [u64; 8];
+
+/// A set of keys as bricks of 512 cells, with an open-addressing index from brick to mask.
+#[derive(Clone, Debug)]
+pub struct BrickSet {
+    /// Packed brick coordinates per index slot, or `EMPTY`.
+    slots: Vec<u64>,
+    /// Position in `bricks`/`masks` per index slot.
+    positions: Vec<u32>,
+    shift: u32,
+    /// Packed brick coordinates, in insertion order.
+    bricks: Vec<u64>,
+    /// The cells of each brick of `bricks`.
+    masks: Vec<Mask>,
+    /// The brick of the last insert and its position: the fast path.
+    last: (u64, usize),
+}
+
+impl Default for BrickSet {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl BrickSet {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self {
+            slots: vec![EMPTY; MIN_SLOTS],
+            positions: vec![0; MIN_SLOTS],
+            shift: 64 - MIN_SLOTS.trailing_zeros(),
+            bricks: Vec::new(),
+            masks: Vec::new(),
+            last: (EMPTY, 0),
+        }
+    }
+
+    /// Removes every key and keeps the memory.
+    pub fn clear(&mut self) {
+        if !self.bricks.is_empty() {
+            self.slots.fill(EMPTY);
+            self.bricks.clear();
+            self.masks.clear();
+        }
+        self.last = (EMPTY, 0);
+    }
+
+    /// The number of keys.
+    pub fn len(&self) -> usize {
+        self.masks
+            .iter()
+            .flatten()
+            .map(|w| w.count_ones() as usize)
+            .sum()
+    }
+
+    /// True when the set is empty.
+    pub fn is_empty(&self) -> bool {
+        self.masks.iter().flatten().all(|&w| w == 0)
+    }
+
+    #[inline]
+    fn home(&self, brick: u64) -> usize {
+        (brick.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> self.shift) as usize
+    }
+
+    /// The position of `brick` in `bricks`, if present.
+    #[inline]
+    fn find(&self, brick: u64) -> Option<usize> {
+        let mask = self.slots.len() - 1;
+        let mut i = self.home(brick);
+        loop {
+            match self.slots[i] {
+                s if s == brick => return Some(self.positions[i] as usize),
+                EMPTY => return None,
+                _ => i = (i + 1) & mask,
+            }
+        }
+    }
+
+    /// The position of `brick`, adding an empty brick when it is new.
+    #[inline(always)]
+    fn find_or_add(&mut self, brick: u64) -> usize {
+        if brick == self.last.0 {
+            return self.last.1;
+        }
+        self.find_or_add_slow(brick)
+    }
+
+    /// [`BrickSet::find_or_add`] for a brick other than the last one.
+    #[inline(never)]
+    fn find_or_add_slow(&mut self, brick: u64) -> usize {
+        if 2 * (self.bricks.len() + 1) > self.slots.len() {
+            self.grow();
+        }
+        let mask = self.slots.len() - 1;
+        let mut i = self.home(brick);
+        let pos = loop {
+            match self.slots[i] {
+                s if s == brick => break self.positions[i] as usize,
+                EMPTY => {
+                    let pos = self.bricks.len();
+                    self.slots[i] = brick;
+                    self.positions[i] = pos as u32;
+                    self.bricks.push(brick);
+                    self.masks.push([0; 8]);
+                    break pos;
+                }
+                _ => i = (i + 1) & mask,
+            }
+        };
+        self.last = (brick, pos);
+        pos
+    }
+
+    fn grow(&mut self) {
+        let slots = 2 * self.slots.len();
+        self.slots.clear();
+        self.slots.resize(slots, EMPTY);
+        self.positions.resize(slots, 0);
+        self.shift -= 1;
+        let mask = slots - 1;
+        for (pos, &brick) in self.bricks.iter().enumerate() {
+            let mut i = self.home(brick);
+            while self.slots[i] != EMPTY {
+                i = (i + 1) & mask;
+            }
+            self.slots[i] = brick;
+            self.positions[i] = pos as u32;
+        }
+    }
+
+    /// Adds `key`.
+    #[inline(always)]
+    pub fn insert(&mut self, key: OcTreeKey) {
+        let pos = self.find_or_add(brick_of(key));
+        let bit = bit_of(key);
+        self.masks[pos][(bit >> 6) & 7] |= 1u64 << (bit & 63);
+    }
+
+    /// Adds `key`; returns true when it was not in the set before.
+    #[inline]
+    pub fn insert_new(&mut self, key: OcTreeKey) -> bool {
+        let pos = self.find_or_add(brick_of(key));
+        let bit = bit_of(key);
+        let word = &mut self.masks[pos][(bit >> 6) & 7];
+        let flag = 1u64 << (bit & 63);
+        let new = *word & flag == 0;
+        *word |= flag;
+        new
+    }
+
+    /// True when `key` is in the set.
+    #[inline]
+    pub fn contains(&self, key: OcTreeKey) -> bool {
+        let bit = bit_of(key);
+        self.find(brick_of(key))
+            .is_some_and(|pos| self.masks[pos][bit >> 6] & (1u64 << (bit & 63)) != 0)
+    }
+
+    /// The cells of the brick holding `key`'s brick coordinates `brick`, or all zero.
+    #[inline]
+    fn mask_of(&self, brick: u64) -> Mask {
+        self.find(brick).map_or([0; 8], |pos| self.masks[pos])
+    }
+
+    /// Writes the keys of the set that are not in `minus` to `out`, in ascending Morton order.
+    /// `order` is scratch space.
+    pub fn sorted_keys_into(
+        &self,
+        minus: Option<&BrickSet>,
+        order: &mut Vec<(u64, u32)>,
+        out: &mut Vec<OcTreeKey>,
+    ) {
+        order.clear();
+        order.extend(
+            self.bricks
+                .iter()
+                .enumerate()
+                .map(|(pos, &b)| (brick_origin(b).morton(), pos as u32)),
+        );
+        order.sort_unstable_by_key(|&(code, _)| code);
+        out.clear();
+        for &(_, pos) in order.iter() {
+            let base = brick_origin(self.bricks[pos as usize]);
+            let mut mask = self.masks[pos as usize];
+            if let Some(minus) = minus {
+                let other = minus.mask_of(self.bricks[pos as usize]);
+                for (w, o) in mask.iter_mut().zip(other) {
+                    *w &= !o;
+                }
+            }
+            for (w, mut bits) in mask.into_iter().enumerate() {
+                while bits != 0 {
+                    let [x, y, z] = INNER[(w << 6) | bits.trailing_zeros() as usize];
+                    out.push(OcTreeKey::new(base.k[0] | x, base.k[1] | y, base.k[2] | z));
+                    bits &= bits - 1;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inner_bits_are_the_low_morton_bits() {
+        for x in 0..8u16 {
+            for y in 0..8u16 {
+                for z in 0..8u16 {
+                    let k = OcTreeKey::new(800 + x, 16 + y, 65528 + z);
+                    assert_eq!(bit_of(k) as u64, k.morton() & 511);
+                    assert_eq!(INNER[bit_of(k)], [x, y, z]);
+                    assert_eq!(brick_origin(brick_of(k)).morton(), k.morton() & !511);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn keys_come_out_sorted_and_deduplicated() {
+        let mut s = BrickSet::new();
+        let mut expected = Vec::new();
+        let mut x: u64 = 12345;
+        for _ in 0..20_000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let k = OcTreeKey::new(
+                (x >> 16) as u16 % 300,
+                (x >> 32) as u16 % 300,
+                (x >> 48) as u16,
+            );
+            let new = !expected.contains(&k.morton());
+            if new {
+                expected.push(k.morton());
+            }
+            assert_eq!(s.insert_new(k), new);
+            assert!(s.contains(k));
+        }
+        expected.sort_unstable();
+        let (mut order, mut out) = (Vec::new(), Vec::new());
+        s.sorted_keys_into(None, &mut order, &mut out);
+        assert_eq!(out.iter().map(|k| k.morton()).collect::<Vec<_>>(), expected);
+        assert_eq!(s.len(), expected.len());
+
+        let mut minus = BrickSet::new();
+        minus.insert(out[0]);
+        minus.insert(out[5]);
+        let mut rest = Vec::new();
+        s.sorted_keys_into(Some(&minus), &mut order, &mut rest);
+        assert_eq!(rest.len(), out.len() - 2);
+        assert!(!rest.contains(&out[0]) && !rest.contains(&out[5]));
+        s.clear();
+        assert!(s.is_empty() && !s.contains(out[1]));
+    }
+}
