@@ -39,7 +39,10 @@ pub mod key;
 pub mod ray;
 pub mod scan;
 
-pub use batch::{Batch, BatchStats, BoundingBox, Method, Options, UpdateParams, Updater};
+pub use batch::{
+    Batch, BatchStats, BoundingBox, Distribution, Method, Options, SphericalBox, ThreadStats,
+    UpdateParams, Updater,
+};
 pub use error::{Error, ErrorKind, Result};
 pub use key::{KeyMath, OcTreeKey, Point3};
 pub use ray::compute_ray_keys;

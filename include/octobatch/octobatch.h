@@ -96,6 +96,18 @@ typedef struct ob_batch_stats {
   double merge_seconds;
 } ob_batch_stats;
 
+// What one thread did for a batch (the C ABI's `ob_thread_stats`).
+typedef struct ob_thread_stats {
+  // Rays the thread cast.
+  uint64_t rays;
+  // Its estimated workload: the key distances of its rays (see [`Distribution::workloads`]).
+  uint64_t workload;
+  // Free cells it traversed, with duplicates.
+  uint64_t traversed_cells;
+  // Seconds it spent casting and batching.
+  double seconds;
+} ob_thread_stats;
+
 // A batching method (`OB_METHOD_*`).
 typedef uint32_t ob_method;
 
@@ -202,6 +214,21 @@ enum ob_status ob_batch_occupied_keys(const struct ob_batch *batch,
 // `batch` must be NULL or a live batch; `out` NULL or valid for writes.
 enum ob_status ob_batch_get_stats(const struct ob_batch *batch, struct ob_batch_stats *out);
 
+// Writes the number of per-thread entries of the batch's statistics to `*n`.
+//
+// # Safety
+// `batch` must be NULL or a live batch; `n` NULL or valid for writes.
+enum ob_status ob_batch_thread_count(const struct ob_batch *batch, size_t *n);
+
+// Copies what thread `index` did for the batch to `*out`; `OB_OUT_OF_RANGE` when `index` is not
+// below `ob_batch_thread_count`.
+//
+// # Safety
+// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
+enum ob_status ob_batch_thread_stats(const struct ob_batch *batch,
+                                     size_t index,
+                                     struct ob_thread_stats *out);
+
 // Creates an empty key ray in `*out`; free it with `ob_key_ray_free`.
 //
 // # Safety
@@ -231,7 +258,7 @@ struct ob_update_params ob_update_params_default(void);
 // `ob_updater_free`). `options` may be NULL for the defaults.
 //
 // Fails with `OB_INVALID_ARGUMENT` when the resolution is not finite and positive, the method
-// code is unknown or not available, or there are more than 1024 threads.
+// code is unknown, or there are more than `OB_MAX_THREADS` threads.
 //
 // # Safety
 // `options` must be NULL or point to an `ob_options`; `out` NULL or valid for writing a pointer.
@@ -303,6 +330,27 @@ enum ob_status ob_updater_compute_ray_keys(const struct ob_updater *updater,
                                            const float *origin,
                                            const float *end,
                                            struct ob_key_ray *ray);
+
+// Writes the number of threads the updater works with (`threads = 0` resolved) to `*out`.
+//
+// # Safety
+// `updater` must be NULL or live; `out` NULL or valid for writes.
+enum ob_status ob_updater_threads(const struct ob_updater *updater, size_t *out);
+
+// Describes thread `thread`'s share of the last batch's ray distribution: its box in spherical
+// coordinates (`box_out` = azimuth min, azimuth max, polar min, polar max; radians; all zero
+// for `OB_METHOD_AUTO`, which cuts the scan into runs), its ray count and its estimated
+// workload. `OB_OUT_OF_RANGE` when the last batch was not distributed (serial or shared
+// method, or no batch yet) or `thread` is not below the thread count.
+//
+// # Safety
+// `updater` NULL or live; `box_out` NULL or 4 writable floats; `rays` and `workload` NULL or
+// writable.
+enum ob_status ob_updater_distribution(const struct ob_updater *updater,
+                                       size_t thread,
+                                       float *box_out,
+                                       size_t *rays,
+                                       uint64_t *workload);
 
 #ifdef __cplusplus
 }  // extern "C"

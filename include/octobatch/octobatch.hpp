@@ -10,9 +10,11 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace octomath {
 class Vector3;
@@ -92,6 +94,17 @@ typedef ob_key Key;
 /// Counts and timings of a batch.
 typedef ob_batch_stats BatchStats;
 
+/// What one thread did for a batch.
+typedef ob_thread_stats ThreadStats;
+
+/// One thread's share of a ray distribution: its box in spherical coordinates (radians), its
+/// rays and its estimated workload (cells to traverse).
+struct ThreadShare {
+  float azimuth_min = 0, azimuth_max = 0, polar_min = 0, polar_max = 0;
+  std::size_t rays = 0;
+  std::uint64_t workload = 0;
+};
+
 /// A read-only view of contiguous elements.
 template <class T>
 class Span {
@@ -162,6 +175,15 @@ class Batch {
     BatchStats s;
     check(ob_batch_get_stats(h_.get(), &s));
     return s;
+  }
+
+  /// What each thread did (one entry for the serial and shared methods).
+  std::vector<ThreadStats> threadStats() const {
+    std::size_t n = 0;
+    check(ob_batch_thread_count(h_.get(), &n));
+    std::vector<ThreadStats> out(n);
+    for (std::size_t i = 0; i < n; ++i) check(ob_batch_thread_stats(h_.get(), i, &out[i]));
+    return out;
   }
 
   /// The C handle.
@@ -298,6 +320,32 @@ class Updater {
   }
   /// The centre of the cell `key` (OctoMap's keyToCoord), written to `xyz`.
   void keyToCoord(const Key& key, float* xyz) const { check(ob_updater_key_to_coord(h_.get(), key, xyz)); }
+
+  /// The number of worker threads (Options::threads, with 0 resolved to the cores).
+  std::size_t threads() const {
+    std::size_t n = 0;
+    check(ob_updater_threads(h_.get(), &n));
+    return n;
+  }
+
+  /// How the last batch's rays were distributed over threads (empty for Method::Serial and
+  /// Method::Shared, which do not distribute).
+  std::vector<ThreadShare> distribution() const {
+    std::vector<ThreadShare> out;
+    for (std::size_t t = 0;; ++t) {
+      float b[4];
+      ThreadShare share;
+      const ob_status s = ob_updater_distribution(h_.get(), t, b, &share.rays, &share.workload);
+      if (s == OB_OUT_OF_RANGE) break;
+      check(s);
+      share.azimuth_min = b[0];
+      share.azimuth_max = b[1];
+      share.polar_min = b[2];
+      share.polar_max = b[3];
+      out.push_back(share);
+    }
+    return out;
+  }
 
   /// The batch of the last insertPointCloud call.
   const Batch& lastBatch() const { return batch_; }

@@ -49,7 +49,7 @@ fn bit_of(key: OcTreeKey) -> usize {
 
 /// The first key of the brick packed as `brick`.
 #[inline]
-fn brick_origin(brick: u64) -> OcTreeKey {
+pub(super) fn brick_origin(brick: u64) -> OcTreeKey {
     OcTreeKey::new(
         ((brick >> 26) as u16) << 3,
         (((brick >> 13) & 0x1FFF) as u16) << 3,
@@ -218,10 +218,28 @@ impl BrickSet {
             .is_some_and(|pos| self.masks[pos][bit >> 6] & (1u64 << (bit & 63)) != 0)
     }
 
-    /// The cells of the brick holding `key`'s brick coordinates `brick`, or all zero.
+    /// The cells of the brick with packed coordinates `brick`, or all zero.
     #[inline]
-    fn mask_of(&self, brick: u64) -> Mask {
+    pub fn mask_of(&self, brick: u64) -> Mask {
         self.find(brick).map_or([0; 8], |pos| self.masks[pos])
+    }
+
+    /// Adds the cells `mask` to the brick with packed coordinates `brick`.
+    pub fn or_mask(&mut self, brick: u64, mask: &Mask) {
+        let pos = self.find_or_add(brick);
+        for (w, m) in self.masks[pos].iter_mut().zip(mask) {
+            *w |= m;
+        }
+    }
+
+    /// The packed coordinates of every brick, in insertion order.
+    pub fn bricks(&self) -> &[u64] {
+        &self.bricks
+    }
+
+    /// The cells of every brick, in the order of [`BrickSet::bricks`].
+    pub fn masks(&self) -> &[Mask] {
+        &self.masks
     }
 
     /// Writes the keys of the set that are not in `minus` to `out`, in ascending Morton order.
@@ -242,21 +260,40 @@ impl BrickSet {
         order.sort_unstable_by_key(|&(code, _)| code);
         out.clear();
         for &(_, pos) in order.iter() {
-            let base = brick_origin(self.bricks[pos as usize]);
+            let brick = self.bricks[pos as usize];
             let mut mask = self.masks[pos as usize];
             if let Some(minus) = minus {
-                let other = minus.mask_of(self.bricks[pos as usize]);
-                for (w, o) in mask.iter_mut().zip(other) {
-                    *w &= !o;
-                }
+                subtract(&mut mask, &minus.mask_of(brick));
             }
-            for (w, mut bits) in mask.into_iter().enumerate() {
-                while bits != 0 {
-                    let [x, y, z] = INNER[(w << 6) | bits.trailing_zeros() as usize];
-                    out.push(OcTreeKey::new(base.k[0] | x, base.k[1] | y, base.k[2] | z));
-                    bits &= bits - 1;
-                }
-            }
+            for_each_key(brick, &mask, |k| out.push(k));
+        }
+    }
+}
+
+/// Removes the cells of `other` from `mask`.
+#[inline]
+pub(super) fn subtract(mask: &mut Mask, other: &Mask) {
+    for (w, o) in mask.iter_mut().zip(other) {
+        *w &= !o;
+    }
+}
+
+/// The number of cells in `mask`.
+#[inline]
+pub(super) fn count(mask: &Mask) -> usize {
+    mask.iter().map(|w| w.count_ones() as usize).sum()
+}
+
+/// Hands the keys of the cells `mask` of the brick `brick` to `emit`, in Morton order.
+#[inline]
+pub(super) fn for_each_key(brick: u64, mask: &Mask, mut emit: impl FnMut(OcTreeKey)) {
+    let base = brick_origin(brick);
+    for (w, &word) in mask.iter().enumerate() {
+        let mut bits = word;
+        while bits != 0 {
+            let [x, y, z] = INNER[(w << 6) | bits.trailing_zeros() as usize];
+            emit(OcTreeKey::new(base.k[0] | x, base.k[1] | y, base.k[2] | z));
+            bits &= bits - 1;
         }
     }
 }

@@ -130,6 +130,22 @@ impl Caster {
         }
     }
 
+    /// An estimate of the cells the ray of `p` traverses: the key distance (L1) from the origin's
+    /// cell to the end's, after the `maxrange` cut; 0 when the end is out of range.
+    #[inline]
+    pub fn workload(&self, p: Point3) -> u32 {
+        let end = if self.maxrange < 0.0 || norm(sub(p, self.origin)) <= self.maxrange {
+            p
+        } else {
+            self.clip(p)
+        };
+        self.keys.point_to_key_checked(end).map_or(0, |k| {
+            (0..3)
+                .map(|i| (k.k[i] as i32 - self.key_origin.k[i] as i32).unsigned_abs())
+                .sum()
+        })
+    }
+
     /// `origin + (p - origin).normalized() * (float) maxrange`, in OctoMap's `f32` arithmetic.
     #[inline]
     fn clip(&self, p: Point3) -> Point3 {

@@ -7,10 +7,14 @@
 
 mod bricks;
 mod cast;
+mod distribute;
+mod merge;
+mod part;
 mod prepare;
-mod serial;
+mod shared;
 
 pub use bricks::BrickSet;
+pub use distribute::{Distribution, SphericalBox};
 
 use std::time::Instant;
 
@@ -18,6 +22,7 @@ use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::Scan;
 use cast::{BoxLimit, Caster};
+use rayon::prelude::*;
 
 /// How the rays of a scan are distributed over threads and batched.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -30,7 +35,9 @@ pub enum Method {
     KdMidpoint,
     /// The paper's spherical k-d ray distribution with workload-balanced splits.
     KdBalanced,
-    /// The fastest exact method this build has (today: [`Method::Serial`]).
+    /// The project's own fastest exact method: serial on one thread; otherwise contiguous,
+    /// workload-balanced runs of the scan (no trigonometry), per-thread brick sets and the
+    /// parallel merge.
     #[default]
     Auto,
 }
@@ -56,9 +63,9 @@ impl Method {
         }
     }
 
-    /// True when this build implements the method.
-    pub fn is_available(self) -> bool {
-        matches!(self, Method::Serial | Method::Auto)
+    /// The method called `name` (as [`Method::name`] spells it).
+    pub fn from_name(name: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == name)
     }
 }
 
@@ -151,12 +158,27 @@ pub struct BatchStats {
     pub merge_seconds: f64,
 }
 
+/// What one thread did for a batch (the C ABI's `ob_thread_stats`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ThreadStats {
+    /// Rays the thread cast.
+    pub rays: u64,
+    /// Its estimated workload: the key distances of its rays (see [`Distribution::workloads`]).
+    pub workload: u64,
+    /// Free cells it traversed, with duplicates.
+    pub traversed_cells: u64,
+    /// Seconds it spent casting and batching.
+    pub seconds: f64,
+}
+
 /// The result of batching one scan: disjoint free and occupied keys, each in Morton order.
 #[derive(Clone, Debug, Default)]
 pub struct Batch {
     free: Vec<OcTreeKey>,
     occupied: Vec<OcTreeKey>,
     stats: BatchStats,
+    threads: Vec<ThreadStats>,
 }
 
 impl Batch {
@@ -179,6 +201,11 @@ impl Batch {
     pub fn stats(&self) -> &BatchStats {
         &self.stats
     }
+
+    /// What each thread did (one entry for the serial and shared methods).
+    pub fn thread_stats(&self) -> &[ThreadStats] {
+        &self.threads
+    }
 }
 
 /// Scratch space that stays with an [`Updater`] between calls.
@@ -186,27 +213,40 @@ impl Batch {
 struct Scratch {
     points: Vec<Point3>,
     endpoints: BrickSet,
-    free: BrickSet,
-    occupied: BrickSet,
-    ray: Vec<OcTreeKey>,
-    order: Vec<(u64, u32)>,
+    parts: Vec<part::Part>,
+    merge: merge::MergeScratch,
+    distribution: Distribution,
+    /// Whether `distribution` describes the last batch.
+    distributed: bool,
 }
 
 /// Computes OctoMap-exact key batches for one resolution.
 ///
-/// One `Updater` is used by one thread at a time; it keeps its buffers between calls.
-#[derive(Debug)]
+/// One `Updater` is used by one thread at a time; it owns a rayon pool of its
+/// [`Options::threads`] and keeps its buffers between calls.
 pub struct Updater {
     keys: KeyMath,
     options: Options,
+    threads: usize,
+    pool: Option<rayon::ThreadPool>,
     scratch: Scratch,
+}
+
+impl std::fmt::Debug for Updater {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Updater")
+            .field("resolution", &self.keys.resolution())
+            .field("options", &self.options)
+            .field("threads", &self.threads)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Updater {
     /// An updater for cells of `resolution` metres.
     ///
     /// Fails when the resolution is not finite and positive, when `threads` exceeds
-    /// [`MAX_THREADS`], or when the method is not available in this build.
+    /// [`MAX_THREADS`], or when the thread pool cannot be started.
     pub fn new(resolution: f64, options: Options) -> Result<Self> {
         let keys = KeyMath::new(resolution)?;
         if options.threads > MAX_THREADS {
@@ -215,15 +255,26 @@ impl Updater {
                 options.threads
             )));
         }
-        if !options.method.is_available() {
-            return Err(Error::invalid(format!(
-                "method {} is not available in this build",
-                options.method.name()
-            )));
-        }
+        let threads = match options.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        };
+        let pool = if threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("octobatch-{i}"))
+                    .build()
+                    .map_err(|e| Error::invalid(format!("cannot start {threads} threads: {e}")))?,
+            )
+        } else {
+            None
+        };
         Ok(Self {
             keys,
             options,
+            threads,
+            pool,
             scratch: Scratch::default(),
         })
     }
@@ -241,6 +292,19 @@ impl Updater {
     /// The options this updater was made with.
     pub fn options(&self) -> &Options {
         &self.options
+    }
+
+    /// The number of threads it works with (`threads = 0` resolved to the cores).
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// How the rays of the last batch were distributed over threads, for the methods that
+    /// distribute (`kd_midpoint`, `kd_balanced`, and `auto` on several threads).
+    pub fn distribution(&self) -> Option<&Distribution> {
+        self.scratch
+            .distributed
+            .then_some(&self.scratch.distribution)
     }
 
     /// Batches `scan` into a new [`Batch`].
@@ -261,30 +325,110 @@ impl Updater {
         let caster = self.caster(scan, params)?;
         let mut stats = BatchStats {
             points: scan.points.len() as u64,
-            threads: 1,
             ..BatchStats::default()
         };
+        let s = &mut self.scratch;
         prepare::prepare_points(
             &self.keys,
             scan,
             params.discretize,
             self.options.strict,
-            &mut self.scratch,
+            &mut s.points,
+            &mut s.endpoints,
             &mut stats,
         )?;
+
+        let threads = self.threads;
+        let method = match self.options.method {
+            Method::Auto if threads == 1 => Method::Serial,
+            m => m,
+        };
+        let parts = match method {
+            Method::Serial | Method::Shared => 1,
+            _ => threads,
+        };
+        if s.parts.len() < parts {
+            s.parts.resize_with(parts, Default::default);
+        }
+        s.distributed = matches!(
+            method,
+            Method::KdMidpoint | Method::KdBalanced | Method::Auto
+        );
+        match method {
+            Method::KdMidpoint => distribute::kd_tree(
+                &caster,
+                &s.points,
+                threads,
+                distribute::Split::Midpoint,
+                &mut s.distribution,
+            ),
+            Method::KdBalanced => distribute::kd_tree(
+                &caster,
+                &s.points,
+                threads,
+                distribute::Split::Balanced,
+                &mut s.distribution,
+            ),
+            Method::Auto => distribute::chunks(&caster, &s.points, threads, &mut s.distribution),
+            Method::Serial | Method::Shared => {}
+        }
         stats.distribute_seconds = start.elapsed().as_secs_f64();
 
         let batched = Instant::now();
-        serial::batch(&caster, &mut self.scratch, &mut stats);
+        let parts = &mut s.parts[..parts];
+        let (points, distribution) = (&s.points, &s.distribution);
+        let pool = &self.pool;
+        let in_pool = |f: &mut (dyn FnMut() + Send)| match pool {
+            Some(pool) => pool.install(f),
+            None => f(),
+        };
+        match method {
+            Method::Serial => parts[0].batch(&caster, points.iter().copied()),
+            Method::Shared => in_pool(&mut || shared::batch(&caster, points, &mut parts[0])),
+            _ => in_pool(&mut || {
+                parts.par_iter_mut().enumerate().for_each(|(t, part)| {
+                    let rays = distribution.rays_of(t).iter();
+                    part.batch(&caster, rays.map(|&i| points[i as usize]))
+                })
+            }),
+        }
         stats.batch_seconds = batched.elapsed().as_secs_f64();
 
         let merged = Instant::now();
-        let s = &mut self.scratch;
-        s.occupied
-            .sorted_keys_into(None, &mut s.order, &mut batch.occupied);
-        s.free
-            .sorted_keys_into(Some(&s.occupied), &mut s.order, &mut batch.free);
+        let parallel = self.pool.is_some();
+        let mut duplicates = 0;
+        in_pool(&mut || {
+            duplicates = merge::merge(
+                parts,
+                parallel,
+                &mut s.merge,
+                &mut batch.free,
+                &mut batch.occupied,
+            )
+        });
         stats.merge_seconds = merged.elapsed().as_secs_f64();
+
+        batch.threads.clear();
+        for (t, part) in parts.iter().enumerate() {
+            stats.rays += part.counts.rays;
+            stats.clipped_rays += part.counts.clipped;
+            stats.traversed_cells += part.counts.traversed;
+            batch.threads.push(ThreadStats {
+                rays: part.counts.rays,
+                workload: if s.distributed {
+                    distribution.workload_of(t)
+                } else {
+                    part.counts.traversed
+                },
+                traversed_cells: part.counts.traversed,
+                seconds: part.seconds,
+            });
+        }
+        stats.threads = match method {
+            Method::Serial => 1,
+            _ => threads as u32,
+        };
+        stats.cross_thread_duplicates = duplicates;
         stats.free_keys = batch.free.len() as u64;
         stats.occupied_keys = batch.occupied.len() as u64;
         batch.stats = stats;

@@ -1,11 +1,11 @@
 //! Turning a scan into the world-frame points to cast: frame pose, validation and `discretize`.
 
-use super::{BatchStats, Scratch};
+use super::{BatchStats, BrickSet};
 use crate::error::{Error, ErrorKind, Result};
-use crate::key::KeyMath;
+use crate::key::{KeyMath, Point3};
 use crate::scan::{is_finite, Scan};
 
-/// Fills `scratch.points` with the points to cast and counts the skipped ones in `stats`.
+/// Fills `points` with the points to cast and counts the skipped ones in `stats`.
 ///
 /// Non-finite points are skipped (OctoMap casts nothing for them). With `discretize`, end points
 /// outside the key range are skipped too, and the others are reduced to one per voxel, at the
@@ -17,10 +17,10 @@ pub(super) fn prepare_points(
     scan: &Scan,
     discretize: bool,
     strict: bool,
-    scratch: &mut Scratch,
+    points: &mut Vec<Point3>,
+    endpoints: &mut BrickSet,
     stats: &mut BatchStats,
 ) -> Result<()> {
-    let points = &mut scratch.points;
     points.clear();
     points.reserve(scan.points.len());
     match &scan.frame {
@@ -28,7 +28,6 @@ pub(super) fn prepare_points(
         None => points.extend_from_slice(scan.points),
     }
 
-    let endpoints = &mut scratch.endpoints;
     endpoints.clear();
     let mut failure = None;
     let mut kept = 0;

@@ -1,7 +1,7 @@
 //! `ob_batch`: the free and occupied keys of one scan, and their statistics.
 
 use super::{arg, guard, ob_status, write};
-use crate::batch::{Batch, BatchStats};
+use crate::batch::{Batch, BatchStats, ThreadStats};
 use crate::key::OcTreeKey;
 
 /// A batch of keys. Its key arrays live as long as the batch and until it is filled again.
@@ -114,4 +114,36 @@ pub(crate) unsafe fn view(
     });
     n.write(slice.len());
     Ok(())
+}
+
+/// Writes the number of per-thread entries of the batch's statistics to `*n`.
+///
+/// # Safety
+/// `batch` must be NULL or a live batch; `n` NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ob_batch_thread_count(batch: *const ob_batch, n: *mut usize) -> ob_status {
+    guard(|| write(n, arg(batch, "batch")?.0.thread_stats().len(), "n"))
+}
+
+/// Copies what thread `index` did for the batch to `*out`; `OB_OUT_OF_RANGE` when `index` is not
+/// below `ob_batch_thread_count`.
+///
+/// # Safety
+/// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ob_batch_thread_stats(
+    batch: *const ob_batch,
+    index: usize,
+    out: *mut ThreadStats,
+) -> ob_status {
+    guard(|| {
+        let threads = arg(batch, "batch")?.0.thread_stats();
+        let t = threads.get(index).ok_or_else(|| {
+            crate::Error::out_of_range(format!(
+                "thread index {index} is not below {}",
+                threads.len()
+            ))
+        })?;
+        write(out, *t, "out")
+    })
 }

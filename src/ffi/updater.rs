@@ -96,7 +96,7 @@ fn method(code: ob_method) -> crate::Result<Method> {
 /// `ob_updater_free`). `options` may be NULL for the defaults.
 ///
 /// Fails with `OB_INVALID_ARGUMENT` when the resolution is not finite and positive, the method
-/// code is unknown or not available, or there are more than 1024 threads.
+/// code is unknown, or there are more than `OB_MAX_THREADS` threads.
 ///
 /// # Safety
 /// `options` must be NULL or point to an `ob_options`; `out` NULL or valid for writing a pointer.
@@ -271,5 +271,52 @@ pub unsafe extern "C" fn ob_updater_compute_ray_keys(
             }
         }
         crate::ray::compute_ray_keys(u.keys(), o, e, r)
+    })
+}
+
+/// Writes the number of threads the updater works with (`threads = 0` resolved) to `*out`.
+///
+/// # Safety
+/// `updater` must be NULL or live; `out` NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ob_updater_threads(
+    updater: *const ob_updater,
+    out: *mut usize,
+) -> ob_status {
+    guard(|| write(out, arg(updater, "updater")?.0.threads(), "out"))
+}
+
+/// Describes thread `thread`'s share of the last batch's ray distribution: its box in spherical
+/// coordinates (`box_out` = azimuth min, azimuth max, polar min, polar max; radians; all zero
+/// for `OB_METHOD_AUTO`, which cuts the scan into runs), its ray count and its estimated
+/// workload. `OB_OUT_OF_RANGE` when the last batch was not distributed (serial or shared
+/// method, or no batch yet) or `thread` is not below the thread count.
+///
+/// # Safety
+/// `updater` NULL or live; `box_out` NULL or 4 writable floats; `rays` and `workload` NULL or
+/// writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_updater_distribution(
+    updater: *const ob_updater,
+    thread: usize,
+    box_out: *mut f32,
+    rays: *mut usize,
+    workload: *mut u64,
+) -> ob_status {
+    guard(|| {
+        let u = &arg(updater, "updater")?.0;
+        if box_out.is_null() || rays.is_null() || workload.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "an output is NULL"));
+        }
+        let d = u
+            .distribution()
+            .filter(|d| thread < d.threads())
+            .ok_or_else(|| Error::out_of_range(format!("no distribution for thread {thread}")))?;
+        let b = d.boxes.get(thread).copied().unwrap_or_default();
+        let values = [b.azimuth[0], b.azimuth[1], b.polar[0], b.polar[1]];
+        std::ptr::copy_nonoverlapping(values.as_ptr(), box_out, 4);
+        rays.write(d.rays_of(thread).len());
+        workload.write(d.workload_of(thread));
+        Ok(())
     })
 }

@@ -1,0 +1,284 @@
+//! Distributing rays over threads.
+//!
+//! The paper's spherical k-d distribution: every ray becomes a point (azimuth, polar angle) of
+//! its direction from the sensor origin; the bounding box of those points is split across its
+//! longer edge, either at the middle ([`Split::Midpoint`]) or where the workload (cells to
+//! traverse) divides in proportion to the threads on each side ([`Split::Balanced`]), and the
+//! halves are split again until there is one box per thread. Any thread count works: a box for
+//! `t` threads gives `t / 2` to its lower half and the rest to its upper half.
+//!
+//! [`chunks`] is the cheap distribution of the `auto` method: contiguous runs of the scan in its
+//! own order, cut where the workload divides evenly. Scanners emit neighbouring directions one
+//! after the other, so such runs are as coherent as k-d boxes without any trigonometry.
+
+use std::ops::Range;
+
+use super::cast::Caster;
+use crate::key::Point3;
+
+/// How the k-d distribution splits a box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Split {
+    /// At the middle of the longer edge (the paper without workload balancing).
+    Midpoint,
+    /// Where the workload divides in proportion to the threads (the paper's balancing).
+    Balanced,
+}
+
+/// A box in spherical coordinates: `[min, max]` of azimuth and polar angle, in radians.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SphericalBox {
+    /// Azimuth `atan2(y, x)`, from -pi to pi.
+    pub azimuth: [f32; 2],
+    /// Polar angle `acos(z / r)`, from 0 to pi.
+    pub polar: [f32; 2],
+}
+
+/// How the rays of the last scan were distributed over threads.
+#[derive(Clone, Debug, Default)]
+pub struct Distribution {
+    /// Spherical coordinates `[azimuth, polar]` of every ray (empty for [`chunks`]).
+    pub coords: Vec<[f32; 2]>,
+    /// Estimated workload of every ray: the key distance (L1) from the origin's cell to its end.
+    pub workloads: Vec<u32>,
+    /// Ray indices grouped by thread: thread `t` casts `order[ranges[t]]`.
+    pub order: Vec<u32>,
+    /// Each thread's range of `order`.
+    pub ranges: Vec<Range<usize>>,
+    /// Each thread's box (empty for [`chunks`]).
+    pub boxes: Vec<SphericalBox>,
+}
+
+impl Distribution {
+    /// The number of threads the rays were distributed over.
+    pub fn threads(&self) -> usize {
+        self.ranges.len()
+    }
+
+    /// The rays (indices into the scan's cast points) of thread `t`.
+    pub fn rays_of(&self, t: usize) -> &[u32] {
+        &self.order[self.ranges[t].clone()]
+    }
+
+    /// The estimated workload of thread `t`.
+    pub fn workload_of(&self, t: usize) -> u64 {
+        self.rays_of(t)
+            .iter()
+            .map(|&i| self.workloads[i as usize] as u64)
+            .sum()
+    }
+
+    /// The largest thread workload over the mean (1 is perfect balance; 0 without rays).
+    pub fn imbalance(&self) -> f64 {
+        let loads: Vec<u64> = (0..self.threads()).map(|t| self.workload_of(t)).collect();
+        let total: u64 = loads.iter().sum();
+        if total == 0 {
+            return 0.0;
+        }
+        *loads.iter().max().unwrap_or(&0) as f64 * loads.len() as f64 / total as f64
+    }
+
+    /// Fills `workloads` and resets the rest for `n` rays.
+    fn reset(&mut self, caster: &Caster, points: &[Point3]) {
+        self.workloads.clear();
+        self.workloads
+            .extend(points.iter().map(|&p| caster.workload(p)));
+        self.order.clear();
+        self.order.extend(0..points.len() as u32);
+        self.ranges.clear();
+        self.boxes.clear();
+        self.coords.clear();
+    }
+}
+
+/// The spherical coordinates of the direction `d`: `[atan2(y, x), acos(z / r)]`.
+#[inline]
+fn spherical(d: Point3) -> [f32; 2] {
+    let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let polar = if r > 0.0 {
+        (d[2] / r).clamp(-1.0, 1.0).acos()
+    } else {
+        0.0
+    };
+    [d[1].atan2(d[0]), polar]
+}
+
+/// The paper's k-d distribution of `points` over `threads` boxes.
+pub(super) fn kd_tree(
+    caster: &Caster,
+    points: &[Point3],
+    threads: usize,
+    split: Split,
+    out: &mut Distribution,
+) {
+    out.reset(caster, points);
+    let o = caster.origin;
+    out.coords.extend(
+        points
+            .iter()
+            .map(|p| spherical([p[0] - o[0], p[1] - o[1], p[2] - o[2]])),
+    );
+    let Distribution {
+        coords,
+        workloads,
+        order,
+        ranges,
+        boxes,
+    } = out;
+    let node = Node {
+        coords,
+        workloads,
+        split,
+    };
+    node.divide(order, 0, threads.max(1), ranges, boxes);
+}
+
+/// The contiguous, workload-balanced distribution of `points` over `threads` runs.
+pub(super) fn chunks(caster: &Caster, points: &[Point3], threads: usize, out: &mut Distribution) {
+    out.reset(caster, points);
+    let threads = threads.max(1);
+    let total: u64 = out.workloads.iter().map(|&w| w as u64).sum();
+    let mut start = 0;
+    let mut acc = 0u64;
+    let mut i = 0;
+    for t in 1..=threads {
+        let target = total * t as u64 / threads as u64;
+        while i < points.len() && (acc < target || t == threads) {
+            acc += out.workloads[i] as u64;
+            i += 1;
+        }
+        out.ranges.push(start..i);
+        start = i;
+    }
+}
+
+/// The shared inputs of the k-d recursion.
+struct Node<'a> {
+    coords: &'a [[f32; 2]],
+    workloads: &'a [u32],
+    split: Split,
+}
+
+/// Bins of the workload histogram that places a balanced split.
+const BINS: usize = 1024;
+
+impl Node<'_> {
+    /// Splits the rays `order` (starting at `offset` of the whole order) over `threads` boxes,
+    /// appending each box's range and bounds.
+    fn divide(
+        &self,
+        order: &mut [u32],
+        offset: usize,
+        threads: usize,
+        ranges: &mut Vec<Range<usize>>,
+        boxes: &mut Vec<SphericalBox>,
+    ) {
+        let bounds = self.bounds(order);
+        if threads == 1 {
+            ranges.push(offset..offset + order.len());
+            boxes.push(bounds);
+            return;
+        }
+        let lower_threads = threads / 2;
+        let (axis, [lo, hi]) =
+            if bounds.azimuth[1] - bounds.azimuth[0] >= bounds.polar[1] - bounds.polar[0] {
+                (0, bounds.azimuth)
+            } else {
+                (1, bounds.polar)
+            };
+        let mid = if hi > lo {
+            match self.split {
+                Split::Midpoint => Some(lo + (hi - lo) / 2.0),
+                Split::Balanced => {
+                    Some(self.balanced_value(order, axis, lo, hi, lower_threads, threads))
+                }
+            }
+        } else {
+            None
+        };
+        let cut = match mid {
+            Some(mid) => partition(order, |&i| self.coords[i as usize][axis] < mid),
+            // A box of zero extent: cut the rays by workload in their present order.
+            None => self.workload_cut(order, lower_threads, threads),
+        };
+        let (lower, upper) = order.split_at_mut(cut);
+        self.divide(lower, offset, lower_threads, ranges, boxes);
+        self.divide(upper, offset + cut, threads - lower_threads, ranges, boxes);
+    }
+
+    /// The bounding box of the rays `order` (all zero when empty).
+    fn bounds(&self, order: &[u32]) -> SphericalBox {
+        if order.is_empty() {
+            return SphericalBox::default();
+        }
+        let mut b = SphericalBox {
+            azimuth: [f32::MAX, f32::MIN],
+            polar: [f32::MAX, f32::MIN],
+        };
+        for &i in order {
+            let [a, p] = self.coords[i as usize];
+            b.azimuth = [b.azimuth[0].min(a), b.azimuth[1].max(a)];
+            b.polar = [b.polar[0].min(p), b.polar[1].max(p)];
+        }
+        b
+    }
+
+    /// The coordinate along `axis` below which the workload is `lower / threads` of the box's.
+    fn balanced_value(
+        &self,
+        order: &[u32],
+        axis: usize,
+        lo: f32,
+        hi: f32,
+        lower: usize,
+        threads: usize,
+    ) -> f32 {
+        let mut hist = [0u64; BINS];
+        let scale = BINS as f32 / (hi - lo);
+        let bin = |c: f32| (((c - lo) * scale) as usize).min(BINS - 1);
+        let mut total = 0u64;
+        for &i in order {
+            let w = self.workloads[i as usize] as u64 + 1;
+            hist[bin(self.coords[i as usize][axis])] += w;
+            total += w;
+        }
+        let target = total * lower as u64 / threads as u64;
+        let mut acc = 0u64;
+        for (b, &h) in hist.iter().enumerate() {
+            acc += h;
+            if acc >= target {
+                return lo + (b + 1) as f32 / scale;
+            }
+        }
+        hi
+    }
+
+    /// The index in `order` where the running workload reaches `lower / threads` of the total.
+    fn workload_cut(&self, order: &[u32], lower: usize, threads: usize) -> usize {
+        let total: u64 = order
+            .iter()
+            .map(|&i| self.workloads[i as usize] as u64 + 1)
+            .sum();
+        let target = total * lower as u64 / threads as u64;
+        let mut acc = 0u64;
+        order
+            .iter()
+            .position(|&i| {
+                acc += self.workloads[i as usize] as u64 + 1;
+                acc > target
+            })
+            .unwrap_or(order.len())
+    }
+}
+
+/// Moves the elements for which `lower` holds to the front; returns how many there are.
+fn partition<T>(items: &mut [T], mut lower: impl FnMut(&T) -> bool) -> usize {
+    let mut cut = 0;
+    for i in 0..items.len() {
+        if lower(&items[i]) {
+            items.swap(cut, i);
+            cut += 1;
+        }
+    }
+    cut
+}

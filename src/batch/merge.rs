@@ -1,0 +1,168 @@
+//! The exact, lock-free merge of the threads' sets into one sorted batch.
+//!
+//! Every thread's sets are read only. The occupied sets (small) are united first. The free
+//! bricks of all threads are then sorted by Morton code and cut into chunks at brick boundaries;
+//! each chunk unites the masks of equal bricks, removes the occupied cells and writes its keys
+//! into its own slice of the output, so that chunks run in parallel and the result is the same
+//! Morton-ordered set for every thread count.
+
+use rayon::prelude::*;
+
+use super::bricks::{brick_origin, count, for_each_key, subtract, BrickSet, Mask};
+use super::part::Part;
+use crate::key::OcTreeKey;
+
+/// Scratch space of the merge, kept between scans.
+#[derive(Debug, Default)]
+pub(super) struct MergeScratch {
+    occupied: BrickSet,
+    order: Vec<(u64, u32)>,
+    /// Free bricks of all parts: Morton code of the brick, part, position in the part.
+    entries: Vec<(u64, u32, u32)>,
+    bounds: Vec<usize>,
+    sizes: Vec<usize>,
+}
+
+/// Below this many free bricks the merge runs on one thread.
+const PARALLEL_BRICKS: usize = 4096;
+
+/// Merges `parts` into `free` and `occupied`; returns the keys found by more than one part.
+/// `parallel` allows the merge to use the current rayon pool.
+pub(super) fn merge(
+    parts: &[Part],
+    parallel: bool,
+    m: &mut MergeScratch,
+    free: &mut Vec<OcTreeKey>,
+    occupied: &mut Vec<OcTreeKey>,
+) -> u64 {
+    if let [part] = parts {
+        part.occupied.sorted_keys_into(None, &mut m.order, occupied);
+        part.free
+            .sorted_keys_into(Some(&part.occupied), &mut m.order, free);
+        return 0;
+    }
+
+    m.occupied.clear();
+    let mut duplicates = 0u64;
+    let mut found = 0usize;
+    for part in parts {
+        for (&brick, mask) in part.occupied.bricks().iter().zip(part.occupied.masks()) {
+            m.occupied.or_mask(brick, mask);
+            found += count(mask);
+        }
+    }
+    duplicates += (found - m.occupied.len()) as u64;
+    m.occupied.sorted_keys_into(None, &mut m.order, occupied);
+
+    m.entries.clear();
+    for (p, part) in parts.iter().enumerate() {
+        m.entries.extend(
+            part.free
+                .bricks()
+                .iter()
+                .enumerate()
+                .map(|(pos, &b)| (brick_origin(b).morton(), p as u32, pos as u32)),
+        );
+    }
+    let parallel = parallel && m.entries.len() >= PARALLEL_BRICKS;
+    if parallel {
+        m.entries.par_sort_unstable_by_key(|e| e.0);
+    } else {
+        m.entries.sort_unstable_by_key(|e| e.0);
+    }
+
+    // Chunk boundaries at brick boundaries.
+    let chunks = if parallel {
+        4 * rayon::current_num_threads()
+    } else {
+        1
+    };
+    m.bounds.clear();
+    m.bounds.push(0);
+    for c in 1..chunks {
+        let mut b = m.entries.len() * c / chunks;
+        while b > 0 && b < m.entries.len() && m.entries[b].0 == m.entries[b - 1].0 {
+            b += 1;
+        }
+        if b > *m.bounds.last().unwrap_or(&0) && b < m.entries.len() {
+            m.bounds.push(b);
+        }
+    }
+    m.bounds.push(m.entries.len());
+
+    let ranges: Vec<(usize, usize)> = m.bounds.windows(2).map(|w| (w[0], w[1])).collect();
+    let entries = &m.entries;
+    let occ = &m.occupied;
+    let count_chunk = |&(a, b): &(usize, usize)| {
+        let mut n = 0usize;
+        let mut dup = 0u64;
+        for_each_brick(parts, &entries[a..b], occ, |_, mask, d| {
+            n += count(mask);
+            dup += d;
+        });
+        (n, dup)
+    };
+    let counted: Vec<(usize, u64)> = if parallel {
+        ranges.par_iter().map(count_chunk).collect()
+    } else {
+        ranges.iter().map(count_chunk).collect()
+    };
+    m.sizes.clear();
+    m.sizes.extend(counted.iter().map(|c| c.0));
+    duplicates += counted.iter().map(|c| c.1).sum::<u64>();
+
+    free.clear();
+    free.resize(m.sizes.iter().sum(), OcTreeKey::default());
+    let mut slices = Vec::with_capacity(ranges.len());
+    let mut rest = free.as_mut_slice();
+    for &n in &m.sizes {
+        let (head, tail) = rest.split_at_mut(n);
+        slices.push(head);
+        rest = tail;
+    }
+    let write_chunk = |(&(a, b), out): (&(usize, usize), &mut &mut [OcTreeKey])| {
+        let mut i = 0;
+        for_each_brick(parts, &entries[a..b], occ, |brick, mask, _| {
+            for_each_key(brick, mask, |k| {
+                out[i] = k;
+                i += 1;
+            });
+        });
+    };
+    if parallel {
+        ranges
+            .par_iter()
+            .zip(slices.par_iter_mut())
+            .for_each(write_chunk);
+    } else {
+        ranges.iter().zip(slices.iter_mut()).for_each(write_chunk);
+    }
+    duplicates
+}
+
+/// Hands every distinct brick of the sorted `entries` to `visit`, with the union of its masks
+/// over all parts minus the occupied cells, and the number of its keys found by several parts.
+fn for_each_brick(
+    parts: &[Part],
+    entries: &[(u64, u32, u32)],
+    occupied: &BrickSet,
+    mut visit: impl FnMut(u64, &Mask, u64),
+) {
+    let mut i = 0;
+    while i < entries.len() {
+        let code = entries[i].0;
+        let brick = parts[entries[i].1 as usize].free.bricks()[entries[i].2 as usize];
+        let mut seen: Mask = [0; 8];
+        let mut twice: Mask = [0; 8];
+        while i < entries.len() && entries[i].0 == code {
+            let mask = &parts[entries[i].1 as usize].free.masks()[entries[i].2 as usize];
+            for w in 0..8 {
+                twice[w] |= seen[w] & mask[w];
+                seen[w] |= mask[w];
+            }
+            i += 1;
+        }
+        subtract(&mut seen, &occupied.mask_of(brick));
+        visit(brick, &seen, count(&twice) as u64);
+    }
+}

@@ -1,0 +1,95 @@
+//! One thread's share of a batch: its own free and occupied sets, filled without locks.
+
+use std::time::Instant;
+
+use super::bricks::BrickSet;
+use super::cast::{Caster, KeySink, Outcome};
+use crate::key::{OcTreeKey, Point3};
+
+/// Counts of one thread's casting.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Counts {
+    pub rays: u64,
+    pub clipped: u64,
+    pub traversed: u64,
+}
+
+impl Counts {
+    /// Records how one point was treated.
+    #[inline]
+    pub fn record(&mut self, outcome: Outcome) {
+        match outcome {
+            Outcome::Ray => self.rays += 1,
+            Outcome::Clipped => {
+                self.rays += 1;
+                self.clipped += 1;
+            }
+            Outcome::Nothing => {}
+        }
+    }
+
+    /// Adds `other` to these counts.
+    pub fn add(&mut self, other: &Counts) {
+        self.rays += other.rays;
+        self.clipped += other.clipped;
+        self.traversed += other.traversed;
+    }
+}
+
+/// The sets and scratch space of one thread, kept between scans.
+#[derive(Debug, Default)]
+pub(super) struct Part {
+    pub free: BrickSet,
+    pub occupied: BrickSet,
+    pub ray: Vec<OcTreeKey>,
+    pub counts: Counts,
+    pub seconds: f64,
+}
+
+/// Inserts the keys of a cast into a part's own sets.
+struct PartSink<'a> {
+    free: &'a mut BrickSet,
+    occupied: &'a mut BrickSet,
+    traversed: u64,
+}
+
+impl KeySink for PartSink<'_> {
+    #[inline(always)]
+    fn free(&mut self, key: OcTreeKey) {
+        self.traversed += 1;
+        self.free.insert(key);
+    }
+
+    #[inline(always)]
+    fn occupied(&mut self, key: OcTreeKey) {
+        self.occupied.insert(key);
+    }
+}
+
+impl Part {
+    /// Empties the sets and counts.
+    pub fn clear(&mut self) {
+        self.free.clear();
+        self.occupied.clear();
+        self.counts = Counts::default();
+        self.seconds = 0.0;
+    }
+
+    /// Clears the part, then casts `points` into its sets.
+    pub fn batch(&mut self, caster: &Caster, points: impl Iterator<Item = Point3>) {
+        let start = Instant::now();
+        self.clear();
+        let mut sink = PartSink {
+            free: &mut self.free,
+            occupied: &mut self.occupied,
+            traversed: 0,
+        };
+        let mut counts = Counts::default();
+        for p in points {
+            counts.record(caster.cast(p, &mut self.ray, &mut sink));
+        }
+        counts.traversed = sink.traversed;
+        self.counts = counts;
+        self.seconds = start.elapsed().as_secs_f64();
+    }
+}

@@ -1,0 +1,69 @@
+//! OctoMap's own OpenMP scheme, the paper's baseline: rays cast in parallel, every ray's keys
+//! inserted into one shared free set and one shared occupied set, each behind its lock (the two
+//! critical sections of `computeUpdate` under `_OPENMP`).
+
+use std::sync::Mutex;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use super::cast::{Caster, KeySink};
+use super::part::{Counts, Part};
+use crate::key::{OcTreeKey, Point3};
+
+/// Collects one ray's keys (OctoMap's per-thread `KeyRay`).
+#[derive(Default)]
+struct RayKeys {
+    free: Vec<OcTreeKey>,
+    occupied: Option<OcTreeKey>,
+}
+
+impl KeySink for RayKeys {
+    #[inline]
+    fn free(&mut self, key: OcTreeKey) {
+        self.free.push(key);
+    }
+
+    #[inline]
+    fn occupied(&mut self, key: OcTreeKey) {
+        self.occupied = Some(key);
+    }
+}
+
+/// Casts `points` on the current rayon pool into `part`'s sets, shared behind two locks.
+pub(super) fn batch(caster: &Caster, points: &[Point3], part: &mut Part) {
+    let start = Instant::now();
+    part.clear();
+    let free = Mutex::new(std::mem::take(&mut part.free));
+    let occupied = Mutex::new(std::mem::take(&mut part.occupied));
+    let counts = points
+        .par_iter()
+        .fold(
+            || (RayKeys::default(), Vec::new(), Counts::default()),
+            |(mut keys, mut scratch, mut counts), &p| {
+                keys.free.clear();
+                keys.occupied = None;
+                counts.record(caster.cast(p, &mut scratch, &mut keys));
+                counts.traversed += keys.free.len() as u64;
+                if !keys.free.is_empty() {
+                    let mut set = free.lock().expect("free set lock");
+                    for &k in &keys.free {
+                        set.insert(k);
+                    }
+                }
+                if let Some(k) = keys.occupied {
+                    occupied.lock().expect("occupied set lock").insert(k);
+                }
+                (keys, scratch, counts)
+            },
+        )
+        .map(|(_, _, counts)| counts)
+        .reduce(Counts::default, |mut a, b| {
+            a.add(&b);
+            a
+        });
+    part.free = free.into_inner().expect("free set lock");
+    part.occupied = occupied.into_inner().expect("occupied set lock");
+    part.counts = counts;
+    part.seconds = start.elapsed().as_secs_f64();
+}

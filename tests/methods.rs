@@ -1,0 +1,227 @@
+//! Every method and thread count gives the batch of the serial reference, key for key and in the
+//! same Morton order: on real scans, on random scans (a property test), with `maxrange`, a
+//! bounding box and `discretize`, and on degenerate inputs.
+
+use octobatch::{Batch, BoundingBox, Method, Options, Point3, Scan, UpdateParams, Updater};
+use proptest::prelude::*;
+
+const THREADS: [usize; 10] = [1, 2, 3, 4, 5, 6, 7, 8, 16, 0];
+
+fn batch(
+    resolution: f64,
+    method: Method,
+    threads: usize,
+    scan: &Scan,
+    params: &UpdateParams,
+) -> Batch {
+    let options = Options {
+        threads,
+        method,
+        strict: false,
+    };
+    Updater::new(resolution, options)
+        .unwrap()
+        .compute_update(scan, params)
+        .unwrap()
+}
+
+/// Checks every method and thread count against the serial batch of `scan`.
+fn check_all(resolution: f64, scan: &Scan, params: &UpdateParams, threads: &[usize]) {
+    let reference = batch(resolution, Method::Serial, 1, scan, params);
+    let f = reference.free();
+    assert!(
+        f.windows(2).all(|w| w[0].morton() < w[1].morton()),
+        "free keys sorted"
+    );
+    let o = reference.occupied();
+    assert!(
+        o.windows(2).all(|w| w[0].morton() < w[1].morton()),
+        "occupied keys sorted"
+    );
+    for method in Method::ALL {
+        for &t in threads {
+            let b = batch(resolution, method, t, scan, params);
+            assert_eq!(
+                b.free(),
+                reference.free(),
+                "free keys of {method:?} with {t} threads"
+            );
+            assert_eq!(
+                b.occupied(),
+                reference.occupied(),
+                "occupied keys of {method:?} with {t} threads"
+            );
+            assert_eq!(b.stats().rays, reference.stats().rays);
+            assert_eq!(b.stats().traversed_cells, reference.stats().traversed_cells);
+            assert_eq!(b.stats().skipped_points, reference.stats().skipped_points);
+        }
+    }
+}
+
+/// Debian's scan.dat, if installed.
+fn real_scan() -> Option<Vec<Point3>> {
+    let path = "/usr/share/doc/liboctomap-dev/examples/data/scan.dat.bz2";
+    let out = std::process::Command::new("bzip2")
+        .args(["-dc", path])
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        return None;
+    }
+    let text = String::from_utf8(out.stdout).ok()?;
+    Some(
+        text.lines()
+            .filter_map(|l| {
+                let v: Vec<f32> = l
+                    .split_whitespace()
+                    .filter_map(|t| t.parse().ok())
+                    .collect();
+                (v.len() == 3).then(|| [v[0], v[1], v[2]])
+            })
+            .collect(),
+    )
+}
+
+#[test]
+fn real_scan_batches_equal_serial() {
+    let Some(points) = real_scan() else {
+        eprintln!("skipped: scan.dat.bz2 not found (install liboctomap-dev)");
+        return;
+    };
+    let scan = Scan::new(&points, [0.0; 3]);
+    for resolution in [0.1, 0.6] {
+        check_all(resolution, &scan, &UpdateParams::default(), &[1, 2, 3, 8]);
+    }
+    let params = UpdateParams {
+        maxrange: 4.0,
+        discretize: true,
+        bbx: Some(BoundingBox {
+            min: [-5.0, -6.0, -1.0],
+            max: [7.0, 3.0, 2.0],
+        }),
+    };
+    check_all(0.2, &scan, &params, &[1, 2, 7]);
+}
+
+#[test]
+fn degenerate_scans_equal_serial() {
+    let one = [[1.0f32, 2.0, 0.5]];
+    check_all(
+        0.1,
+        &Scan::new(&one, [0.0; 3]),
+        &UpdateParams::default(),
+        &THREADS,
+    );
+    let same_voxel = [[0.01f32, 0.02, 0.03]; 50];
+    check_all(
+        0.1,
+        &Scan::new(&same_voxel, [0.0; 3]),
+        &UpdateParams::default(),
+        &THREADS,
+    );
+    let one_direction: Vec<Point3> = (1..200).map(|i| [i as f32 * 0.05, 0.0, 0.0]).collect();
+    check_all(
+        0.1,
+        &Scan::new(&one_direction, [0.0; 3]),
+        &UpdateParams::default(),
+        &THREADS,
+    );
+    let few = [[1.0f32, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, -1.0, 2.0]];
+    check_all(
+        0.05,
+        &Scan::new(&few, [0.0; 3]),
+        &UpdateParams::default(),
+        &THREADS,
+    );
+    let mut mixed: Vec<Point3> = (0..300)
+        .map(|i| [(i as f32).sin() * 3.0, (i as f32).cos() * 3.0, 0.3])
+        .collect();
+    mixed[7] = [f32::NAN, 0.0, 0.0];
+    mixed[100] = [0.0, f32::INFINITY, 1.0];
+    mixed[200] = [1e9, 0.0, 0.0];
+    check_all(
+        0.1,
+        &Scan::new(&mixed, [0.2, 0.1, 0.0]),
+        &UpdateParams::default(),
+        &THREADS,
+    );
+    let empty: [Point3; 0] = [];
+    check_all(
+        0.1,
+        &Scan::new(&empty, [0.0; 3]),
+        &UpdateParams::default(),
+        &THREADS,
+    );
+}
+
+#[test]
+fn repeated_calls_reuse_buffers_and_stay_exact() {
+    let points: Vec<Point3> = (0..2000)
+        .map(|i| {
+            let a = i as f32 * 0.01;
+            [a.cos() * 5.0, a.sin() * 5.0, (a * 3.0).sin()]
+        })
+        .collect();
+    for method in Method::ALL {
+        let mut updater = Updater::new(
+            0.1,
+            Options {
+                threads: 3,
+                method,
+                strict: false,
+            },
+        )
+        .unwrap();
+        let mut reference = Updater::new(
+            0.1,
+            Options {
+                threads: 1,
+                method: Method::Serial,
+                strict: false,
+            },
+        )
+        .unwrap();
+        let mut batch = Batch::new();
+        for shift in 0..4 {
+            let origin = [shift as f32 * 0.3, 0.0, 0.0];
+            let scan = Scan::new(&points, origin);
+            updater
+                .compute_update_into(&scan, &UpdateParams::default(), &mut batch)
+                .unwrap();
+            let want = reference
+                .compute_update(&scan, &UpdateParams::default())
+                .unwrap();
+            assert_eq!(batch.free(), want.free());
+            assert_eq!(batch.occupied(), want.occupied());
+        }
+    }
+}
+
+fn point() -> impl Strategy<Value = Point3> {
+    prop_oneof![
+        8 => prop::array::uniform3(-20.0f32..20.0),
+        1 => prop::array::uniform3(-0.3f32..0.3),
+        1 => Just([f32::NAN, 1.0, 1.0]),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_scans_equal_serial(
+        points in prop::collection::vec(point(), 0..400),
+        origin in prop::array::uniform3(-2.0f32..2.0),
+        resolution in prop_oneof![Just(0.05), Just(0.1), Just(0.2), Just(0.6), Just(1.0)],
+        maxrange in prop_oneof![Just(-1.0), 1.0f64..15.0],
+        discretize in any::<bool>(),
+        bbx in any::<bool>(),
+    ) {
+        let params = UpdateParams {
+            maxrange,
+            discretize,
+            bbx: bbx.then_some(BoundingBox { min: [-8.0, -5.0, -3.0], max: [6.0, 9.0, 4.0] }),
+        };
+        check_all(resolution, &Scan::new(&points, origin), &params, &[1, 2, 3, 7]);
+    }
+}
