@@ -28,7 +28,9 @@ else()
   set(OCTOBATCH_CARGO_DIR release)
 endif()
 
-set(OCTOBATCH_CARGO_TARGET_DIR "${CMAKE_BINARY_DIR}/cargo")
+# cargo's --target-dir. Each build tree has its own by default; scripts/test.sh points its builds
+# at the repository's target/ so that the crate is compiled once for cargo test and CMake.
+set(OCTOBATCH_CARGO_TARGET_DIR "${CMAKE_BINARY_DIR}/cargo" CACHE PATH "cargo --target-dir for the crate")
 set(OCTOBATCH_LIB_DIR "${OCTOBATCH_CARGO_TARGET_DIR}/${OCTOBATCH_CARGO_DIR}")
 set(OCTOBATCH_SHARED_LIB "${OCTOBATCH_LIB_DIR}/${CMAKE_SHARED_LIBRARY_PREFIX}octobatch${CMAKE_SHARED_LIBRARY_SUFFIX}")
 set(OCTOBATCH_STATIC_LIB "${OCTOBATCH_LIB_DIR}/${CMAKE_STATIC_LIBRARY_PREFIX}octobatch${CMAKE_STATIC_LIBRARY_SUFFIX}")
@@ -80,6 +82,22 @@ configure_package_config_file(cmake/octobatch-config.cmake.in
   PATH_VARS CMAKE_INSTALL_LIBDIR CMAKE_INSTALL_INCLUDEDIR)
 write_basic_package_version_file("${CMAKE_BINARY_DIR}/octobatch-config-version.cmake"
   COMPATIBILITY SameMinorVersion)
+# octobatch.pc finds its prefix from where it lies (${pcfiledir}), so that it stays right after
+# `cmake --install --prefix <anywhere>`; absolute install dirs are written as they are.
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  set(OCTOBATCH_PC_PREFIX "${CMAKE_INSTALL_PREFIX}")
+else()
+  file(RELATIVE_PATH OCTOBATCH_PC_UP "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
+  string(REGEX REPLACE "/$" "" OCTOBATCH_PC_UP "${OCTOBATCH_PC_UP}")
+  set(OCTOBATCH_PC_PREFIX "\${pcfiledir}/${OCTOBATCH_PC_UP}")
+endif()
+foreach(dir LIBDIR INCLUDEDIR)
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_${dir}}")
+    set(OCTOBATCH_PC_${dir} "${CMAKE_INSTALL_${dir}}")
+  else()
+    set(OCTOBATCH_PC_${dir} "\${prefix}/${CMAKE_INSTALL_${dir}}")
+  endif()
+endforeach()
 configure_file(cmake/octobatch.pc.in "${CMAKE_BINARY_DIR}/octobatch.pc" @ONLY)
 install(FILES "${CMAKE_BINARY_DIR}/octobatch-config.cmake" "${CMAKE_BINARY_DIR}/octobatch-config-version.cmake"
   DESTINATION "${OCTOBATCH_CMAKE_DIR}")
@@ -108,6 +126,7 @@ endfunction()
 
 if(OCTOBATCH_BUILD_EXAMPLES)
   add_subdirectory(examples)
+  add_subdirectory(cpp_tests/bench)
 endif()
 if(OCTOBATCH_BUILD_TESTS)
   enable_testing()

@@ -1,0 +1,372 @@
+// The benchmark command: OctoMap (liboctomap, serial) and every octobatch method, in one process,
+// on the same scans. Prints a Table-I-style table of overall FPS (scans per second of
+// insertPointCloud into one OcTree) per method and thread count, the batching FPS
+// (computeUpdate alone), a Fig.-3b-style breakdown (distribute / batch / update), every figure
+// as a ratio to OctoMap measured in the same run, and the effect of Morton order on updateNode.
+// Raw numbers go to a CSV file. Every time is the median of --repeats runs.
+//
+// Usage: octobatch_bench [--datasets corridor,scan,spherical] [--resolutions 0.05,0.1,0.2,0.6]
+//                        [--threads 1,2,4,8,16,32] [--repeats 3] [--scans N]
+//                        [--breakdown 0.6] [--csv bench.csv] [--graph corridor.graph]
+//                        [--methods serial,shared,kd_midpoint,kd_balanced,auto] [--no-insert]
+#include "corridor.hpp"
+
+#include <octobatch/octomap.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? 0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+/// One scan in the world frame and its sensor origin.
+struct Scan {
+  octomap::Pointcloud cloud;
+  octomap::point3d origin;
+};
+
+/// A named list of world-frame scans.
+struct Dataset {
+  std::string name;
+  std::vector<Scan> scans;
+};
+
+Dataset fromGraph(const std::string& name, const octomap::ScanGraph& graph, size_t max_scans) {
+  Dataset d{name, {}};
+  for (auto* node : graph) {
+    if (d.scans.size() >= max_scans) break;
+    Scan s{*node->scan, node->pose.trans()};
+    s.cloud.transform(node->pose);
+    d.scans.push_back(std::move(s));
+  }
+  return d;
+}
+
+struct Method {
+  std::string name;
+  octobatch::Method method;
+};
+
+const std::vector<Method> kMethods = {{"serial", octobatch::Method::Serial},
+                                      {"shared", octobatch::Method::Shared},
+                                      {"kd_midpoint", octobatch::Method::KdMidpoint},
+                                      {"kd_balanced", octobatch::Method::KdBalanced},
+                                      {"auto", octobatch::Method::Auto}};
+
+/// Phase times of one run over a dataset, in seconds.
+struct Phases {
+  double total = 0, distribute = 0, batch = 0, update = 0;
+};
+
+Phases medianOf(const std::vector<Phases>& runs) {
+  std::vector<double> t, d, b, u;
+  for (const Phases& p : runs) {
+    t.push_back(p.total);
+    d.push_back(p.distribute);
+    b.push_back(p.batch);
+    u.push_back(p.update);
+  }
+  return Phases{median(t), median(d), median(b), median(u)};
+}
+
+/// Results keyed by (dataset, resolution, kind, method, threads).
+struct Row {
+  std::string dataset, kind, method;
+  double resolution;
+  unsigned threads;
+  Phases phases;
+  size_t scans;
+  double fps() const { return phases.total > 0 ? scans / phases.total : 0; }
+};
+
+class Bench {
+ public:
+  std::vector<Row> rows;
+  unsigned repeats = 3;
+  bool insert = true;
+
+  const Row* find(const std::string& dataset, double res, const std::string& kind, const std::string& method,
+                  unsigned threads) const {
+    for (const Row& r : rows)
+      if (r.dataset == dataset && r.resolution == res && r.kind == kind && r.method == method && r.threads == threads)
+        return &r;
+    return nullptr;
+  }
+
+  void run(const Dataset& d, double res, const std::vector<Method>& methods, const std::vector<unsigned>& threads) {
+    const size_t n = d.scans.size();
+    // OctoMap, serial.
+    add(d, res, "batch", "octomap", 1, repeat([&] {
+          octomap::OcTree tree(res);
+          Phases p;
+          for (const Scan& s : d.scans) {
+            octomap::KeySet free_cells, occupied_cells;
+            const auto t = Clock::now();
+            tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
+            p.batch += since(t);
+          }
+          p.total = p.batch;
+          return p;
+        }), n);
+    if (insert)
+      add(d, res, "insert", "octomap", 1, repeat([&] {
+            octomap::OcTree tree(res);
+            Phases p;
+            for (const Scan& s : d.scans) {
+              octomap::KeySet free_cells, occupied_cells;
+              auto t = Clock::now();
+              tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
+              p.batch += since(t);
+              t = Clock::now();
+              for (const auto& k : free_cells) tree.updateNode(k, false);
+              for (const auto& k : occupied_cells) tree.updateNode(k, true);
+              p.update += since(t);
+            }
+            p.total = p.batch + p.update;
+            return p;
+          }), n);
+    for (const Method& m : methods) {
+      for (unsigned t : threads) {
+        octobatch::Updater updater(res, octobatch::Options().threads(t).method(m.method));
+        octobatch::Batch batch;
+        add(d, res, "batch", m.name, t, repeat([&] {
+              Phases p;
+              for (const Scan& s : d.scans) {
+                const auto start = Clock::now();
+                updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
+                p.total += since(start);
+                const octobatch::BatchStats st = batch.stats();
+                p.distribute += st.distribute_seconds;
+              }
+              p.batch = p.total - p.distribute;
+              return p;
+            }), n);
+        if (!insert) continue;
+        add(d, res, "insert", m.name, t, repeat([&] {
+              octomap::OcTree tree(res);
+              Phases p;
+              for (const Scan& s : d.scans) {
+                const auto start = Clock::now();
+                updater.insertPointCloud(tree, s.cloud, s.origin);
+                p.total += since(start);
+                const octobatch::BatchStats st = updater.lastBatch().stats();
+                p.distribute += st.distribute_seconds;
+                p.batch += st.batch_seconds + st.merge_seconds;
+              }
+              p.update = p.total - p.distribute - p.batch;
+              return p;
+            }), n);
+      }
+    }
+  }
+
+  /// Times updateNode over the same batches applied in Morton order and in OctoMap's KeySet
+  /// order; returns {morton seconds, keyset seconds}.
+  std::pair<double, double> keyOrder(const Dataset& d, double res) {
+    std::vector<double> morton, keyset;
+    for (unsigned r = 0; r < repeats; ++r) {
+      octomap::OcTree a(res), b(res);
+      octobatch::Updater updater(res, octobatch::Options().threads(1));
+      octobatch::Batch batch;
+      double tm = 0, tk = 0;
+      for (const Scan& s : d.scans) {
+        updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
+        octomap::KeySet free_cells, occupied_cells;
+        batch.toKeySets(free_cells, occupied_cells);
+        auto t = Clock::now();
+        for (const auto& k : batch.free()) a.updateNode(k, false);
+        for (const auto& k : batch.occupied()) a.updateNode(k, true);
+        tm += since(t);
+        t = Clock::now();
+        for (const auto& k : free_cells) b.updateNode(k, false);
+        for (const auto& k : occupied_cells) b.updateNode(k, true);
+        tk += since(t);
+      }
+      morton.push_back(tm);
+      keyset.push_back(tk);
+    }
+    return {median(morton), median(keyset)};
+  }
+
+ private:
+  std::vector<Phases> repeat(const std::function<Phases()>& body) const {
+    std::vector<Phases> runs;
+    for (unsigned r = 0; r < repeats; ++r) runs.push_back(body());
+    return runs;
+  }
+  void add(const Dataset& d, double res, const std::string& kind, const std::string& method, unsigned threads,
+           const std::vector<Phases>& runs, size_t scans) {
+    rows.push_back(Row{d.name, kind, method, res, threads, medianOf(runs), scans});
+  }
+};
+
+void printTables(const Bench& bench, const std::string& dataset, const std::vector<double>& resolutions,
+                 const std::vector<Method>& methods, const std::vector<unsigned>& requested, unsigned cores,
+                 double breakdown) {
+  for (const std::string kind : {"insert", "batch"}) {
+    if (!bench.find(dataset, resolutions[0], kind, "octomap", 1)) continue;
+    for (double res : resolutions) {
+      const Row* ref = bench.find(dataset, res, kind, "octomap", 1);
+      if (!ref) continue;
+      std::printf("\n%s, %.2f m: %s FPS (scans/s), x = ratio to OctoMap %s (serial) = %.2f FPS\n",
+                  dataset.c_str(), res, kind == std::string("insert") ? "overall insertPointCloud" : "batching computeUpdate",
+                  kind == std::string("insert") ? "insertPointCloud" : "computeUpdate", ref->fps());
+      std::printf("%-12s", "threads");
+      for (unsigned t : requested) std::printf(" %15u", t);
+      std::printf("\n");
+      for (const Method& m : methods) {
+        std::printf("%-12s", m.name.c_str());
+        for (unsigned t : requested) {
+          const Row* r = t <= cores ? bench.find(dataset, res, kind, m.name, t) : nullptr;
+          if (r)
+            std::printf(" %7.2f %6.2fx", r->fps(), r->fps() / ref->fps());
+          else
+            std::printf(" %15s", t > cores ? "(> cores)" : "-");
+        }
+        std::printf("\n");
+      }
+    }
+  }
+  // Fig.-3b-style breakdown at one resolution, largest measured thread count.
+  unsigned tmax = 1;
+  for (unsigned t : requested)
+    if (t <= cores) tmax = std::max(tmax, t);
+  const Row* ref = bench.find(dataset, breakdown, "insert", "octomap", 1);
+  if (!ref) return;
+  std::printf("\n%s, %.2f m: breakdown per scan [ms] (distribute / batch / update), %u threads\n", dataset.c_str(),
+              breakdown, tmax);
+  const double n = static_cast<double>(ref->scans);
+  std::printf("%-12s %10.2f %10.2f %10.2f   total %8.2f\n", "octomap", 0.0, 1e3 * ref->phases.batch / n,
+              1e3 * ref->phases.update / n, 1e3 * ref->phases.total / n);
+  for (const Method& m : methods) {
+    const Row* r = bench.find(dataset, breakdown, "insert", m.name, tmax);
+    if (!r) continue;
+    std::printf("%-12s %10.2f %10.2f %10.2f   total %8.2f   (batching %.2fx OctoMap's)\n", m.name.c_str(),
+                1e3 * r->phases.distribute / n, 1e3 * r->phases.batch / n, 1e3 * r->phases.update / n,
+                1e3 * r->phases.total / n, ref->phases.batch / (r->phases.distribute + r->phases.batch));
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::map<std::string, std::string> opt = {{"datasets", "corridor,scan,spherical"},
+                                            {"resolutions", "0.05,0.1,0.2,0.6"},
+                                            {"threads", "1,2,4,8,16,32"},
+                                            {"repeats", "3"},
+                                            {"scans", "1000000"},
+                                            {"breakdown", "0.6"},
+                                            {"csv", "bench.csv"},
+                                            {"graph", "corridor.graph"},
+                                            {"methods", "serial,shared,kd_midpoint,kd_balanced,auto"},
+                                            {"data", OCTOMAP_DATA_DIR}};
+  bool insert = true;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a == "--no-insert") {
+      insert = false;
+    } else if (a.rfind("--", 0) == 0 && i + 1 < argc && opt.count(a.substr(2))) {
+      opt[a.substr(2)] = argv[++i];
+    } else {
+      std::cerr << "usage: octobatch_bench [--datasets corridor,scan,spherical] [--resolutions 0.05,0.1,0.2,0.6]\n"
+                   "  [--threads 1,2,4,8,16,32] [--repeats 3] [--scans N] [--breakdown 0.6] [--csv bench.csv]\n"
+                   "  [--graph corridor.graph] [--methods serial,shared,kd_midpoint,kd_balanced,auto]\n"
+                   "  [--data DIR] [--no-insert]\n";
+      return 2;
+    }
+  }
+  try {
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    std::vector<double> resolutions;
+    for (const auto& r : split(opt["resolutions"])) resolutions.push_back(std::atof(r.c_str()));
+    std::vector<unsigned> requested, threads;
+    for (const auto& t : split(opt["threads"])) requested.push_back(static_cast<unsigned>(std::atoi(t.c_str())));
+    for (unsigned t : requested)
+      if (t <= cores) threads.push_back(t);
+    std::vector<Method> methods;
+    for (const auto& name : split(opt["methods"]))
+      for (const Method& m : kMethods)
+        if (m.name == name) methods.push_back(m);
+    const size_t max_scans = std::strtoul(opt["scans"].c_str(), nullptr, 10);
+    const std::string data = opt["data"];
+
+    std::vector<Dataset> datasets;
+    for (const auto& name : split(opt["datasets"])) {
+      if (name == "corridor") {
+        auto graph = corridor::load(opt["graph"], data + "/geb079.bt", data + "/scan.dat.bz2");
+        datasets.push_back(fromGraph("corridor", *graph, max_scans));
+      } else if (name == "scan") {
+        datasets.push_back(Dataset{"scan", {Scan{corridor::readTextScan(data + "/scan.dat.bz2"), octomap::point3d(0, 0, 0)}}});
+      } else if (name == "spherical") {
+        octomap::ScanGraph graph;
+        if (!graph.readBinary(data + "/spherical_scan.graph")) throw std::runtime_error("cannot read spherical_scan.graph");
+        datasets.push_back(fromGraph("spherical", graph, max_scans));
+      } else {
+        throw std::runtime_error("unknown dataset " + name);
+      }
+    }
+
+    Bench bench;
+    bench.repeats = static_cast<unsigned>(std::max(1, std::atoi(opt["repeats"].c_str())));
+    bench.insert = insert;
+    std::printf("octobatch %s benchmark: %u cores, medians of %u runs; OctoMap = Debian liboctomap (serial)\n",
+                octobatch::version(), cores, bench.repeats);
+    for (const Dataset& d : datasets) {
+      size_t points = 0;
+      for (const Scan& s : d.scans) points += s.cloud.size();
+      std::printf("dataset %s: %zu scans, %zu points per scan\n", d.name.c_str(), d.scans.size(),
+                  d.scans.empty() ? 0 : points / d.scans.size());
+      std::fflush(stdout);
+      for (double res : resolutions) bench.run(d, res, methods, threads);
+      printTables(bench, d.name, resolutions, methods, requested, cores, std::atof(opt["breakdown"].c_str()));
+      std::printf("\n%s: updateNode time with keys in Morton order vs OctoMap's KeySet order\n", d.name.c_str());
+      for (double res : resolutions) {
+        const auto [morton, keyset] = bench.keyOrder(d, res);
+        std::printf("  %.2f m: Morton %8.1f ms, KeySet %8.1f ms, Morton order %.2fx faster\n", res, 1e3 * morton,
+                    1e3 * keyset, keyset / morton);
+      }
+      std::fflush(stdout);
+    }
+
+    std::ofstream csv(opt["csv"]);
+    csv << "dataset,resolution,kind,method,threads,scans,total_s,distribute_s,batch_s,update_s,fps\n";
+    for (const Row& r : bench.rows)
+      csv << r.dataset << ',' << r.resolution << ',' << r.kind << ',' << r.method << ',' << r.threads << ','
+          << r.scans << ',' << r.phases.total << ',' << r.phases.distribute << ',' << r.phases.batch << ','
+          << r.phases.update << ',' << r.fps() << '\n';
+    std::printf("\nraw numbers: %s\n", opt["csv"].c_str());
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "octobatch_bench: " << e.what() << "\n";
+    return 1;
+  }
+}
