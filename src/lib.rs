@@ -35,6 +35,7 @@
 pub mod batch;
 pub mod error;
 pub mod ffi;
+pub mod io;
 pub mod key;
 pub mod ray;
 pub mod scan;
