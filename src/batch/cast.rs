@@ -6,6 +6,7 @@
 
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::ray::{norm, sub, walk_ray, CellVisitor};
+use crate::scan::is_finite;
 
 /// The bounding box of OctoMap's `setBBXMin`/`setBBXMax`/`useBBXLimit`, with its keys.
 #[derive(Clone, Copy, Debug)]
@@ -53,9 +54,14 @@ impl<S: KeySink> CellVisitor for Free<'_, S> {
 pub(crate) enum Outcome {
     /// A ray to the end point was cast.
     Ray,
-    /// The point lay beyond `maxrange`; a ray up to `maxrange` was cast.
-    Clipped,
-    /// The point contributed nothing (outside the box, or a key out of range).
+    /// The point lay beyond `maxrange`; a ray up to `maxrange` was cast. `out_of_range` tells
+    /// whether the point itself lies outside the key range.
+    Clipped { out_of_range: bool },
+    /// The point has a NaN or infinite coordinate: nothing was cast.
+    NonFinite,
+    /// The point lies outside the key range: nothing was cast.
+    OutOfRange,
+    /// The point contributed nothing for another reason (outside the box, cut ray out of range).
     Nothing,
 }
 
@@ -74,47 +80,44 @@ impl Caster {
     /// space for the bounding-box case.
     #[inline]
     pub fn cast(&self, p: Point3, ray: &mut Vec<OcTreeKey>, sink: &mut impl KeySink) -> Outcome {
+        if !is_finite(p) {
+            return Outcome::NonFinite;
+        }
+        let key_end = self.keys.point_to_key_checked(p);
         let within_range = self.maxrange < 0.0 || norm(sub(p, self.origin)) <= self.maxrange;
-        match &self.limit {
-            None if within_range => {
-                let key_end = self.keys.point_to_key_checked(p);
-                if let Some(key_end) = key_end {
-                    walk_ray(
-                        &self.keys,
-                        self.origin,
-                        p,
-                        self.key_origin,
-                        key_end,
-                        &mut Free(sink),
-                    );
-                    sink.occupied(key_end);
-                    Outcome::Ray
-                } else {
-                    Outcome::Nothing
-                }
+        match (&self.limit, key_end) {
+            (None, Some(key_end)) if within_range => {
+                walk_ray(
+                    &self.keys,
+                    self.origin,
+                    p,
+                    self.key_origin,
+                    key_end,
+                    &mut Free(sink),
+                );
+                sink.occupied(key_end);
+                Outcome::Ray
             }
-            None => {
+            (None, _) if !within_range => {
                 let new_end = self.clip(p);
-                match self.keys.point_to_key_checked(new_end) {
-                    Some(key_end) => {
-                        let mut free = Free(sink);
-                        walk_ray(
-                            &self.keys,
-                            self.origin,
-                            new_end,
-                            self.key_origin,
-                            key_end,
-                            &mut free,
-                        );
-                        Outcome::Clipped
-                    }
-                    None => Outcome::Nothing,
-                }
-            }
-            Some(limit) if within_range && limit.contains_point(p) => {
-                let Some(key_end) = self.keys.point_to_key_checked(p) else {
+                let Some(clipped_key) = self.keys.point_to_key_checked(new_end) else {
                     return Outcome::Nothing;
                 };
+                let mut free = Free(sink);
+                walk_ray(
+                    &self.keys,
+                    self.origin,
+                    new_end,
+                    self.key_origin,
+                    clipped_key,
+                    &mut free,
+                );
+                Outcome::Clipped {
+                    out_of_range: key_end.is_none(),
+                }
+            }
+            (_, None) => Outcome::OutOfRange,
+            (Some(limit), Some(key_end)) if within_range && limit.contains_point(p) => {
                 sink.occupied(key_end);
                 ray.clear();
                 walk_ray(&self.keys, self.origin, p, self.key_origin, key_end, ray);
@@ -126,7 +129,7 @@ impl Caster {
                 }
                 Outcome::Ray
             }
-            Some(_) => Outcome::Nothing,
+            _ => Outcome::Nothing,
         }
     }
 

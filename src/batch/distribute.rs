@@ -13,6 +13,8 @@
 
 use std::ops::Range;
 
+use rayon::prelude::*;
+
 use super::cast::Caster;
 use crate::key::Point3;
 
@@ -78,11 +80,13 @@ impl Distribution {
         *loads.iter().max().unwrap_or(&0) as f64 * loads.len() as f64 / total as f64
     }
 
-    /// Fills `workloads` and resets the rest for `n` rays.
+    /// Fills `workloads` (in parallel on the current rayon pool) and resets the rest.
     fn reset(&mut self, caster: &Caster, points: &[Point3]) {
-        self.workloads.clear();
-        self.workloads
-            .extend(points.iter().map(|&p| caster.workload(p)));
+        points
+            .par_iter()
+            .with_min_len(4096)
+            .map(|&p| caster.workload(p))
+            .collect_into_vec(&mut self.workloads);
         self.order.clear();
         self.order.extend(0..points.len() as u32);
         self.ranges.clear();
@@ -113,11 +117,11 @@ pub(super) fn kd_tree(
 ) {
     out.reset(caster, points);
     let o = caster.origin;
-    out.coords.extend(
-        points
-            .iter()
-            .map(|p| spherical([p[0] - o[0], p[1] - o[1], p[2] - o[2]])),
-    );
+    points
+        .par_iter()
+        .with_min_len(4096)
+        .map(|p| spherical([p[0] - o[0], p[1] - o[1], p[2] - o[2]]))
+        .collect_into_vec(&mut out.coords);
     let Distribution {
         coords,
         workloads,

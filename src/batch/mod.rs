@@ -22,6 +22,7 @@ use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::Scan;
 use cast::{BoxLimit, Caster};
+use distribute::Split;
 use rayon::prelude::*;
 
 /// How the rays of a scan are distributed over threads and batched.
@@ -327,14 +328,22 @@ impl Updater {
             points: scan.points.len() as u64,
             ..BatchStats::default()
         };
-        let s = &mut self.scratch;
-        prepare::prepare_points(
+        let Scratch {
+            points: buffer,
+            endpoints,
+            parts: all_parts,
+            merge: merge_scratch,
+            distribution,
+            distributed,
+        } = &mut self.scratch;
+        let points = prepare::points(
             &self.keys,
             scan,
             params.discretize,
             self.options.strict,
-            &mut s.points,
-            &mut s.endpoints,
+            self.pool.is_some(),
+            buffer,
+            endpoints,
             &mut stats,
         )?;
 
@@ -347,41 +356,33 @@ impl Updater {
             Method::Serial | Method::Shared => 1,
             _ => threads,
         };
-        if s.parts.len() < parts {
-            s.parts.resize_with(parts, Default::default);
+        if all_parts.len() < parts {
+            all_parts.resize_with(parts, Default::default);
         }
-        s.distributed = matches!(
+        *distributed = matches!(
             method,
             Method::KdMidpoint | Method::KdBalanced | Method::Auto
         );
-        match method {
-            Method::KdMidpoint => distribute::kd_tree(
-                &caster,
-                &s.points,
-                threads,
-                distribute::Split::Midpoint,
-                &mut s.distribution,
-            ),
-            Method::KdBalanced => distribute::kd_tree(
-                &caster,
-                &s.points,
-                threads,
-                distribute::Split::Balanced,
-                &mut s.distribution,
-            ),
-            Method::Auto => distribute::chunks(&caster, &s.points, threads, &mut s.distribution),
-            Method::Serial | Method::Shared => {}
-        }
-        stats.distribute_seconds = start.elapsed().as_secs_f64();
-
-        let batched = Instant::now();
-        let parts = &mut s.parts[..parts];
-        let (points, distribution) = (&s.points, &s.distribution);
         let pool = &self.pool;
         let in_pool = |f: &mut (dyn FnMut() + Send)| match pool {
             Some(pool) => pool.install(f),
             None => f(),
         };
+        in_pool(&mut || match method {
+            Method::KdMidpoint => {
+                distribute::kd_tree(&caster, points, threads, Split::Midpoint, distribution)
+            }
+            Method::KdBalanced => {
+                distribute::kd_tree(&caster, points, threads, Split::Balanced, distribution)
+            }
+            Method::Auto => distribute::chunks(&caster, points, threads, distribution),
+            Method::Serial | Method::Shared => {}
+        });
+        stats.distribute_seconds = start.elapsed().as_secs_f64();
+
+        let batched = Instant::now();
+        let parts = &mut all_parts[..parts];
+        let distribution = &*distribution;
         match method {
             Method::Serial => parts[0].batch(&caster, points.iter().copied()),
             Method::Shared => in_pool(&mut || shared::batch(&caster, points, &mut parts[0])),
@@ -395,13 +396,13 @@ impl Updater {
         stats.batch_seconds = batched.elapsed().as_secs_f64();
 
         let merged = Instant::now();
-        let parallel = self.pool.is_some();
+        let parallel = pool.is_some();
         let mut duplicates = 0;
         in_pool(&mut || {
             duplicates = merge::merge(
                 parts,
                 parallel,
-                &mut s.merge,
+                merge_scratch,
                 &mut batch.free,
                 &mut batch.occupied,
             )
@@ -410,20 +411,24 @@ impl Updater {
 
         batch.threads.clear();
         for (t, part) in parts.iter().enumerate() {
-            stats.rays += part.counts.rays;
-            stats.clipped_rays += part.counts.clipped;
-            stats.traversed_cells += part.counts.traversed;
+            let c = &part.counts;
+            stats.rays += c.rays;
+            stats.clipped_rays += c.clipped;
+            stats.traversed_cells += c.traversed;
+            stats.nonfinite_points += c.nonfinite;
+            stats.out_of_range_points += c.out_of_range;
             batch.threads.push(ThreadStats {
-                rays: part.counts.rays,
-                workload: if s.distributed {
+                rays: c.rays,
+                workload: if *distributed {
                     distribution.workload_of(t)
                 } else {
-                    part.counts.traversed
+                    c.traversed
                 },
-                traversed_cells: part.counts.traversed,
+                traversed_cells: c.traversed,
                 seconds: part.seconds,
             });
         }
+        stats.skipped_points = stats.nonfinite_points + stats.out_of_range_points;
         stats.threads = match method {
             Method::Serial => 1,
             _ => threads as u32,

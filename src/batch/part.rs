@@ -12,6 +12,8 @@ pub(super) struct Counts {
     pub rays: u64,
     pub clipped: u64,
     pub traversed: u64,
+    pub nonfinite: u64,
+    pub out_of_range: u64,
 }
 
 impl Counts {
@@ -20,10 +22,13 @@ impl Counts {
     pub fn record(&mut self, outcome: Outcome) {
         match outcome {
             Outcome::Ray => self.rays += 1,
-            Outcome::Clipped => {
+            Outcome::Clipped { out_of_range } => {
                 self.rays += 1;
                 self.clipped += 1;
+                self.out_of_range += out_of_range as u64;
             }
+            Outcome::NonFinite => self.nonfinite += 1,
+            Outcome::OutOfRange => self.out_of_range += 1,
             Outcome::Nothing => {}
         }
     }
@@ -33,6 +38,8 @@ impl Counts {
         self.rays += other.rays;
         self.clipped += other.clipped;
         self.traversed += other.traversed;
+        self.nonfinite += other.nonfinite;
+        self.out_of_range += other.out_of_range;
     }
 }
 

@@ -1,73 +1,106 @@
-//! Turning a scan into the world-frame points to cast: frame pose, validation and `discretize`.
+//! Turning a scan into the world-frame points to cast: frame pose, strictness and `discretize`.
+
+use rayon::prelude::*;
 
 use super::{BatchStats, BrickSet};
 use crate::error::{Error, ErrorKind, Result};
 use crate::key::{KeyMath, Point3};
 use crate::scan::{is_finite, Scan};
 
-/// Fills `points` with the points to cast and counts the skipped ones in `stats`.
+/// Below this many points the frame transform runs on one thread.
+const PARALLEL_POINTS: usize = 16_384;
+
+/// The world-frame points to cast: the scan's own points when it has no frame pose and no
+/// `discretize`, else `buffer` filled with the transformed (and reduced) points.
 ///
-/// Non-finite points are skipped (OctoMap casts nothing for them). With `discretize`, end points
-/// outside the key range are skipped too, and the others are reduced to one per voxel, at the
-/// voxel centre (`computeDiscreteUpdate`). Without it, out-of-range points stay: OctoMap still
-/// casts their ray when `maxrange` cuts it. With `strict`, any skipped or out-of-range point is an
-/// error instead.
-pub(super) fn prepare_points(
+/// Casting skips and counts non-finite points and out-of-range end points itself, exactly as
+/// OctoMap treats them. With `discretize`, such points are skipped here instead (counted in
+/// `stats`), and the others are reduced to one per voxel, at the voxel centre
+/// (`computeDiscreteUpdate`). With `strict`, any non-finite or out-of-range point is an error.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn points<'a>(
     keys: &KeyMath,
-    scan: &Scan,
+    scan: &Scan<'a>,
     discretize: bool,
     strict: bool,
-    points: &mut Vec<Point3>,
+    parallel: bool,
+    buffer: &'a mut Vec<Point3>,
     endpoints: &mut BrickSet,
     stats: &mut BatchStats,
-) -> Result<()> {
-    points.clear();
-    points.reserve(scan.points.len());
-    match &scan.frame {
-        Some(pose) => points.extend(scan.points.iter().map(|&p| pose.transform(p))),
-        None => points.extend_from_slice(scan.points),
+) -> Result<&'a [Point3]> {
+    let transformed = scan.frame.is_some();
+    if let Some(pose) = &scan.frame {
+        buffer.clear();
+        if parallel && scan.points.len() >= PARALLEL_POINTS {
+            scan.points
+                .par_iter()
+                .map(|&p| pose.transform(p))
+                .collect_into_vec(buffer);
+        } else {
+            buffer.extend(scan.points.iter().map(|&p| pose.transform(p)));
+        }
+    }
+    if strict {
+        check_strict(keys, scan, if transformed { buffer } else { scan.points })?;
+    }
+    if !discretize {
+        return Ok(if transformed { buffer } else { scan.points });
     }
 
+    // Reduce to voxel centres, in place over the transformed points or into the empty buffer.
     endpoints.clear();
-    let mut failure = None;
+    let n = scan.points.len();
+    if !transformed {
+        buffer.clear();
+    }
     let mut kept = 0;
-    for i in 0..points.len() {
-        let p = points[i];
-        let key = keys.point_to_key_checked(p);
+    for i in 0..n {
+        let p = if transformed {
+            buffer[i]
+        } else {
+            scan.points[i]
+        };
         if !is_finite(p) {
             stats.nonfinite_points += 1;
-            failure.get_or_insert((i, ErrorKind::InvalidArgument, "is not finite"));
             continue;
         }
-        if key.is_none() {
+        let Some(key) = keys.point_to_key_checked(p) else {
             stats.out_of_range_points += 1;
-            failure.get_or_insert((i, ErrorKind::OutOfRange, "is outside the key range"));
-            if discretize {
-                continue;
+            continue;
+        };
+        if endpoints.insert_new(key) {
+            let centre = keys.key_to_point(key);
+            if transformed {
+                buffer[kept] = centre;
+            } else {
+                buffer.push(centre);
             }
+            kept += 1;
         }
-        if discretize {
-            let key = key.expect("checked above");
-            if !endpoints.insert_new(key) {
-                continue;
-            }
-            points[kept] = keys.key_to_point(key);
-        } else {
-            points[kept] = p;
-        }
-        kept += 1;
     }
-    points.truncate(kept);
-    stats.skipped_points = stats.nonfinite_points + stats.out_of_range_points;
+    buffer.truncate(kept);
+    Ok(buffer)
+}
 
-    match failure {
-        Some((i, kind, what)) if strict => Err(Error::new(
-            kind,
-            format!(
-                "point {i} {:?} {what} (strict mode; {} non-finite and {} out-of-range points in the scan)",
-                scan.points[i], stats.nonfinite_points, stats.out_of_range_points
-            ),
-        )),
-        _ => Ok(()),
-    }
+/// Fails on the first non-finite or out-of-range point of `points` (world frame).
+fn check_strict(keys: &KeyMath, scan: &Scan, points: &[Point3]) -> Result<()> {
+    let bad = |p: Point3| !is_finite(p) || keys.point_to_key_checked(p).is_none();
+    let Some(i) = points.iter().position(|&p| bad(p)) else {
+        return Ok(());
+    };
+    let nonfinite = points.iter().filter(|&&p| !is_finite(p)).count();
+    let out_of_range = points.iter().filter(|&&p| bad(p)).count() - nonfinite;
+    let (kind, what) = if is_finite(points[i]) {
+        (ErrorKind::OutOfRange, "is outside the key range")
+    } else {
+        (ErrorKind::InvalidArgument, "is not finite")
+    };
+    Err(Error::new(
+        kind,
+        format!(
+            "point {i} {:?} {what} (strict mode; {nonfinite} non-finite and {out_of_range} \
+             out-of-range points in the scan)",
+            scan.points[i]
+        ),
+    ))
 }
