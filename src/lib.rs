@@ -37,6 +37,7 @@ pub mod error;
 pub mod ffi;
 pub mod io;
 pub mod key;
+pub mod map;
 pub mod ray;
 pub mod scan;
 
@@ -46,5 +47,6 @@ pub use batch::{
 };
 pub use error::{Error, ErrorKind, Result};
 pub use key::{KeyMath, OcTreeKey, Point3};
+pub use map::Map;
 pub use ray::compute_ray_keys;
 pub use scan::{Pose, Scan};

@@ -69,12 +69,15 @@ typedef struct ob_batch_stats {
   uint64_t points;
   // Rays cast (after `discretize`, one per distinct end voxel).
   uint64_t rays;
-  // Points that were skipped: non-finite, or with an end point outside the key range.
+  // Points OctoMap skips: non-finite, or with an end point outside the key range (the sum of
+  // the next two). With `discretize`, OctoMap's unchecked `coordToKey` wraps such points into
+  // cells instead of skipping them, and octobatch does the same, so they are cast.
   uint64_t skipped_points;
   // Of the skipped points, those with a NaN or infinite coordinate.
   uint64_t nonfinite_points;
   // Of the skipped points, those whose end point lies outside the key range. Such a point adds
   // no occupied cell; beyond `maxrange` its cut ray still adds free cells, as in OctoMap.
+  // (Finite coordinates beyond the `i32` range count here too.)
   uint64_t out_of_range_points;
   // Rays cut at `maxrange`.
   uint64_t clipped_rays;

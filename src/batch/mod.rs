@@ -132,12 +132,15 @@ pub struct BatchStats {
     pub points: u64,
     /// Rays cast (after `discretize`, one per distinct end voxel).
     pub rays: u64,
-    /// Points that were skipped: non-finite, or with an end point outside the key range.
+    /// Points OctoMap skips: non-finite, or with an end point outside the key range (the sum of
+    /// the next two). With `discretize`, OctoMap's unchecked `coordToKey` wraps such points into
+    /// cells instead of skipping them, and octobatch does the same, so they are cast.
     pub skipped_points: u64,
     /// Of the skipped points, those with a NaN or infinite coordinate.
     pub nonfinite_points: u64,
     /// Of the skipped points, those whose end point lies outside the key range. Such a point adds
     /// no occupied cell; beyond `maxrange` its cut ray still adds free cells, as in OctoMap.
+    /// (Finite coordinates beyond the `i32` range count here too.)
     pub out_of_range_points: u64,
     /// Rays cut at `maxrange`.
     pub clipped_rays: u64,

@@ -14,9 +14,10 @@ const PARALLEL_POINTS: usize = 16_384;
 /// `discretize`, else `buffer` filled with the transformed (and reduced) points.
 ///
 /// Casting skips and counts non-finite points and out-of-range end points itself, exactly as
-/// OctoMap treats them. With `discretize`, such points are skipped here instead (counted in
-/// `stats`), and the others are reduced to one per voxel, at the voxel centre
-/// (`computeDiscreteUpdate`). With `strict`, any non-finite or out-of-range point is an error.
+/// OctoMap treats them. With `discretize`, the points are reduced to one per voxel, at the voxel
+/// centre, with OctoMap's unchecked `coordToKey` as `computeDiscreteUpdate` does: a non-finite or
+/// out-of-range point wraps into some cell of the key range, exactly as in OctoMap (such points
+/// are counted in `stats`). With `strict`, any non-finite or out-of-range point is an error.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn points<'a>(
     keys: &KeyMath,

@@ -138,6 +138,12 @@ pub unsafe extern "C" fn ob_batch_thread_stats(
 ) -> ob_status {
     guard(|| {
         let threads = arg(batch, "batch")?.0.thread_stats();
+        if out.is_null() {
+            return Err(crate::Error::new(
+                crate::ErrorKind::NullArgument,
+                "out is NULL",
+            ));
+        }
         let t = threads.get(index).ok_or_else(|| {
             crate::Error::out_of_range(format!(
                 "thread index {index} is not below {}",

@@ -217,6 +217,9 @@ pub unsafe extern "C" fn ob_updater_coord_to_key(
     guard(|| {
         let u = &arg(updater, "updater")?.0;
         let p = point(xyz, "xyz")?;
+        if out.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        }
         let key = u
             .keys()
             .point_to_key_checked(p)

@@ -1,0 +1,623 @@
+//! [`Map`]: a Rust-owned occupancy octree with the semantics of `octomap::OcTree`, bit for bit.
+//!
+//! The map holds float log-odds in a depth-16 octree over OctoMap's key space and reproduces
+//! OctoMap 1.9's `OcTree`: `updateNode` with its early return at the clamping bounds, node
+//! creation, expansion of pruned nodes, clamping, automatic pruning and inner nodes holding the
+//! maximum of their children; `insertPointCloud` (the [`Updater`]'s batch applied as OctoMap
+//! applies it); `prune`, `expand`, `toMaxLikelihood`, `updateInnerOccupancy`; the queries
+//! `search`, `castRay`, the sizes and extents; the bounding-box limit; change detection; leaf
+//! iteration; and `.bt`/`.ot` files byte for byte (see [`crate::io::octree`]).
+//!
+//! Differences from OctoMap are in speed and memory only:
+//! * nodes live in an arena of 64-byte blocks of eight children addressed by `u32` (no heap
+//!   allocation per node, no pointers);
+//! * a batch is applied in Morton order, merging its free and occupied keys, with each inner node
+//!   finalized once (see [`update`]); the tree is the one OctoMap builds key by key;
+//! * with several threads, a batch is applied in parallel over disjoint subtrees (see
+//!   [`parallel`]), with the same result for every thread count.
+//!
+//! A `Map` is used by one thread at a time; it owns thread pools for batching and applying.
+
+mod iter;
+mod ops;
+mod parallel;
+mod query;
+pub(crate) mod store;
+mod update;
+
+pub use iter::{Leaf, Leaves};
+pub use query::{NodeInfo, RayHit};
+
+use std::time::Instant;
+
+use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater, MAX_THREADS};
+use crate::error::{Error, Result};
+use crate::key::{KeyMath, OcTreeKey, Point3};
+use crate::scan::{Pose, Scan};
+use store::Arena;
+use update::{Bounds, Changes, Mode};
+
+/// OctoMap's `logodds(p)`: `float(log(p / (1 - p)))`.
+pub fn logodds(probability: f64) -> f32 {
+    (probability / (1.0 - probability)).ln() as f32
+}
+
+/// OctoMap's `probability(l)`: `1 - 1 / (1 + exp(l))`.
+pub fn probability(logodds: f64) -> f64 {
+    1.0 - (1.0 / (1.0 + logodds.exp()))
+}
+
+/// OctoMap's occupancy parameters as the tree uses them: float log-odds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Occupancy {
+    /// Added to a cell for a hit (`logodds(prob_hit)`).
+    pub prob_hit_log: f32,
+    /// Added to a cell for a miss (`logodds(prob_miss)`).
+    pub prob_miss_log: f32,
+    /// A node is occupied when its log-odds is at least this.
+    pub occupancy_thres_log: f32,
+    /// Lower clamping bound.
+    pub clamping_thres_min_log: f32,
+    /// Upper clamping bound.
+    pub clamping_thres_max_log: f32,
+}
+
+/// The occupancy parameters as probabilities, as they were last set (OctoMap keeps only the
+/// log-odds; these let a copy into an `octomap::OcTree` reproduce them exactly).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Probabilities {
+    /// Probability of a hit being occupied (default 0.7).
+    pub hit: f64,
+    /// Probability of a miss being occupied (default 0.4).
+    pub miss: f64,
+    /// Occupancy threshold (default 0.5).
+    pub occupancy: f64,
+    /// Lower clamping threshold (default 0.1192).
+    pub clamping_min: f64,
+    /// Upper clamping threshold (default 0.971).
+    pub clamping_max: f64,
+}
+
+impl Default for Probabilities {
+    fn default() -> Self {
+        Self {
+            hit: 0.7,
+            miss: 0.4,
+            occupancy: 0.5,
+            clamping_min: 0.1192,
+            clamping_max: 0.971,
+        }
+    }
+}
+
+impl Probabilities {
+    fn to_logodds(self) -> Occupancy {
+        Occupancy {
+            prob_hit_log: logodds(self.hit),
+            prob_miss_log: logodds(self.miss),
+            occupancy_thres_log: logodds(self.occupancy),
+            clamping_thres_min_log: logodds(self.clamping_min),
+            clamping_thres_max_log: logodds(self.clamping_max),
+        }
+    }
+}
+
+/// Timing of the last batch applied to a map.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ApplyStats {
+    /// Seconds spent applying the keys to the tree.
+    pub seconds: f64,
+    /// Subtrees the keys were split into (1: serial).
+    pub tasks: usize,
+}
+
+/// A bounding box as OctoMap's `OccupancyOcTreeBase` keeps it: corners and their keys.
+#[derive(Clone, Copy, Debug, Default)]
+struct Bbx {
+    min: Point3,
+    max: Point3,
+    min_key: OcTreeKey,
+    max_key: OcTreeKey,
+    enabled: bool,
+}
+
+/// An occupancy octree with the semantics and files of `octomap::OcTree`.
+///
+/// One `Map` is used by one thread at a time; different maps may be used from many threads.
+pub struct Map {
+    keys: KeyMath,
+    options: Options,
+    threads: usize,
+    occ: Occupancy,
+    probs: Probabilities,
+    pub(crate) arena: Arena,
+    pub(crate) size: usize,
+    /// The tree may hold a `-0.0` log-odds (read from a file): batches are applied eagerly.
+    pub(crate) negative_zero: bool,
+    bbx: Bbx,
+    change_detection: bool,
+    changes: Changes,
+    updater: Option<Updater>,
+    batch: Batch,
+    pool: Option<rayon::ThreadPool>,
+    last_apply: ApplyStats,
+    /// Fewest keys per parallel task (tests lower it to exercise the parallel apply).
+    pub(crate) min_task_keys: usize,
+}
+
+impl std::fmt::Debug for Map {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Map")
+            .field("resolution", &self.resolution())
+            .field("size", &self.size)
+            .field("occupancy", &self.occ)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Map {
+    /// An empty map with cells of `resolution` metres and OctoMap's default parameters.
+    /// `options` set the threads (0: all cores) and the batching method of `insert_point_cloud`.
+    ///
+    /// Fails when the resolution is not finite and positive or `threads` exceeds
+    /// [`MAX_THREADS`].
+    pub fn new(resolution: f64, options: Options) -> Result<Self> {
+        let keys = KeyMath::new(resolution)?;
+        if !(1.0 / resolution).is_finite() {
+            return Err(Error::invalid(format!(
+                "resolution {resolution} is too small"
+            )));
+        }
+        if options.threads > MAX_THREADS {
+            return Err(Error::invalid(format!(
+                "threads must be at most {MAX_THREADS}, got {}",
+                options.threads
+            )));
+        }
+        let threads = match options.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n,
+        };
+        let probs = Probabilities::default();
+        Ok(Self {
+            keys,
+            options,
+            threads,
+            occ: probs.to_logodds(),
+            probs,
+            arena: Arena::default(),
+            size: 0,
+            negative_zero: false,
+            bbx: Bbx::default(),
+            change_detection: false,
+            changes: Changes::new(),
+            updater: None,
+            batch: Batch::new(),
+            pool: None,
+            last_apply: ApplyStats::default(),
+            min_task_keys: parallel::MIN_TASK_KEYS,
+        })
+    }
+
+    /// The edge length of a leaf cell in metres.
+    pub fn resolution(&self) -> f64 {
+        self.keys.resolution()
+    }
+
+    /// The key math of the map's resolution.
+    pub fn keys(&self) -> &KeyMath {
+        &self.keys
+    }
+
+    /// The options the map was made with.
+    pub fn options(&self) -> &Options {
+        &self.options
+    }
+
+    /// The number of threads it batches and applies with (`threads = 0` resolved).
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Changes the resolution (OctoMap's `setResolution`); the nodes stay as they are.
+    pub(crate) fn set_resolution(&mut self, resolution: f64) -> Result<()> {
+        if resolution != self.resolution() {
+            self.keys = KeyMath::new(resolution)?;
+            self.updater = None;
+        }
+        Ok(())
+    }
+
+    // --- parameters ------------------------------------------------------------------------
+
+    /// The occupancy parameters in log-odds, as the tree uses them.
+    pub fn occupancy(&self) -> Occupancy {
+        self.occ
+    }
+
+    /// The parameters as probabilities, as last set (see [`Probabilities`]).
+    pub fn probabilities(&self) -> Probabilities {
+        self.probs
+    }
+
+    /// Sets the log-odds parameters directly (as copied from an `octomap::OcTree`); the
+    /// probabilities become `probability(log-odds)`. Fails on NaN.
+    pub fn set_occupancy(&mut self, occ: Occupancy) -> Result<()> {
+        let all = [
+            occ.prob_hit_log,
+            occ.prob_miss_log,
+            occ.occupancy_thres_log,
+            occ.clamping_thres_min_log,
+            occ.clamping_thres_max_log,
+        ];
+        if all.iter().any(|v| v.is_nan()) {
+            return Err(Error::invalid(format!(
+                "occupancy parameters {occ:?} contain NaN"
+            )));
+        }
+        self.occ = occ;
+        let p = |l: f32| probability(l as f64);
+        self.probs = Probabilities {
+            hit: p(occ.prob_hit_log),
+            miss: p(occ.prob_miss_log),
+            occupancy: p(occ.occupancy_thres_log),
+            clamping_min: p(occ.clamping_thres_min_log),
+            clamping_max: p(occ.clamping_thres_max_log),
+        };
+        Ok(())
+    }
+
+    fn check_probability(what: &str, p: f64) -> Result<()> {
+        if p > 0.0 && p < 1.0 {
+            Ok(())
+        } else {
+            Err(Error::invalid(format!(
+                "{what} must be a probability in (0, 1), got {p}"
+            )))
+        }
+    }
+
+    /// OctoMap's `setProbHit`: the probability in (0, 1) that a hit is occupied; at least 0.5
+    /// (OctoMap asserts a non-negative log-odds).
+    pub fn set_prob_hit(&mut self, p: f64) -> Result<()> {
+        Self::check_probability("prob_hit", p)?;
+        let l = logodds(p);
+        if l < 0.0 {
+            return Err(Error::invalid(format!("prob_hit must be >= 0.5, got {p}")));
+        }
+        self.probs.hit = p;
+        self.occ.prob_hit_log = l;
+        Ok(())
+    }
+
+    /// OctoMap's `setProbMiss`: in (0, 1) and at most 0.5.
+    pub fn set_prob_miss(&mut self, p: f64) -> Result<()> {
+        Self::check_probability("prob_miss", p)?;
+        let l = logodds(p);
+        if l > 0.0 {
+            return Err(Error::invalid(format!("prob_miss must be <= 0.5, got {p}")));
+        }
+        self.probs.miss = p;
+        self.occ.prob_miss_log = l;
+        Ok(())
+    }
+
+    /// OctoMap's `setOccupancyThres`: in (0, 1).
+    pub fn set_occupancy_thres(&mut self, p: f64) -> Result<()> {
+        Self::check_probability("occupancy threshold", p)?;
+        self.probs.occupancy = p;
+        self.occ.occupancy_thres_log = logodds(p);
+        Ok(())
+    }
+
+    /// OctoMap's `setClampingThresMin`: in (0, 1).
+    pub fn set_clamping_thres_min(&mut self, p: f64) -> Result<()> {
+        Self::check_probability("clamping_thres_min", p)?;
+        self.probs.clamping_min = p;
+        self.occ.clamping_thres_min_log = logodds(p);
+        Ok(())
+    }
+
+    /// OctoMap's `setClampingThresMax`: in (0, 1).
+    pub fn set_clamping_thres_max(&mut self, p: f64) -> Result<()> {
+        Self::check_probability("clamping_thres_max", p)?;
+        self.probs.clamping_max = p;
+        self.occ.clamping_thres_max_log = logodds(p);
+        Ok(())
+    }
+
+    /// OctoMap's `getProbHit`: `probability(prob_hit_log)`.
+    pub fn prob_hit(&self) -> f64 {
+        probability(self.occ.prob_hit_log as f64)
+    }
+
+    /// OctoMap's `getProbMiss`.
+    pub fn prob_miss(&self) -> f64 {
+        probability(self.occ.prob_miss_log as f64)
+    }
+
+    /// OctoMap's `getOccupancyThres`.
+    pub fn occupancy_thres(&self) -> f64 {
+        probability(self.occ.occupancy_thres_log as f64)
+    }
+
+    /// OctoMap's `getClampingThresMin`.
+    pub fn clamping_thres_min(&self) -> f64 {
+        probability(self.occ.clamping_thres_min_log as f64)
+    }
+
+    /// OctoMap's `getClampingThresMax`.
+    pub fn clamping_thres_max(&self) -> f64 {
+        probability(self.occ.clamping_thres_max_log as f64)
+    }
+
+    /// OctoMap's `isNodeOccupied`: `log_odds >= occupancy_thres_log`.
+    pub fn is_occupied(&self, log_odds: f32) -> bool {
+        log_odds >= self.occ.occupancy_thres_log
+    }
+
+    /// OctoMap's `isNodeAtThreshold`: at or beyond either clamping bound.
+    pub fn is_at_threshold(&self, log_odds: f32) -> bool {
+        log_odds >= self.occ.clamping_thres_max_log || log_odds <= self.occ.clamping_thres_min_log
+    }
+
+    pub(crate) fn bounds(&self) -> Bounds {
+        Bounds {
+            min: self.occ.clamping_thres_min_log,
+            max: self.occ.clamping_thres_max_log,
+            occupied: self.occ.occupancy_thres_log,
+        }
+    }
+
+    // --- updates ---------------------------------------------------------------------------
+
+    /// OctoMap's `updateNode(key, log_odds_update, lazy_eval)`: adds `log_odds_update` to the
+    /// cell `key`, clamped, unless the cell already sits at the bound the update pushes towards.
+    /// Returns the cell's log-odds afterwards.
+    pub fn update_node(&mut self, key: OcTreeKey, log_odds_update: f32, lazy_eval: bool) -> f32 {
+        let mode = if lazy_eval { Mode::Lazy } else { Mode::Eager };
+        let bounds = self.bounds();
+        let detect = self.change_detection.then_some(&self.changes);
+        let mut w = update::Walker::new(&mut self.arena, (0, 0), 0, false, bounds, mode, detect);
+        let v = w.update(key, key.morton(), log_odds_update);
+        w.finish();
+        let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
+        self.size = (self.size as i64 + delta) as usize;
+        for (k, created) in records {
+            update::record_change(&mut self.changes, k, created);
+        }
+        v
+    }
+
+    /// OctoMap's `updateNode(key, occupied, lazy_eval)`: a hit or a miss.
+    pub fn update_node_occupied(&mut self, key: OcTreeKey, occupied: bool, lazy_eval: bool) -> f32 {
+        let u = if occupied {
+            self.occ.prob_hit_log
+        } else {
+            self.occ.prob_miss_log
+        };
+        self.update_node(key, u, lazy_eval)
+    }
+
+    /// OctoMap's `updateNode(point, log_odds_update, lazy_eval)`: `None` (and no change) when
+    /// the point is outside the key range.
+    pub fn update_node_point(
+        &mut self,
+        p: Point3,
+        log_odds_update: f32,
+        lazy_eval: bool,
+    ) -> Option<f32> {
+        let key = self.keys.point_to_key_checked(p)?;
+        Some(self.update_node(key, log_odds_update, lazy_eval))
+    }
+
+    /// OctoMap's `insertPointCloud(scan, sensor_origin, maxrange, lazy_eval, discretize)`:
+    /// batches the scan (with the map's bounding-box limit when set) and applies the batch.
+    pub fn insert_point_cloud(
+        &mut self,
+        points: &[Point3],
+        sensor_origin: Point3,
+        maxrange: f64,
+        lazy_eval: bool,
+        discretize: bool,
+    ) -> Result<()> {
+        self.insert_scan(
+            &Scan::new(points, sensor_origin),
+            maxrange,
+            lazy_eval,
+            discretize,
+        )
+    }
+
+    /// OctoMap's `insertPointCloud(scan, sensor_origin, frame_origin, ...)`: points and sensor
+    /// origin are in the frame `frame_origin`.
+    pub fn insert_point_cloud_in_frame(
+        &mut self,
+        points: &[Point3],
+        sensor_origin: Point3,
+        frame_origin: Pose,
+        maxrange: f64,
+        lazy_eval: bool,
+        discretize: bool,
+    ) -> Result<()> {
+        let scan = Scan::new(points, sensor_origin).with_frame(frame_origin);
+        self.insert_scan(&scan, maxrange, lazy_eval, discretize)
+    }
+
+    /// Batches `scan` with the map's [`Updater`] and applies the batch. On failure (a
+    /// non-finite origin, ...) the map is unchanged.
+    pub fn insert_scan(
+        &mut self,
+        scan: &Scan,
+        maxrange: f64,
+        lazy_eval: bool,
+        discretize: bool,
+    ) -> Result<()> {
+        let params = UpdateParams {
+            maxrange,
+            discretize,
+            bbx: self.bbx.enabled.then_some(BoundingBox {
+                min: self.bbx.min,
+                max: self.bbx.max,
+            }),
+        };
+        if self.updater.is_none() {
+            self.updater = Some(Updater::new(self.resolution(), self.options)?);
+        }
+        let updater = self.updater.as_mut().expect("created above");
+        let mut batch = std::mem::take(&mut self.batch);
+        let r = updater.compute_update_into(scan, &params, &mut batch);
+        if r.is_ok() {
+            self.apply_batch(&batch, lazy_eval);
+        }
+        self.batch = batch;
+        r
+    }
+
+    /// The batch of the last `insert_*` call.
+    pub fn last_batch(&self) -> &Batch {
+        &self.batch
+    }
+
+    /// How the last batch was applied.
+    pub fn last_apply(&self) -> ApplyStats {
+        self.last_apply
+    }
+
+    /// Applies a batch as OctoMap's `insertPointCloud` does: `updateNode(key, false)` for every
+    /// free key, then `updateNode(key, true)` for every occupied key. The batch must come from
+    /// an [`Updater`] of the map's resolution.
+    pub fn apply_batch(&mut self, batch: &Batch, lazy_eval: bool) {
+        let mode = if self.negative_zero {
+            Mode::Eager
+        } else if lazy_eval {
+            Mode::Lazy
+        } else {
+            Mode::Deferred
+        };
+        self.apply_keys(batch.free(), batch.occupied(), mode);
+    }
+
+    /// Applies free and occupied keys (each ascending in Morton order, disjoint) in `mode`.
+    pub(crate) fn apply_keys(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], mode: Mode) {
+        let start = Instant::now();
+        if self.threads > 1 && self.pool.is_none() {
+            self.pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(self.threads)
+                .thread_name(|i| format!("octobatch-map-{i}"))
+                .build()
+                .ok();
+        }
+        let (miss, hit) = (self.occ.prob_miss_log, self.occ.prob_hit_log);
+        let bounds = self.bounds();
+        let target = parallel::Target {
+            arena: &mut self.arena,
+            size: &mut self.size,
+            changes: self.change_detection.then_some(&mut self.changes),
+        };
+        let tasks = parallel::apply(
+            target,
+            free,
+            occupied,
+            miss,
+            hit,
+            bounds,
+            mode,
+            self.pool.as_ref(),
+            self.threads,
+            self.min_task_keys,
+        );
+        self.last_apply = ApplyStats {
+            seconds: start.elapsed().as_secs_f64(),
+            tasks,
+        };
+    }
+
+    // --- bounding box ----------------------------------------------------------------------
+
+    fn bbx_key(&self, p: Point3, which: &str) -> Result<OcTreeKey> {
+        self.keys.point_to_key_checked(p).ok_or_else(|| {
+            Error::out_of_range(format!(
+                "bounding box {which} {p:?} is outside the key range"
+            ))
+        })
+    }
+
+    /// OctoMap's `setBBXMin`; fails (changing nothing) when the point is outside the key range.
+    pub fn set_bbx_min(&mut self, min: Point3) -> Result<()> {
+        self.bbx.min_key = self.bbx_key(min, "minimum")?;
+        self.bbx.min = min;
+        Ok(())
+    }
+
+    /// OctoMap's `setBBXMax`; fails (changing nothing) when the point is outside the key range.
+    pub fn set_bbx_max(&mut self, max: Point3) -> Result<()> {
+        self.bbx.max_key = self.bbx_key(max, "maximum")?;
+        self.bbx.max = max;
+        Ok(())
+    }
+
+    /// OctoMap's `useBBXLimit`: limits `insert_point_cloud` to the box.
+    pub fn use_bbx_limit(&mut self, enable: bool) {
+        self.bbx.enabled = enable;
+    }
+
+    /// OctoMap's `bbxSet`: whether the limit is on.
+    pub fn bbx_set(&self) -> bool {
+        self.bbx.enabled
+    }
+
+    /// The box's minimum corner.
+    pub fn bbx_min(&self) -> Point3 {
+        self.bbx.min
+    }
+
+    /// The box's maximum corner.
+    pub fn bbx_max(&self) -> Point3 {
+        self.bbx.max
+    }
+
+    /// OctoMap's `inBBX(point)`: inside the box, borders included.
+    pub fn in_bbx(&self, p: Point3) -> bool {
+        (0..3).all(|i| p[i] >= self.bbx.min[i] && p[i] <= self.bbx.max[i])
+    }
+
+    /// OctoMap's `inBBX(key)`.
+    pub fn in_bbx_key(&self, k: OcTreeKey) -> bool {
+        (0..3).all(|i| k.k[i] >= self.bbx.min_key.k[i] && k.k[i] <= self.bbx.max_key.k[i])
+    }
+
+    // --- change detection ------------------------------------------------------------------
+
+    /// OctoMap's `enableChangeDetection`.
+    pub fn enable_change_detection(&mut self, enable: bool) {
+        self.change_detection = enable;
+    }
+
+    /// OctoMap's `isChangeDetectionEnabled`.
+    pub fn change_detection_enabled(&self) -> bool {
+        self.change_detection
+    }
+
+    /// OctoMap's `resetChangeDetection`: forgets the changed keys.
+    pub fn reset_change_detection(&mut self) {
+        self.changes.clear();
+    }
+
+    /// OctoMap's `numChangesDetected`.
+    pub fn num_changes_detected(&self) -> usize {
+        self.changes.len()
+    }
+
+    /// The changed keys with their flag (true: the node is new), in Morton order. OctoMap
+    /// records a leaf when it is created, or when its occupancy flips (and forgets it when it
+    /// flips back).
+    pub fn changed_keys(&self) -> Vec<(OcTreeKey, bool)> {
+        let mut v: Vec<(OcTreeKey, bool)> = self.changes.iter().map(|(&k, &n)| (k, n)).collect();
+        v.sort_unstable_by_key(|(k, _)| k.morton());
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests;

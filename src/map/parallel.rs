@@ -1,0 +1,381 @@
+//! Applying a batch in parallel over disjoint subtrees, with the serial result.
+//!
+//! The keys (in Morton order) are cut into *tasks*: subtrees, each at its own depth, whose keys
+//! are contiguous runs of both key lists, split until each holds a fair share of the work. Then:
+//!
+//! 1. **Top, serial.** For each task the path from the root to the subtree's root is made to exist
+//!    as OctoMap's first walk into that subtree would make it: missing nodes are created, pruned
+//!    leaves expanded, except where every key of the task would return early at a pruned leaf
+//!    (then the task is dropped, as OctoMap leaves the leaf alone).
+//! 2. **Subtrees, parallel.** Each task runs the [`Walker`] on its subtree through a
+//!    [`TaskStore`]: it updates its subtree's blocks in place and allocates new ones of its own.
+//! 3. **Merge, serial.** New blocks are appended to the arena and their indices rewritten; the
+//!    subtree roots go back into their parents; change detection records are applied.
+//! 4. **Top, serial.** The nodes above the subtrees that a walk went through are finalized, deepest
+//!    first, exactly as the deferred walker finalizes its path.
+//!
+//! Nothing in a subtree depends on another subtree's keys (each update depends only on its own
+//! cell), so the tree equals the serial apply's for every thread count.
+
+use rayon::prelude::*;
+
+use super::store::{relocate, Arena, Block, Shared, Store, TaskStore, EMPTY, LEAF, LOCAL};
+use super::update::{apply_keys, child_index, finalize, Bounds, Changes, Mode, Walker};
+use crate::key::OcTreeKey;
+
+/// Subtrees are not cut deeper than this.
+const MAX_SPLIT_DEPTH: u32 = 13;
+/// Fewest keys worth a task of its own.
+pub(crate) const MIN_TASK_KEYS: usize = 2048;
+/// Tasks per thread to aim for (rayon balances the rest).
+const TASKS_PER_THREAD: usize = 8;
+
+/// One subtree's share of a batch.
+#[derive(Clone, Debug)]
+struct Task {
+    /// A Morton code of the subtree (any of its keys).
+    prefix: u64,
+    /// Depth of the subtree's root.
+    depth: u32,
+    free: std::ops::Range<usize>,
+    occupied: std::ops::Range<usize>,
+}
+
+/// Cuts the keys below the node `task` into tasks of at most `target` keys, in Morton order.
+fn split(free: &[OcTreeKey], occ: &[OcTreeKey], task: Task, target: usize, out: &mut Vec<Task>) {
+    let n = task.free.len() + task.occupied.len();
+    if n <= target || task.depth >= MAX_SPLIT_DEPTH {
+        out.push(task);
+        return;
+    }
+    let d = task.depth;
+    let (mut f, mut o) = (task.free.start, task.occupied.start);
+    for g in 0..8 {
+        let fe = f + free[f..task.free.end].partition_point(|k| child_index(k.morton(), d) <= g);
+        let oe = o + occ[o..task.occupied.end].partition_point(|k| child_index(k.morton(), d) <= g);
+        if fe > f || oe > o {
+            let prefix = if fe > f { free[f] } else { occ[o] }.morton();
+            split(
+                free,
+                occ,
+                Task {
+                    prefix,
+                    depth: d + 1,
+                    free: f..fe,
+                    occupied: o..oe,
+                },
+                target,
+                out,
+            );
+        }
+        f = fe;
+        o = oe;
+    }
+}
+
+/// What a task's top walk found.
+struct Top {
+    /// `(block, slot)` of the nodes at depths `0..depth` above the subtree.
+    path: Vec<(u32, u8)>,
+    /// `(block, slot)` of the subtree's root.
+    root: (u32, u8),
+    /// Whether the subtree's root was just created.
+    fresh: bool,
+}
+
+/// The arena and counters that the apply changes.
+pub(crate) struct Target<'a> {
+    pub arena: &'a mut Arena,
+    pub size: &'a mut usize,
+    pub changes: Option<&'a mut Changes>,
+}
+
+/// Applies free keys (`miss`) and occupied keys (`hit`), both in ascending Morton order, below
+/// the root, in `mode`, on `threads` threads of `pool` in tasks of at least `min_task` keys
+/// ([`Mode::Eager`] always runs serially). Returns the number of tasks (1: serial).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn apply(
+    t: Target<'_>,
+    free: &[OcTreeKey],
+    occ: &[OcTreeKey],
+    miss: f32,
+    hit: f32,
+    bounds: Bounds,
+    mode: Mode,
+    pool: Option<&rayon::ThreadPool>,
+    threads: usize,
+    min_task: usize,
+) -> usize {
+    let total = free.len() + occ.len();
+    let mut tasks = Vec::new();
+    if let (Some(pool), false) = (pool, mode == Mode::Eager) {
+        let target = (total / (threads * TASKS_PER_THREAD)).max(min_task);
+        if total > 2 * target {
+            let all = Task {
+                prefix: 0,
+                depth: 0,
+                free: 0..free.len(),
+                occupied: 0..occ.len(),
+            };
+            split(free, occ, all, target, &mut tasks);
+        }
+        if tasks.len() > 1 {
+            let n = tasks.len();
+            run_parallel(t, free, occ, miss, hit, bounds, mode, pool, tasks);
+            return n;
+        }
+    }
+    apply_serial(t, free, occ, miss, hit, bounds, mode);
+    1
+}
+
+/// The serial apply: one walker from the root.
+pub(crate) fn apply_serial(
+    t: Target<'_>,
+    free: &[OcTreeKey],
+    occ: &[OcTreeKey],
+    miss: f32,
+    hit: f32,
+    bounds: Bounds,
+    mode: Mode,
+) {
+    let Target {
+        arena,
+        size,
+        changes,
+    } = t;
+    let detect = changes.as_deref().map(|c| &*c);
+    let mut w = Walker::new(arena, (0, 0), 0, false, bounds, mode, detect);
+    apply_keys(&mut w, free, occ, miss, hit);
+    let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
+    *size = (*size as i64 + delta) as usize;
+    if let Some(c) = changes {
+        for (k, created) in records {
+            super::update::record_change(c, k, created);
+        }
+    }
+}
+
+/// Walks from the root to each task's subtree, creating and expanding as OctoMap's first walk
+/// would. Returns `None` for tasks whose keys all return early at a pruned leaf.
+fn prepare(
+    arena: &mut Arena,
+    size: &mut usize,
+    tasks: &[Task],
+    miss: f32,
+    hit: f32,
+    bounds: Bounds,
+) -> Vec<Option<Top>> {
+    let mut root_fresh = false;
+    if arena.blocks[0].child[0] == EMPTY {
+        arena.blocks[0].value[0] = 0.0;
+        arena.blocks[0].child[0] = LEAF;
+        *size += 1;
+        root_fresh = true;
+    }
+    let mut tops = Vec::with_capacity(tasks.len());
+    for t in tasks {
+        let mut node = (0u32, 0u8);
+        let mut created = std::mem::take(&mut root_fresh);
+        let mut path = Vec::with_capacity(t.depth as usize);
+        let mut dropped = false;
+        for d in 0..t.depth {
+            path.push(node);
+            let (b, s) = (node.0, node.1 as usize);
+            let c = arena.blocks[b as usize].child[s];
+            let pos = child_index(t.prefix, d);
+            let kids = if c == LEAF {
+                let blk = if created {
+                    *size += 1;
+                    Block::with_new_child(pos)
+                } else {
+                    let v = arena.blocks[b as usize].value[s];
+                    let walks = (!t.free.is_empty() && !bounds.at_bound(miss, v))
+                        || (!t.occupied.is_empty() && !bounds.at_bound(hit, v));
+                    if !walks {
+                        dropped = true;
+                        break;
+                    }
+                    *size += 8;
+                    Block::filled(v)
+                };
+                let k = arena.alloc(blk);
+                arena.blocks[b as usize].child[s] = k;
+                k
+            } else {
+                let kb = &mut arena.blocks[c as usize];
+                if kb.child[pos] == EMPTY {
+                    kb.value[pos] = 0.0;
+                    kb.child[pos] = LEAF;
+                    *size += 1;
+                    created = true;
+                } else {
+                    created = false;
+                }
+                c
+            };
+            node = (kids, pos as u8);
+        }
+        tops.push((!dropped).then_some(Top {
+            path,
+            root: node,
+            fresh: created,
+        }));
+    }
+    tops
+}
+
+/// What one task hands back.
+struct Outcome {
+    store: TaskStore,
+    size_delta: i64,
+    walked: bool,
+    records: Vec<(OcTreeKey, bool)>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_parallel(
+    t: Target<'_>,
+    free: &[OcTreeKey],
+    occ: &[OcTreeKey],
+    miss: f32,
+    hit: f32,
+    bounds: Bounds,
+    mode: Mode,
+    pool: &rayon::ThreadPool,
+    tasks: Vec<Task>,
+) {
+    let Target {
+        arena,
+        size,
+        changes,
+    } = t;
+    let tops = prepare(arena, size, &tasks, miss, hit, bounds);
+
+    // The subtrees, in parallel. Each task starts from a copy of its root's slot, written back
+    // at the merge, and touches only the blocks below it.
+    let jobs: Vec<(&Task, &Top, f32, u32)> = tasks
+        .iter()
+        .zip(&tops)
+        .filter_map(|(t, top)| {
+            let top = top.as_ref()?;
+            let blk = &arena.blocks[top.root.0 as usize];
+            let s = top.root.1 as usize;
+            Some((t, top, blk.value[s], blk.child[s]))
+        })
+        .collect();
+    let shared = Shared::new(&mut arena.blocks);
+    let detect = changes.as_deref().map(|c| &*c);
+    let mut outcomes: Vec<Outcome> = pool.install(|| {
+        jobs.par_iter()
+            .map(|&(task, top, value, child)| {
+                let mut store = TaskStore::new(shared, value, child);
+                let mut w = Walker::new(
+                    &mut store,
+                    (LOCAL, 0),
+                    task.depth,
+                    top.fresh,
+                    bounds,
+                    mode,
+                    detect,
+                );
+                apply_keys(
+                    &mut w,
+                    &free[task.free.clone()],
+                    &occ[task.occupied.clone()],
+                    miss,
+                    hit,
+                );
+                let (size_delta, walked) = (w.size_delta, w.walked);
+                let records = std::mem::take(&mut w.records);
+                Outcome {
+                    store,
+                    size_delta,
+                    walked,
+                    records,
+                }
+            })
+            .collect()
+    });
+
+    // Merge: new blocks go to the end of the arena, in task order.
+    let mut bases = Vec::with_capacity(outcomes.len());
+    let mut next = arena.blocks.len();
+    for o in &outcomes {
+        bases.push(next as u32);
+        next += o.store.local.len() - 1;
+    }
+    assert!(
+        next < LOCAL as usize,
+        "octobatch map: more than 2^31 node blocks"
+    );
+    pool.install(|| {
+        outcomes.par_iter_mut().zip(&bases).for_each(|(o, &base)| {
+            for blk in &mut o.store.local[1..] {
+                for c in &mut blk.child {
+                    *c = relocate(*c, base);
+                }
+            }
+        })
+    });
+    arena.blocks.reserve(next - arena.blocks.len());
+    for ((o, &base), &(_, top, _, _)) in outcomes.iter().zip(&bases).zip(&jobs) {
+        let st = &o.store;
+        for &(b, s) in &st.fixups {
+            let c = &mut arena.blocks[b as usize].child[s as usize];
+            *c = relocate(*c, base);
+        }
+        let (b, s) = (top.root.0 as usize, top.root.1 as usize);
+        arena.blocks[b].value[s] = st.local[0].value[0];
+        arena.blocks[b].child[s] = relocate(st.local[0].child[0], base);
+        arena.blocks.extend_from_slice(&st.local[1..]);
+        arena.free.extend_from_slice(&st.freed_shared);
+        arena
+            .free
+            .extend(st.freed_local.iter().map(|&l| relocate(l, base)));
+        *size = (*size as i64 + o.size_delta) as usize;
+    }
+    if let Some(c) = changes {
+        for o in &outcomes {
+            for &(k, created) in &o.records {
+                super::update::record_change(c, k, created);
+            }
+        }
+    }
+    if mode == Mode::Lazy {
+        return;
+    }
+
+    // Finalize the nodes above the subtrees, deepest first, as the walker finalizes its path.
+    let mut stack: Vec<(u32, u8, bool)> = Vec::with_capacity(16);
+    let mut prev: Option<u64> = None;
+    let mut removed = 0i64;
+    for (o, &(task, top, _, _)) in outcomes.iter().zip(&jobs) {
+        let keep = match prev {
+            None => 0,
+            Some(p) => {
+                let shared = ((p ^ task.prefix).leading_zeros() - 16) / 3;
+                stack.len().min(shared as usize + 1)
+            }
+        };
+        while stack.len() > keep {
+            let (b, s, dirty) = stack.pop().expect("non-empty");
+            if dirty {
+                removed += finalize(arena, b, s as usize);
+            }
+        }
+        stack.extend(top.path[stack.len()..].iter().map(|&(b, s)| (b, s, false)));
+        if o.walked {
+            for e in &mut stack {
+                e.2 = true;
+            }
+        }
+        prev = Some(task.prefix);
+    }
+    while let Some((b, s, dirty)) = stack.pop() {
+        if dirty {
+            removed += finalize(arena, b, s as usize);
+        }
+    }
+    *size = (*size as i64 + removed) as usize;
+}

@@ -1,0 +1,207 @@
+//! Unit tests of the map against hand-computed OctoMap behaviour and the eager reference.
+
+use super::*;
+use crate::key::OcTreeKey;
+
+fn map(threads: usize) -> Map {
+    Map::new(
+        0.1,
+        Options {
+            threads,
+            ..Options::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn single_updates_follow_octomap() {
+    let mut m = map(1);
+    let k = OcTreeKey::new(32768, 32768, 32768);
+    let v = m.update_node_occupied(k, true, false);
+    assert_eq!(v, logodds(0.7));
+    assert_eq!(m.size(), 17);
+    assert_eq!(m.num_leaf_nodes(), 1);
+    assert_eq!(m.search(k, 0).unwrap().log_odds, v);
+    assert_eq!(m.search(k, 3).unwrap().depth, 3);
+    assert!(m.search(OcTreeKey::new(0, 0, 0), 0).is_none());
+    // clamp at the upper bound, then the early return keeps it
+    for _ in 0..10 {
+        m.update_node_occupied(k, true, false);
+    }
+    assert_eq!(m.search(k, 0).unwrap().log_odds, logodds(0.971));
+}
+
+/// Every node of the tree, depth first: depth, iterator key, log-odds bits, leaf flag.
+fn dump(m: &Map) -> Vec<(u32, [u16; 3], u32, bool)> {
+    fn rec(
+        m: &Map,
+        v: f32,
+        c: u32,
+        depth: u32,
+        key: [u16; 3],
+        out: &mut Vec<(u32, [u16; 3], u32, bool)>,
+    ) {
+        out.push((depth, key, v.to_bits(), c == store::LEAF));
+        if c >= store::LEAF {
+            return;
+        }
+        let b = m.arena.blocks[c as usize];
+        let off = (32768u32 >> (depth + 1)) as u16;
+        for i in 0..8 {
+            if b.child[i] == store::EMPTY {
+                continue;
+            }
+            let mut k = key;
+            for (a, x) in k.iter_mut().enumerate() {
+                *x = if i & (1 << a) != 0 {
+                    *x + off
+                } else {
+                    *x - off - u16::from(off == 0)
+                };
+            }
+            rec(m, b.value[i], b.child[i], depth + 1, k, out);
+        }
+    }
+    let mut out = Vec::new();
+    let (v, c) = m.arena.root();
+    if c != store::EMPTY {
+        rec(m, v, c, 0, [32768; 3], &mut out);
+    }
+    out
+}
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+}
+
+/// A random batch in a cube of `side` cells at `lo`: disjoint free and occupied keys, sorted.
+fn random_batch(
+    rng: &mut Rng,
+    lo: u16,
+    side: u16,
+    p_free: u64,
+    p_occ: u64,
+) -> (Vec<OcTreeKey>, Vec<OcTreeKey>) {
+    let (mut free, mut occ) = (Vec::new(), Vec::new());
+    for x in 0..side {
+        for y in 0..side {
+            for z in 0..side {
+                let k = OcTreeKey::new(lo + x, lo + y, lo + z);
+                let r = rng.below(100);
+                if r < p_occ {
+                    occ.push(k);
+                } else if r < p_occ + p_free {
+                    free.push(k);
+                }
+            }
+        }
+    }
+    free.sort_by_key(|k| k.morton());
+    occ.sort_by_key(|k| k.morton());
+    (free, occ)
+}
+
+/// The reference: OctoMap's insertPointCloud loop, one updateNode per key from the root.
+fn reference_apply(m: &mut Map, free: &[OcTreeKey], occ: &[OcTreeKey], lazy: bool) {
+    for &k in free {
+        m.update_node_occupied(k, false, lazy);
+    }
+    for &k in occ {
+        m.update_node_occupied(k, true, lazy);
+    }
+}
+
+fn check_same(what: &str, a: &Map, b: &Map) {
+    assert_eq!(a.size(), b.size(), "{what}: size");
+    let (da, db) = (dump(a), dump(b));
+    assert_eq!(da.len(), db.len(), "{what}: node count");
+    for (i, (x, y)) in da.iter().zip(&db).enumerate() {
+        assert_eq!(x, y, "{what}: node {i}");
+    }
+    assert_eq!(a.changed_keys(), b.changed_keys(), "{what}: changed keys");
+    assert_eq!(a.size(), da.len(), "{what}: size counter vs nodes");
+}
+
+fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
+    let mut rng = Rng(seed);
+    let mut maps: Vec<(String, Map)> =
+        vec![("reference".into(), map(1)), ("serial".into(), map(1))];
+    for (t, min) in [(2, 1), (3, 7), (5, 64), (8, 3)] {
+        let mut m = map(t);
+        m.min_task_keys = min;
+        maps.push((format!("{t} threads, tasks >= {min}"), m));
+    }
+    for (_, m) in &mut maps {
+        m.enable_change_detection(true);
+    }
+    for step in 0..steps {
+        let (pf, po) = match rng.below(3) {
+            0 => (60, 30),
+            1 => (90, 5),
+            _ => (20, 70),
+        };
+        let (free, occ) = random_batch(&mut rng, lo, side, pf, po);
+        let lazy = rng.below(5) == 0;
+        let op = rng.below(12);
+        for (i, (_, m)) in maps.iter_mut().enumerate() {
+            if i == 0 {
+                reference_apply(m, &free, &occ, lazy);
+            } else {
+                let mode = if lazy { Mode::Lazy } else { Mode::Deferred };
+                m.apply_keys(&free, &occ, mode);
+            }
+            match op {
+                0 => m.prune(),
+                1 => m.update_inner_occupancy(),
+                2 => m.expand(),
+                3 if step % 7 == 3 => m.reset_change_detection(),
+                _ => {}
+            }
+        }
+        for (name, m) in &maps[1..] {
+            check_same(&format!("seed {seed} step {step} {name}"), &maps[0].1, m);
+        }
+    }
+}
+
+#[test]
+fn batches_equal_the_key_by_key_reference_for_every_thread_count() {
+    // Across the depth-1 split (all eight octants), then inside one octant.
+    run_sequence(1, 32768 - 6, 12, 40);
+    run_sequence(2, 32768 + 40, 9, 40);
+    run_sequence(3, 1000, 8, 60);
+}
+
+#[test]
+fn parallel_apply_handles_pruned_tops() {
+    // Saturate a cube so that it prunes into big leaves, then update parts of it.
+    let mut rng = Rng(99);
+    let mut a = map(1);
+    let mut b = map(4);
+    b.min_task_keys = 1;
+    let (_, all) = random_batch(&mut rng, 32768 - 8, 16, 0, 100);
+    let none: Vec<OcTreeKey> = Vec::new();
+    for _ in 0..6 {
+        reference_apply(&mut a, &none, &all, false);
+        b.apply_keys(&none, &all, Mode::Deferred);
+    }
+    check_same("saturated", &a, &b);
+    assert!(a.size() < 100, "pruned: {}", a.size());
+    for step in 0..30 {
+        let (free, occ) = random_batch(&mut rng, 32768 - 8, 16, 10, 10);
+        let lazy = step % 4 == 3;
+        reference_apply(&mut a, &free, &occ, lazy);
+        b.apply_keys(&free, &occ, if lazy { Mode::Lazy } else { Mode::Deferred });
+        check_same(&format!("after step {step}"), &a, &b);
+    }
+}

@@ -1,0 +1,351 @@
+//! `updateNode`: the walk from a (sub)tree root to a leaf, with OctoMap's semantics.
+//!
+//! For one key, [`Walker::update`] repeats `OccupancyOcTreeBase::updateNode`: the early return
+//! when the cell's leaf already sits at the clamping bound in the update's direction, creation of
+//! missing nodes, expansion of pruned ones, the clamped log-odds update, and change detection.
+//! What OctoMap does on the way back up (prune the node when its eight children are equal leaves,
+//! else set it to the largest child) is *finalization*.
+//!
+//! In [`Mode::Eager`] every key is finalized up to the root at once, exactly as OctoMap does. In
+//! [`Mode::Deferred`] keys arrive in Morton order and a node is finalized once, when the walk
+//! leaves its subtree. The result is the same tree: an update's effect depends only on the state
+//! of its own cell, which pruning and expansion preserve, and inner values are never read while
+//! updating. (The one difference: a leaf of log-odds `-0.0` among `+0.0` siblings may come out
+//! with the other sign, as OctoMap's intermediate prune-then-expand copies one sibling's bits;
+//! maps that can hold `-0.0` use [`Mode::Eager`].) Consecutive keys also share their path from
+//! the root, which saves most of the walk.
+
+use std::collections::HashMap;
+
+use super::store::{Block, Store, EMPTY, LEAF};
+use crate::key::{OcTreeKey, TREE_DEPTH};
+
+/// The occupancy thresholds that an update needs.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bounds {
+    /// Lower clamping bound (log-odds).
+    pub min: f32,
+    /// Upper clamping bound (log-odds).
+    pub max: f32,
+    /// Occupancy threshold (log-odds), for change detection.
+    pub occupied: f32,
+}
+
+impl Bounds {
+    /// OctoMap's early abort: the leaf already sits at the bound that `update` pushes towards.
+    #[inline]
+    pub fn at_bound(&self, update: f32, value: f32) -> bool {
+        (update >= 0.0 && value >= self.max) || (update <= 0.0 && value <= self.min)
+    }
+}
+
+/// When inner nodes are pruned and updated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Mode {
+    /// After every key, up to the root (OctoMap's order of operations).
+    Eager,
+    /// When the walk leaves a node's subtree; keys must come in ascending Morton order.
+    Deferred,
+    /// Never (`lazy_eval`): inner nodes keep their values until `updateInnerOccupancy`.
+    Lazy,
+}
+
+/// The changed keys of change detection: key -> whether the node is new.
+pub(crate) type Changes = HashMap<OcTreeKey, bool>;
+
+/// Records an update's effect on change detection into `changes`, as OctoMap does.
+pub(crate) fn record_change(changes: &mut Changes, key: OcTreeKey, created: bool) {
+    if created {
+        changes.entry(key).or_insert(true);
+    } else {
+        match changes.get(&key) {
+            None => {
+                changes.insert(key, false);
+            }
+            Some(false) => {
+                changes.remove(&key);
+            }
+            Some(true) => {}
+        }
+    }
+}
+
+/// The child index of `morton`'s path at `depth` (OctoMap's `computeChildIdx`).
+#[inline(always)]
+pub(crate) fn child_index(morton: u64, depth: u32) -> usize {
+    ((morton >> (3 * (TREE_DEPTH - 1 - depth))) & 7) as usize
+}
+
+/// Finalizes the node in `(block, slot)`: prunes it when its eight children are equal leaves,
+/// otherwise sets it to the largest child. Returns the change in node count.
+#[inline]
+pub(crate) fn finalize<S: Store>(store: &mut S, block: u32, slot: usize) -> i64 {
+    let c = store.block(block).child[slot];
+    if c >= LEAF {
+        return 0;
+    }
+    let kids: Block = *store.block(c);
+    if kids.collapsible() {
+        store.block_mut(block).value[slot] = kids.value[0];
+        store.release(c);
+        store.link(block, slot, LEAF);
+        -8
+    } else {
+        store.block_mut(block).value[slot] = kids.max_child();
+        0
+    }
+}
+
+#[derive(Clone, Copy, Default)]
+struct Level {
+    block: u32,
+    slot: u8,
+    dirty: bool,
+}
+
+/// Applies updates below one root node, keeping the path of the last key.
+pub(crate) struct Walker<'a, S: Store> {
+    pub store: &'a mut S,
+    bounds: Bounds,
+    mode: Mode,
+    /// Change detection: the map's changed keys (read) and this walk's records (written).
+    detect: Option<&'a Changes>,
+    /// `(key, created)` for every leaf whose change detection must be recorded.
+    pub records: Vec<(OcTreeKey, bool)>,
+    /// Nodes created minus nodes deleted.
+    pub size_delta: i64,
+    /// Whether any key walked (did not return early).
+    pub walked: bool,
+    root: (u32, u8),
+    base: u32,
+    /// The root was just created and has not received a key yet.
+    fresh: bool,
+    path: [Level; 17],
+    len: usize,
+    prev: u64,
+}
+
+impl<'a, S: Store> Walker<'a, S> {
+    /// A walker below the node in slot `root.1` of block `root.0`, at depth `base`. `fresh` says
+    /// that the node was just created (by the caller) for the first key. When `base` is 0 and
+    /// the root slot is [`EMPTY`], the first key creates the root.
+    pub fn new(
+        store: &'a mut S,
+        root: (u32, u8),
+        base: u32,
+        fresh: bool,
+        bounds: Bounds,
+        mode: Mode,
+        detect: Option<&'a Changes>,
+    ) -> Self {
+        Self {
+            store,
+            bounds,
+            mode,
+            detect,
+            records: Vec::new(),
+            size_delta: 0,
+            walked: false,
+            root,
+            base,
+            fresh,
+            path: [Level::default(); 17],
+            len: 0,
+            prev: 0,
+        }
+    }
+
+    /// `updateNode(key, update)`; `morton` is `key.morton()`. Returns the log-odds of the leaf
+    /// that holds the key afterwards.
+    pub fn update(&mut self, key: OcTreeKey, morton: u64, update: f32) -> f32 {
+        self.start(morton);
+        let v = self.walk(key, morton, update);
+        if self.mode == Mode::Eager {
+            self.finish();
+        }
+        self.prev = morton;
+        v
+    }
+
+    /// Finalizes every node still on the path; call once after the last key.
+    pub fn finish(&mut self) {
+        self.pop_to(0);
+    }
+
+    /// Keeps the part of the path shared with `morton` (all of it for a new walk, after creating
+    /// the root if there is none).
+    #[inline]
+    fn start(&mut self, morton: u64) {
+        if self.len == 0 {
+            let (b, s) = self.root;
+            if self.store.block(b).child[s as usize] == EMPTY {
+                let blk = self.store.block_mut(b);
+                blk.value[s as usize] = 0.0;
+                self.store.link(b, s as usize, LEAF);
+                self.size_delta += 1;
+                self.fresh = true;
+            }
+            self.path[0] = Level {
+                block: b,
+                slot: s,
+                dirty: false,
+            };
+            self.len = 1;
+            return;
+        }
+        let diff = morton ^ self.prev;
+        let shared = if diff == 0 {
+            TREE_DEPTH
+        } else {
+            (diff.leading_zeros() - 16) / 3
+        };
+        let keep = self.len.min((shared + 1 - self.base) as usize);
+        self.pop_to(keep);
+    }
+
+    /// Finalizes and drops the path levels from `keep` on (deepest first).
+    #[inline]
+    fn pop_to(&mut self, keep: usize) {
+        while self.len > keep {
+            self.len -= 1;
+            let l = self.path[self.len];
+            if l.dirty {
+                self.size_delta += finalize(self.store, l.block, l.slot as usize);
+            }
+        }
+    }
+
+    #[inline]
+    fn walk(&mut self, key: OcTreeKey, morton: u64, update: f32) -> f32 {
+        // Search: follow existing nodes from the deepest kept level.
+        let mut lvl = self.len - 1;
+        let mut node = self.path[lvl];
+        let mut found = true;
+        loop {
+            let c = self.store.block(node.block).child[node.slot as usize];
+            if c == LEAF {
+                break;
+            }
+            let pos = child_index(morton, self.base + lvl as u32);
+            if self.store.block(c).child[pos] == EMPTY {
+                found = false;
+                break;
+            }
+            lvl += 1;
+            node = Level {
+                block: c,
+                slot: pos as u8,
+                dirty: false,
+            };
+            self.path[lvl] = node;
+        }
+        self.len = lvl + 1;
+        let mut created = self.fresh && lvl == 0;
+        if found && !created {
+            let v = self.store.block(node.block).value[node.slot as usize];
+            if self.bounds.at_bound(update, v) {
+                return v;
+            }
+        }
+
+        // Walk: create or expand down to the last level.
+        self.walked = true;
+        self.fresh = false;
+        let dirty = self.mode != Mode::Lazy;
+        if dirty {
+            for l in &mut self.path[..=lvl] {
+                l.dirty = true;
+            }
+        }
+        let mut depth = self.base + lvl as u32;
+        while depth < TREE_DEPTH {
+            let (b, s) = (node.block, node.slot as usize);
+            let c = self.store.block(b).child[s];
+            let pos = child_index(morton, depth);
+            let kids = if c == LEAF {
+                let blk = if created {
+                    self.size_delta += 1;
+                    Block::with_new_child(pos)
+                } else {
+                    self.size_delta += 8;
+                    Block::filled(self.store.block(b).value[s])
+                };
+                let k = self.store.alloc(blk);
+                self.store.link(b, s, k);
+                k
+            } else {
+                if self.store.block(c).child[pos] == EMPTY {
+                    self.store.block_mut(c).value[pos] = 0.0;
+                    self.store.link(c, pos, LEAF);
+                    self.size_delta += 1;
+                    created = true;
+                } else {
+                    created = false;
+                }
+                c
+            };
+            lvl += 1;
+            depth += 1;
+            node = Level {
+                block: kids,
+                slot: pos as u8,
+                dirty,
+            };
+            self.path[lvl] = node;
+        }
+        self.len = lvl + 1;
+
+        // The leaf: OctoMap's updateNodeLogOdds, then change detection.
+        let blk = self.store.block_mut(node.block);
+        let before = blk.value[node.slot as usize];
+        let mut v = before + update;
+        if v < self.bounds.min {
+            v = self.bounds.min;
+        } else if v > self.bounds.max {
+            v = self.bounds.max;
+        }
+        blk.value[node.slot as usize] = v;
+        if self.detect.is_some()
+            && (created || (before >= self.bounds.occupied) != (v >= self.bounds.occupied))
+        {
+            self.records.push((key, created));
+        }
+        v
+    }
+}
+
+/// Applies free keys (with `miss`) and occupied keys (with `hit`) below the walker's root: in
+/// [`Mode::Eager`] all free keys, then all occupied keys, as OctoMap's `insertPointCloud`; in the
+/// other modes both ascending Morton sequences merged into one. Finishes the walk.
+pub(crate) fn apply_keys<S: Store>(
+    w: &mut Walker<'_, S>,
+    free: &[OcTreeKey],
+    occupied: &[OcTreeKey],
+    miss: f32,
+    hit: f32,
+) {
+    if w.mode == Mode::Eager {
+        for &k in free {
+            w.update(k, k.morton(), miss);
+        }
+        for &k in occupied {
+            w.update(k, k.morton(), hit);
+        }
+    } else {
+        let (mut i, mut j) = (0, 0);
+        let mut mf = free.first().map_or(u64::MAX, |k| k.morton());
+        let mut mo = occupied.first().map_or(u64::MAX, |k| k.morton());
+        while i < free.len() || j < occupied.len() {
+            if mf < mo {
+                w.update(free[i], mf, miss);
+                i += 1;
+                mf = free.get(i).map_or(u64::MAX, |k| k.morton());
+            } else {
+                w.update(occupied[j], mo, hit);
+                j += 1;
+                mo = occupied.get(j).map_or(u64::MAX, |k| k.morton());
+            }
+        }
+    }
+    w.finish();
+}
