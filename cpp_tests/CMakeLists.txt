@@ -8,3 +8,41 @@ function(octobatch_test name)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
 endfunction()
+
+octobatch_test(test_ray_keys test_ray_keys.cpp)
+
+# --- bad input, the C header from C, the installed package ----------------------------------
+# Every C ABI function given NULL, NaN/inf and out-of-range input (and the C++ layer's Error).
+octobatch_test(test_bad_input test_bad_input.cpp)
+
+# The C header from plain C11, pedantic; a C program, so not octobatch_program.
+add_executable(test_c_header test_c_header.c)
+target_link_libraries(test_c_header PRIVATE octobatch::octobatch)
+set_target_properties(test_c_header PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(test_c_header PRIVATE ${OCTOBATCH_WARNINGS} -pedantic ${OCTOBATCH_SANITIZE_FLAGS})
+target_link_options(test_c_header PRIVATE ${OCTOBATCH_SANITIZE_FLAGS})
+add_test(NAME test_c_header COMMAND test_c_header)
+
+# consumer_package: installs this build into a scratch prefix, then builds and runs
+# cpp_tests/consumer against it with find_package(octobatch) and pkg-config (see run.cmake).
+# Not under a sanitizer: the consumer is built without one.
+if(NOT OCTOBATCH_SANITIZE)
+  add_test(NAME consumer_package
+    COMMAND "${CMAKE_COMMAND}"
+            "-DBUILD_DIR=${CMAKE_BINARY_DIR}" "-DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer"
+            "-DLIBDIR=${CMAKE_INSTALL_LIBDIR}" "-DVERSION=${PROJECT_VERSION}"
+            "-DGENERATOR=${CMAKE_GENERATOR}" "-DC_COMPILER=${CMAKE_C_COMPILER}"
+            "-DCXX_COMPILER=${CMAKE_CXX_COMPILER}"
+            -P "${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake")
+  set_tests_properties(consumer_package PROPERTIES TIMEOUT 600)
+endif()
+octobatch_test(test_compute_update test_compute_update.cpp)
+octobatch_test(test_insert_pointcloud test_insert_pointcloud.cpp)
+
+# Under OCTOBATCH_SANITIZE=address: a deliberate heap overflow that must be reported, proving that
+# the sanitizer reaches the test programs.
+if(OCTOBATCH_SANITIZE MATCHES "address")
+  octobatch_program(asan_canary asan_canary.cpp)
+  add_test(NAME asan_canary COMMAND asan_canary)
+  set_tests_properties(asan_canary PROPERTIES PASS_REGULAR_EXPRESSION "AddressSanitizer: heap-buffer-overflow")
+endif()

@@ -1,0 +1,451 @@
+// Shared helpers of the C++ tests that compare octobatch with Debian's liboctomap 1.9: failure
+// counting, a seeded RNG, loading the example data, key-batch and tree comparison.
+//
+// No test framework: a test counts failures with CHECK / test::fail, prints one summary line and
+// returns test::result() (0 = pass, 1 = fail); test::kSkip (77) tells ctest the data is missing.
+#ifndef OCTOBATCH_CPP_TESTS_COMMON_HPP
+#define OCTOBATCH_CPP_TESTS_COMMON_HPP
+
+#include <octobatch/octomap.hpp>
+
+#include <octomap/OcTree.h>
+#include <octomap/OcTreeKey.h>
+#include <octomap/Pointcloud.h>
+#include <octomap/ScanGraph.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <streambuf>
+#include <string>
+#include <vector>
+
+#ifndef OCTOMAP_DATA_DIR
+#define OCTOMAP_DATA_DIR "/usr/share/doc/liboctomap-dev/examples/data"
+#endif
+
+namespace test {
+
+/// ctest's SKIP_RETURN_CODE.
+constexpr int kSkip = 77;
+
+// --- failures ----------------------------------------------------------------------------------
+
+inline long& failureCount() {
+  static long n = 0;
+  return n;
+}
+
+/// Most failure messages printed (25, or OCTOBATCH_TEST_MAX_FAILURES); the rest are only counted.
+inline long maxPrinted() {
+  static const long n = [] {
+    const char* e = std::getenv("OCTOBATCH_TEST_MAX_FAILURES");
+    return e ? std::atol(e) : 25L;
+  }();
+  return n;
+}
+
+/// Records a failure; prints `message` for the first maxPrinted() failures.
+inline void fail(const std::string& message) {
+  long n = ++failureCount();
+  if (n <= maxPrinted()) std::fprintf(stderr, "FAIL: %s\n", message.c_str());
+  if (n == maxPrinted()) std::fprintf(stderr, "FAIL: (further failures are counted, not printed)\n");
+}
+
+/// 0 when nothing failed, 1 otherwise.
+inline int result() { return failureCount() == 0 ? 0 : 1; }
+
+/// Streams its arguments into a string: str("a ", 1, " b").
+template <class... A>
+std::string str(const A&... a) {
+  std::ostringstream s;
+  s.precision(9);
+  using expand = int[];
+  (void)expand{0, ((void)(s << a), 0)...};
+  return s.str();
+}
+
+#define CHECK(cond)                                                                       \
+  do {                                                                                    \
+    if (!(cond)) ::test::fail(::test::str(__FILE__, ":", __LINE__, ": CHECK(" #cond ")")); \
+  } while (0)
+
+#define CHECK_MSG(cond, ...)                                                                    \
+  do {                                                                                          \
+    if (!(cond))                                                                                \
+      ::test::fail(::test::str(__FILE__, ":", __LINE__, ": CHECK(" #cond ") ", __VA_ARGS__)); \
+  } while (0)
+
+/// Runs `f`; an exception is a failure named `what`. Returns whether it ran without throwing.
+template <class F>
+bool noThrow(const std::string& what, F&& f) {
+  try {
+    f();
+    return true;
+  } catch (const std::exception& e) {
+    fail(str(what, ": unexpected exception: ", e.what()));
+  } catch (...) {
+    fail(str(what, ": unexpected exception"));
+  }
+  return false;
+}
+
+// --- OctoMap's warnings ------------------------------------------------------------------------
+
+/// Silences std::cerr (where OctoMap prints warnings such as "out of bounds in computeRayKeys")
+/// while alive; test failures go to stderr through stdio and stay visible.
+class QuietCerr {
+ public:
+  QuietCerr() : old_(std::cerr.rdbuf(&null_)) {}
+  ~QuietCerr() { std::cerr.rdbuf(old_); }
+  QuietCerr(const QuietCerr&) = delete;
+  QuietCerr& operator=(const QuietCerr&) = delete;
+
+ private:
+  struct NullBuf : std::streambuf {
+    int overflow(int c) override { return traits_type::not_eof(c); }
+  };
+  NullBuf null_;
+  std::streambuf* old_;
+};
+
+// --- timing ------------------------------------------------------------------------------------
+
+/// Seconds since construction.
+class Stopwatch {
+ public:
+  Stopwatch() : t0_(std::chrono::steady_clock::now()) {}
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point t0_;
+};
+
+// --- the methods under test ----------------------------------------------------------------------
+
+/// One octobatch configuration under test, with a name for messages.
+struct Variant {
+  std::string name;
+  octobatch::Options options;
+};
+
+/// Options with a method and thread count.
+inline octobatch::Options opts(octobatch::Method m, unsigned threads) {
+  return octobatch::Options().method(m).threads(threads);
+}
+
+// --- random numbers ----------------------------------------------------------------------------
+
+/// A seeded, platform-independent RNG (mt19937_64 with our own mapping to reals).
+class Rng {
+ public:
+  explicit Rng(std::uint64_t seed) : g_(seed) {}
+  /// Uniform in [0, 1).
+  double uniform() { return double(g_() >> 11) * (1.0 / 9007199254740992.0); }
+  /// Uniform in [a, b).
+  double uniform(double a, double b) { return a + (b - a) * uniform(); }
+  /// Log-uniform in [a, b), a > 0.
+  double logUniform(double a, double b) { return a * std::exp(std::log(b / a) * uniform()); }
+  /// Uniform integer in [0, n).
+  std::uint64_t below(std::uint64_t n) { return g_() % n; }
+  /// True with probability p.
+  bool chance(double p) { return uniform() < p; }
+  /// Normal(0, 1) (Box-Muller).
+  double normal() {
+    double u = uniform(1e-300, 1.0), v = uniform();
+    return std::sqrt(-2.0 * std::log(u)) * std::cos(6.283185307179586 * v);
+  }
+  /// A uniformly distributed unit vector.
+  octomap::point3d unitVector() {
+    for (;;) {
+      double x = normal(), y = normal(), z = normal();
+      double n = std::sqrt(x * x + y * y + z * z);
+      if (n > 1e-6) return octomap::point3d(float(x / n), float(y / n), float(z / n));
+    }
+  }
+
+ private:
+  std::mt19937_64 g_;
+};
+
+// --- data --------------------------------------------------------------------------------------
+
+/// The path of a file of Debian's OctoMap example data.
+inline std::string dataPath(const std::string& name) { return std::string(OCTOMAP_DATA_DIR) + "/" + name; }
+
+inline bool fileExists(const std::string& path) { return std::ifstream(path.c_str()).good(); }
+
+/// True when all files exist; otherwise prints which is missing and the package to install.
+inline bool haveData(const std::vector<std::string>& names) {
+  for (const std::string& n : names) {
+    if (!fileExists(dataPath(n))) {
+      std::printf("SKIP: %s not found; install the Debian package liboctomap-dev (its example data "
+                  "lives in %s)\n",
+                  dataPath(n).c_str(), OCTOMAP_DATA_DIR);
+      return false;
+    }
+  }
+  return true;
+}
+
+/// Loads scan.dat.bz2 (text "x y z" lines; lines that are not 3 numbers are skipped) by piping
+/// it through bzip2. Returns false (with a message) when it cannot be read.
+inline bool loadScanDat(octomap::Pointcloud& cloud) {
+  const std::string cmd = "bzip2 -dc '" + dataPath("scan.dat.bz2") + "'";
+  FILE* f = popen(cmd.c_str(), "r");
+  if (!f) {
+    std::fprintf(stderr, "cannot run: %s\n", cmd.c_str());
+    return false;
+  }
+  cloud.clear();
+  char line[1024];
+  while (std::fgets(line, sizeof line, f)) {
+    float x, y, z;
+    char extra;
+    int n = std::sscanf(line, "%f %f %f %c", &x, &y, &z, &extra);
+    if (n == 3) cloud.push_back(x, y, z);
+  }
+  int rc = pclose(f);
+  if (rc != 0 || cloud.size() == 0) {
+    std::fprintf(stderr, "reading %s failed (bzip2 exit %d, %zu points)\n", dataPath("scan.dat.bz2").c_str(),
+                 rc, cloud.size());
+    return false;
+  }
+  return true;
+}
+
+/// Loads spherical_scan.graph.
+inline bool loadGraph(octomap::ScanGraph& graph) {
+  graph.clear();
+  if (!graph.readBinary(dataPath("spherical_scan.graph")) || graph.size() == 0) {
+    std::fprintf(stderr, "reading %s failed\n", dataPath("spherical_scan.graph").c_str());
+    return false;
+  }
+  return true;
+}
+
+/// Every `step`-th point of `cloud`, starting at `first`.
+inline octomap::Pointcloud subsample(const octomap::Pointcloud& cloud, size_t step, size_t first = 0) {
+  octomap::Pointcloud out;
+  out.reserve(cloud.size() / step + 1);
+  for (size_t i = first; i < cloud.size(); i += step) out.push_back(cloud[i]);
+  return out;
+}
+
+/// `cloud` shifted by `offset`.
+inline octomap::Pointcloud shifted(const octomap::Pointcloud& cloud, const octomap::point3d& offset) {
+  octomap::Pointcloud out;
+  out.reserve(cloud.size());
+  for (size_t i = 0; i < cloud.size(); ++i) out.push_back(cloud[i] + offset);
+  return out;
+}
+
+/// A copy of `cloud` transformed by `pose` with OctoMap's own Pointcloud::transform.
+inline octomap::Pointcloud transformed(const octomap::Pointcloud& cloud, const octomap::pose6d& pose) {
+  octomap::Pointcloud out(cloud);
+  out.transform(pose);
+  return out;
+}
+
+/// A synthetic scan cast in `map` from `origin`: castRay(origin, dir, end, true, maxrange) in
+/// the directions of `pattern`'s points (seen from the origin, rotated by `yaw`), keeping the
+/// ends of the rays that hit an occupied cell.
+inline octomap::Pointcloud castScan(const octomap::OcTree& map, const octomap::point3d& origin,
+                                    const octomap::Pointcloud& pattern, double yaw, double maxrange = 30.0) {
+  const octomap::pose6d rot(0, 0, 0, 0, 0, yaw);
+  octomap::Pointcloud out;
+  for (size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i].norm() < 1e-3) continue;
+    const octomap::point3d dir = rot.rot().rotate(pattern[i].normalized());
+    octomap::point3d end;
+    if (map.castRay(origin, dir, end, true, maxrange)) out.push_back(end);
+  }
+  return out;
+}
+
+// --- keys --------------------------------------------------------------------------------------
+
+inline std::string keyStr(const octomap::OcTreeKey& k) { return str("(", k[0], ",", k[1], ",", k[2], ")"); }
+inline std::string keyStr(const octobatch::Key& k) { return str("(", k.k[0], ",", k.k[1], ",", k.k[2], ")"); }
+inline std::string pointStr(const octomap::point3d& p) {
+  char b[160];
+  std::snprintf(b, sizeof b, "(%.9g, %.9g, %.9g | %a, %a, %a)", p.x(), p.y(), p.z(), p.x(), p.y(), p.z());
+  return b;
+}
+
+/// The Morton code of a key, bit by bit: bit i of k[0], k[1], k[2] goes to bits 3i, 3i+1, 3i+2.
+inline std::uint64_t mortonBitwise(const octomap::OcTreeKey& k) {
+  std::uint64_t m = 0;
+  for (unsigned i = 0; i < 16; ++i)
+    for (unsigned d = 0; d < 3; ++d) m |= std::uint64_t((k[d] >> i) & 1u) << (3 * i + d);
+  return m;
+}
+
+/// Spreads the 16 bits of `x` to every third bit.
+inline std::uint64_t spreadBits3(std::uint64_t x) {
+  x &= 0xffff;
+  x = (x | (x << 16)) & 0x0000ff0000ffULL;
+  x = (x | (x << 8)) & 0x00f00f00f00fULL;
+  x = (x | (x << 4)) & 0x0c30c30c30c3ULL;
+  x = (x | (x << 2)) & 0x249249249249ULL;
+  return x;
+}
+
+/// The Morton code of a key (as mortonBitwise, fast).
+inline std::uint64_t morton(const octomap::OcTreeKey& k) {
+  return spreadBits3(k[0]) | (spreadBits3(k[1]) << 1) | (spreadBits3(k[2]) << 2);
+}
+
+/// Checks morton() against mortonBitwise() on seeded random keys and edge keys.
+inline void selfTestMorton() {
+  std::mt19937_64 g(7);
+  for (int i = 0; i < 100000; ++i) {
+    std::uint64_t r = g();
+    octomap::OcTreeKey k(std::uint16_t(r), std::uint16_t(r >> 16), std::uint16_t(r >> 32));
+    if (i < 8) k = octomap::OcTreeKey(i & 1 ? 0xffff : 0, i & 2 ? 0xffff : 0, i & 4 ? 0xffff : 0);
+    if (morton(k) != mortonBitwise(k)) {
+      fail(str("morton self-test: ", morton(k), " != ", mortonBitwise(k)));
+      return;
+    }
+  }
+}
+
+/// Checks that `keys` are strictly ascending in Morton order; returns the number of violations.
+inline long checkMortonAscending(const std::string& what, octobatch::Span<octomap::OcTreeKey> keys) {
+  long bad = 0;
+  for (size_t i = 1; i < keys.size(); ++i) {
+    if (!(morton(keys[i - 1]) < morton(keys[i]))) {
+      if (++bad <= 3)
+        fail(str(what, ": keys not strictly ascending in Morton order at ", i, ": ", keyStr(keys[i - 1]), " then ",
+                 keyStr(keys[i])));
+    }
+  }
+  if (bad > 3) fail(str(what, ": ", bad, " Morton-order violations in all"));
+  return bad;
+}
+
+/// Checks that two key lists share no key; returns the number of shared keys. Morton-sorted
+/// lists are merged; others go through a hash set.
+inline long checkDisjoint(const std::string& what, octobatch::Span<octomap::OcTreeKey> a,
+                          octobatch::Span<octomap::OcTreeKey> b) {
+  long shared = 0;
+  auto report = [&](const octomap::OcTreeKey& k) {
+    if (++shared <= 3) fail(str(what, ": key ", keyStr(k), " is both free and occupied"));
+  };
+  auto sorted = [](octobatch::Span<octomap::OcTreeKey> s) {
+    for (size_t i = 1; i < s.size(); ++i)
+      if (!(morton(s[i - 1]) < morton(s[i]))) return false;
+    return true;
+  };
+  if (sorted(a) && sorted(b)) {
+    size_t i = 0, j = 0;
+    while (i < a.size() && j < b.size()) {
+      std::uint64_t ma = morton(a[i]), mb = morton(b[j]);
+      if (ma < mb) ++i;
+      else if (mb < ma) ++j;
+      else report(a[i]), ++i, ++j;
+    }
+  } else {
+    octomap::KeySet sa(a.begin(), a.end());
+    for (const octomap::OcTreeKey& k : b)
+      if (sa.count(k)) report(k);
+  }
+  if (shared > 3) fail(str(what, ": ", shared, " keys both free and occupied"));
+  return shared;
+}
+
+/// Compares octobatch's keys with OctoMap's KeySet: same size and every key present (and no
+/// duplicates among octobatch's). Returns the number of differing keys.
+inline long compareKeySet(const std::string& what, octobatch::Span<octomap::OcTreeKey> got,
+                          const octomap::KeySet& expected) {
+  // Fast path: strictly ascending (so no duplicates), same size, every key in OctoMap's set.
+  bool ascending = true;
+  for (size_t i = 1; i < got.size() && ascending; ++i) ascending = morton(got[i - 1]) < morton(got[i]);
+  if (ascending && got.size() == expected.size()) {
+    bool all = true;
+    for (const octomap::OcTreeKey& k : got)
+      if (!expected.count(k)) {
+        all = false;
+        break;
+      }
+    if (all) return 0;
+  }
+  long missing = 0, extra = 0, dup = 0;
+  octomap::KeySet seen;
+  for (const octomap::OcTreeKey& k : got) {
+    if (!seen.insert(k).second) {
+      if (++dup <= 3) fail(str(what, ": key ", keyStr(k), " appears twice"));
+    }
+    if (!expected.count(k)) {
+      if (++extra <= 3) fail(str(what, ": key ", keyStr(k), " not in OctoMap's set"));
+    }
+  }
+  for (const octomap::OcTreeKey& k : expected) {
+    if (!seen.count(k)) {
+      if (++missing <= 3) fail(str(what, ": OctoMap's key ", keyStr(k), " missing"));
+    }
+  }
+  if (got.size() != expected.size())
+    fail(str(what, ": ", got.size(), " keys, OctoMap has ", expected.size()));
+  if (missing + extra + dup > 9)
+    fail(str(what, ": ", missing, " missing, ", extra, " extra, ", dup, " duplicate keys in all"));
+  return missing + extra + dup;
+}
+
+// --- trees -------------------------------------------------------------------------------------
+
+/// Compares two trees: size, leaf count, every leaf (key, depth, log-odds bit for bit) in
+/// iteration order, every node (inner ones too) likewise, and OcTree::operator==. Returns the number of differences found.
+inline long compareTrees(const std::string& what, const octomap::OcTree& expected, const octomap::OcTree& actual) {
+  long bad = 0;
+  auto report = [&](const std::string& m) {
+    if (++bad <= 5) fail(str(what, ": ", m));
+  };
+  if (expected.size() != actual.size()) report(str("size() ", actual.size(), ", OctoMap ", expected.size()));
+  if (expected.getNumLeafNodes() != actual.getNumLeafNodes())
+    report(str("getNumLeafNodes() ", actual.getNumLeafNodes(), ", OctoMap ", expected.getNumLeafNodes()));
+  auto a = expected.begin_leafs(), ae = expected.end_leafs();
+  auto b = actual.begin_leafs(), be = actual.end_leafs();
+  size_t i = 0;
+  for (; a != ae && b != be; ++a, ++b, ++i) {
+    if (!(a.getKey() == b.getKey()) || a.getDepth() != b.getDepth()) {
+      report(str("leaf ", i, ": key ", keyStr(b.getKey()), " depth ", b.getDepth(), ", OctoMap ", keyStr(a.getKey()),
+                 " depth ", a.getDepth()));
+      continue;
+    }
+    float la = a->getLogOdds(), lb = b->getLogOdds();
+    if (std::memcmp(&la, &lb, sizeof la) != 0)
+      report(str("leaf ", i, " ", keyStr(a.getKey()), " depth ", a.getDepth(), ": log-odds ", lb, ", OctoMap ", la));
+  }
+  if (a != ae || b != be) report(str("leaf sequences differ in length (after ", i, " leaves)"));
+  // Every node, inner ones included: depth, key and value bit for bit.
+  auto ta = expected.begin_tree(), tae = expected.end_tree();
+  auto tb = actual.begin_tree(), tbe = actual.end_tree();
+  size_t j = 0;
+  for (; ta != tae && tb != tbe; ++ta, ++tb, ++j) {
+    float va = ta->getValue(), vb = tb->getValue();
+    if (!(ta.getKey() == tb.getKey()) || ta.getDepth() != tb.getDepth() || std::memcmp(&va, &vb, sizeof va) != 0) {
+      report(str("node ", j, ": key ", keyStr(tb.getKey()), " depth ", tb.getDepth(), " value ", vb, ", OctoMap ",
+                 keyStr(ta.getKey()), " depth ", ta.getDepth(), " value ", va));
+      break;
+    }
+  }
+  if (bad == 0 && (ta != tae || tb != tbe)) report(str("node sequences differ in length (after ", j, " nodes)"));
+  if (!(expected == actual)) report("operator== is false");
+  if (bad > 5) fail(str(what, ": ", bad, " tree differences in all"));
+  return bad;
+}
+
+}  // namespace test
+
+#endif  // OCTOBATCH_CPP_TESTS_COMMON_HPP

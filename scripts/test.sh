@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Runs every test of octobatch, in order, stopping at the first failure:
+#   1. cargo fmt --check
+#   2. cargo clippy --all-targets -- -D warnings
+#   3. cargo test --release
+#   4. CMake Release build (C/C++ tests, examples) + ctest, including the consumer test of the
+#      installed package
+#   5. CMake AddressSanitizer build (RelWithDebInfo) + ctest
+# and prints how long each stage took. The CMake builds live in $OCTOBATCH_BUILD_ROOT (default
+# build-ci/) and use cargo's target dir of stage 3, so the crate is not compiled again for them.
+# Environment: OCTOBATCH_BUILD_ROOT, JOBS (default: the number of cores), CARGO_TARGET_DIR.
+set -euo pipefail
+
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$repo"
+source scripts/setup.sh
+
+jobs=${JOBS:-$(nproc)}
+build_root=${OCTOBATCH_BUILD_ROOT:-$repo/build-ci}
+target_dir=${CARGO_TARGET_DIR:-$repo/target}
+
+timings=()
+current=""
+total_start=$SECONDS
+summary() {
+  local rc=$?
+  echo
+  if ((rc == 0)); then
+    echo "=== all tests passed"
+  else
+    echo "=== FAILED in: $current (exit code $rc)"
+  fi
+  ((${#timings[@]})) && printf '%s\n' "${timings[@]}"
+  printf '%-40s %4ds\n' "total" $((SECONDS - total_start))
+}
+trap summary EXIT
+
+# stage <name> <command>...: runs one stage and records how long it took.
+stage() {
+  current=$1
+  shift
+  echo
+  echo "=== $current"
+  local start=$SECONDS
+  "$@"
+  timings+=("$(printf '%-40s %4ds' "$current" $((SECONDS - start)))")
+}
+
+# cmake_build_and_test <build dir> <cmake options>...: configure, build, ctest.
+cmake_build_and_test() {
+  local dir=$1
+  shift
+  cmake -S . -B "$dir" -DOCTOBATCH_CARGO_TARGET_DIR="$target_dir" "$@"
+  cmake --build "$dir" -j "$jobs"
+  ctest --test-dir "$dir" --output-on-failure -j "$jobs"
+}
+
+stage "cargo fmt --check" cargo fmt --check
+stage "cargo clippy" cargo clippy --all-targets -- -D warnings
+stage "cargo test --release" cargo test --release
+stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release
+stage "cmake ASan build + ctest" cmake_build_and_test "$build_root/asan" \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address
