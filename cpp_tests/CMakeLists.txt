@@ -7,6 +7,10 @@ function(octobatch_test name)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
+  if(OCTOBATCH_SANITIZE)
+    # Sanitized OctoMap runs many times slower: the heavy tests sample their cases (common.hpp).
+    set_tests_properties(${name} PROPERTIES ENVIRONMENT OCTOBATCH_TEST_LIGHT=1)
+  endif()
 endfunction()
 
 octobatch_test(test_ray_keys test_ray_keys.cpp)

@@ -37,6 +37,13 @@ namespace test {
 /// ctest's SKIP_RETURN_CODE.
 constexpr int kSkip = 77;
 
+/// True in the light mode of sanitizer builds (OCTOBATCH_TEST_LIGHT set): the heavy tests then
+/// run every fourth scene, sequence or ray, since OctoMap's side runs many times slower there.
+inline bool light() { return std::getenv("OCTOBATCH_TEST_LIGHT") != nullptr; }
+
+/// Whether item `i` of a test's list runs: all of them, or every fourth in the light mode.
+inline bool sampled(std::size_t i) { return !light() || i % 4 == 0; }
+
 // --- failures ----------------------------------------------------------------------------------
 
 inline long& failureCount() {
@@ -142,6 +149,18 @@ struct Variant {
 /// Options with a method and thread count.
 inline octobatch::Options opts(octobatch::Method m, unsigned threads) {
   return octobatch::Options().method(m).threads(threads);
+}
+
+/// Every method on 1, 2 and 3 threads, and the default options (Method::Auto, all cores).
+inline std::vector<Variant> allVariants() {
+  const std::pair<const char*, octobatch::Method> methods[] = {
+      {"serial", octobatch::Method::Serial},         {"shared", octobatch::Method::Shared},
+      {"kd_midpoint", octobatch::Method::KdMidpoint}, {"kd_balanced", octobatch::Method::KdBalanced},
+      {"auto", octobatch::Method::Auto}};
+  std::vector<Variant> out = {{"default", octobatch::Options()}};
+  for (const auto& m : methods)
+    for (unsigned t = 1; t <= 3; ++t) out.push_back({str(m.first, "/", t), opts(m.second, t)});
+  return out;
 }
 
 // --- random numbers ----------------------------------------------------------------------------

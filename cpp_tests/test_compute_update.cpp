@@ -34,15 +34,8 @@ namespace {
 using octomap::point3d;
 using octomap::pose6d;
 
-// The configurations under test; add methods and thread counts here.
-const std::vector<test::Variant> kVariants = {
-    {"serial", test::opts(octobatch::Method::Serial, 1)},
-    {"auto", octobatch::Options()},
-    {"auto/3", test::opts(octobatch::Method::Auto, 3)},
-    {"shared/2", test::opts(octobatch::Method::Shared, 2)},
-    {"kd_midpoint/2", test::opts(octobatch::Method::KdMidpoint, 2)},
-    {"kd_balanced/3", test::opts(octobatch::Method::KdBalanced, 3)},
-};
+// The configurations under test: every method on 1, 2 and 3 threads.
+const std::vector<test::Variant> kVariants = test::allVariants();
 
 const double kResolutions[] = {0.05, 0.1, 0.2, 0.6};
 const double kMaxranges[] = {-1.0, 5.0, 2.0};
@@ -477,7 +470,8 @@ int main() {
   const double setup_seconds = clock.seconds();
   Runner runner;
   Totals t;
-  for (const Scene& s : scenes) runScene(runner, s, t);
+  for (std::size_t i = 0; i < scenes.size(); ++i)
+    if (test::sampled(i)) runScene(runner, scenes[i], t);
 
   // The KeySet-filling overload, once.
   {

@@ -22,11 +22,15 @@ namespace {
 using octomap::point3d;
 using octomap::pose6d;
 
-// The configurations under test; add methods and thread counts here.
+// The configurations under test: each method once, on 1 to 3 threads (test_compute_update
+// covers every method on every one of those thread counts).
 const std::vector<test::Variant> kVariants = {
     {"serial", test::opts(octobatch::Method::Serial, 1)},
-    {"auto", octobatch::Options()},
+    {"default", octobatch::Options()},
+    {"shared/2", test::opts(octobatch::Method::Shared, 2)},
+    {"kd_midpoint/3", test::opts(octobatch::Method::KdMidpoint, 3)},
     {"kd_balanced/3", test::opts(octobatch::Method::KdBalanced, 3)},
+    {"auto/2", test::opts(octobatch::Method::Auto, 2)},
 };
 
 struct Box {
@@ -249,8 +253,9 @@ int main() {
   }
 
   Totals t;
-  for (const auto& entry : plan)
-    for (const Config& c : entry.second) run(entry.first, c, t);
+  for (std::size_t i = 0; i < plan.size(); ++i)
+    if (test::sampled(i))
+      for (const Config& c : plan[i].second) run(plan[i].first, c, t);
 
   resolutionMismatch(test::subsample(scan_dat, 50));
 

@@ -289,7 +289,8 @@ int main() {
   // Seeded random rays.
   test::Rng rng(20240601);
   long random = 0;
-  while (random < kRandomRays) {
+  const long random_rays = test::light() ? kRandomRays / 4 : kRandomRays;
+  while (random < random_rays) {
     PerResolution& r = per_res[size_t(random % long(per_res.size()))];
     std::array<point3d, 2> ray = randomRay(rng, r.res);
     if (!shortEnough(*r.tree, ray[0], ray[1])) continue;

@@ -225,3 +225,24 @@ proptest! {
         check_all(resolution, &Scan::new(&points, origin), &params, &[1, 2, 3, 7]);
     }
 }
+
+#[test]
+fn discretize_wraps_out_of_range_points_as_octomap() {
+    let points = [[4000.0f32, 0.0, 0.0]];
+    let params = UpdateParams {
+        discretize: true,
+        ..UpdateParams::default()
+    };
+    let b = batch(
+        0.1,
+        Method::Serial,
+        1,
+        &Scan::new(&points, [0.0; 3]),
+        &params,
+    );
+    assert_eq!(
+        b.occupied(),
+        &[octobatch::OcTreeKey::new(7232, 32768, 32768)]
+    );
+    assert_eq!(b.free().len(), 25_536);
+}

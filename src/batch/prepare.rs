@@ -63,12 +63,10 @@ pub(super) fn points<'a>(
         };
         if !is_finite(p) {
             stats.nonfinite_points += 1;
-            continue;
-        }
-        let Some(key) = keys.point_to_key_checked(p) else {
+        } else if keys.point_to_key_checked(p).is_none() {
             stats.out_of_range_points += 1;
-            continue;
-        };
+        }
+        let key = keys.point_to_key(p);
         if endpoints.insert_new(key) {
             let centre = keys.key_to_point(key);
             if transformed {
