@@ -68,6 +68,23 @@ fn compact(v: u64) -> u16 {
     x as u16
 }
 
+/// `x.floor()` without a call into libm (the x86-64 baseline has no rounding instruction), equal
+/// to it for every value except that `-0.0` may come out as `0.0`, which no key can tell apart.
+#[inline(always)]
+fn floor(x: f64) -> f64 {
+    // Beyond 2^52 every double is an integer; NaN and infinities fail the test and pass through.
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = x as i64 as f64;
+        if t > x {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x
+    }
+}
+
 /// Coordinate <-> key conversion for one resolution, with OctoMap's arithmetic.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KeyMath {
@@ -97,7 +114,7 @@ impl KeyMath {
     /// `floor(coordinate / resolution)` as OctoMap computes it, before the offset.
     #[inline]
     fn scaled(&self, coordinate: f64) -> f64 {
-        (self.resolution_factor * coordinate).floor()
+        floor(self.resolution_factor * coordinate)
     }
 
     /// The key of one coordinate, or `None` outside `[0, 65536)` (OctoMap's `coordToKeyChecked`).
@@ -178,6 +195,40 @@ mod tests {
         assert_eq!(OcTreeKey::new(0, 0, 1).morton(), 4);
         assert_eq!(OcTreeKey::new(2, 0, 0).morton(), 8);
         assert_eq!(OcTreeKey::new(65535, 65535, 65535).morton(), (1 << 48) - 1);
+    }
+
+    #[test]
+    fn floor_equals_libm_floor() {
+        let mut x: u64 = 0x1234_5678_9abc_def0;
+        let specials = [
+            0.0,
+            -0.5,
+            0.5,
+            -1.0,
+            1.0,
+            -1e-300,
+            2.5e15,
+            -4.6e18,
+            1e300,
+            f64::MAX,
+        ];
+        for i in 0..200_000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let v = if i < specials.len() {
+                specials[i]
+            } else {
+                f64::from_bits(x)
+            };
+            if v.is_nan() {
+                assert!(floor(v).is_nan());
+                continue;
+            }
+            assert!(floor(v) == v.floor(), "floor({v:e})");
+        }
+        assert!(floor(f64::NAN).is_nan());
+        assert_eq!(floor(f64::NEG_INFINITY), f64::NEG_INFINITY);
     }
 
     #[test]

@@ -21,16 +21,17 @@ pub(crate) fn norm(v: Point3) -> f64 {
     ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt()
 }
 
-/// Receives the cells of a ray, one at a time, in order.
+/// Receives the cells of a ray, one at a time, in order, as their three keys (kept apart so
+/// that the hot loop never packs them into an `OcTreeKey`).
 pub(crate) trait CellVisitor {
     /// One cell the ray crosses.
-    fn cell(&mut self, key: OcTreeKey);
+    fn cell(&mut self, x: u16, y: u16, z: u16);
 }
 
 impl CellVisitor for Vec<OcTreeKey> {
     #[inline(always)]
-    fn cell(&mut self, key: OcTreeKey) {
-        self.push(key);
+    fn cell(&mut self, x: u16, y: u16, z: u16) {
+        self.push(OcTreeKey::new(x, y, z));
     }
 }
 
@@ -48,7 +49,8 @@ pub(crate) fn walk_ray(
     if key_origin == key_end {
         return;
     }
-    visit.cell(key_origin);
+    let [x, y, z] = key_origin.k;
+    visit.cell(x, y, z);
 
     let mut direction = sub(end, origin);
     let length = norm(direction) as f32;
@@ -112,7 +114,7 @@ pub(crate) fn walk_ray(
         if dist_from_origin > length {
             return;
         }
-        visit.cell(OcTreeKey::new(k0, k1, k2));
+        visit.cell(k0, k1, k2);
     }
 }
 

@@ -1,10 +1,11 @@
 //! A set of keys stored as a hash of 8 x 8 x 8 bricks, each a 512-bit mask.
 //!
 //! Rays visit neighbouring cells one after the other, so consecutive keys nearly always fall in
-//! the brick of the previous key: an insert is then a compare and one bit-or, with no hashing and
-//! no cache miss. Within a brick the bits are in Morton order, and the brick's Morton code is the
-//! key's Morton code without its low nine bits, so walking the bricks in Morton order and their
-//! bits in index order yields the keys sorted in Morton order.
+//! the brick of the previous key: an insert is then a few integer operations and one bit-or, with
+//! no hashing and no cache miss. Within a brick, cell `(x, y, z)` (the low three bits of each key)
+//! is bit `x + 8 y + 64 z`: word `z`, bit `x + 8 y`. The brick's Morton code is the key's Morton
+//! code without its low nine bits, so walking the bricks in Morton order, and the cells of each
+//! in Morton order, yields the keys sorted in Morton order.
 
 use crate::key::OcTreeKey;
 
@@ -14,8 +15,29 @@ const EMPTY: u64 = u64::MAX;
 /// The smallest index, in slots.
 const MIN_SLOTS: usize = 1 << 8;
 
-/// Morton order of the 3-bit coordinates inside a brick: bit `i` of x goes to bit `3i`.
-const SPREAD3: [u16; 8] = [0o0, 0o1, 0o10, 0o11, 0o100, 0o101, 0o110, 0o111];
+/// Marks "no brick" in a [`BrickWriter`]: no 16-bit key lies within 8 of it.
+const NO_KEY: [u32; 3] = [1 << 20; 3];
+
+/// The Morton index (x bit `i` to bit `3i`, y to `3i + 1`, z to `3i + 2`) of each cell index
+/// `x + 8 y + 64 z` of a brick.
+const MORTON_OF: [u16; 512] = {
+    let mut table = [0u16; 512];
+    let mut cell = 0;
+    while cell < 512 {
+        let (x, y, z) = (cell & 7, (cell >> 3) & 7, cell >> 6);
+        let mut m = 0;
+        let mut b = 0;
+        while b < 3 {
+            m |= (((x >> b) & 1) << (3 * b))
+                | (((y >> b) & 1) << (3 * b + 1))
+                | (((z >> b) & 1) << (3 * b + 2));
+            b += 1;
+        }
+        table[cell] = m as u16;
+        cell += 1;
+    }
+    table
+};
 
 /// The offsets `[x, y, z]` inside a brick of each of its 512 bits (the inverse of `bit_of`).
 const INNER: [[u16; 3]; 512] = {
@@ -39,12 +61,10 @@ fn brick_of(key: OcTreeKey) -> u64 {
     ((key.k[0] as u64 >> 3) << 26) | ((key.k[1] as u64 >> 3) << 13) | (key.k[2] as u64 >> 3)
 }
 
-/// The index of `key`'s bit within its brick (the low nine bits of its Morton code).
-#[inline]
-fn bit_of(key: OcTreeKey) -> usize {
-    (SPREAD3[(key.k[0] & 7) as usize]
-        | (SPREAD3[(key.k[1] & 7) as usize] << 1)
-        | (SPREAD3[(key.k[2] & 7) as usize] << 2)) as usize
+/// The index `x + 8 y + 64 z` of `key`'s cell within its brick.
+#[inline(always)]
+fn cell_of(key: OcTreeKey) -> usize {
+    (key.k[0] & 7) as usize | ((key.k[1] & 7) as usize) << 3 | ((key.k[2] & 7) as usize) << 6
 }
 
 /// The first key of the brick packed as `brick`.
@@ -72,8 +92,6 @@ pub struct BrickSet {
     bricks: Vec<u64>,
     /// The cells of each brick of `bricks`.
     masks: Vec<Mask>,
-    /// The brick of the last insert and its position: the fast path.
-    last: (u64, usize),
 }
 
 impl Default for BrickSet {
@@ -91,7 +109,6 @@ impl BrickSet {
             shift: 64 - MIN_SLOTS.trailing_zeros(),
             bricks: Vec::new(),
             masks: Vec::new(),
-            last: (EMPTY, 0),
         }
     }
 
@@ -102,7 +119,6 @@ impl BrickSet {
             self.bricks.clear();
             self.masks.clear();
         }
-        self.last = (EMPTY, 0);
     }
 
     /// The number of keys.
@@ -139,23 +155,14 @@ impl BrickSet {
     }
 
     /// The position of `brick`, adding an empty brick when it is new.
-    #[inline(always)]
-    fn find_or_add(&mut self, brick: u64) -> usize {
-        if brick == self.last.0 {
-            return self.last.1;
-        }
-        self.find_or_add_slow(brick)
-    }
-
-    /// [`BrickSet::find_or_add`] for a brick other than the last one.
     #[inline(never)]
-    fn find_or_add_slow(&mut self, brick: u64) -> usize {
+    fn find_or_add_brick(&mut self, brick: u64) -> usize {
         if 2 * (self.bricks.len() + 1) > self.slots.len() {
             self.grow();
         }
         let mask = self.slots.len() - 1;
         let mut i = self.home(brick);
-        let pos = loop {
+        loop {
             match self.slots[i] {
                 s if s == brick => break self.positions[i] as usize,
                 EMPTY => {
@@ -168,9 +175,7 @@ impl BrickSet {
                 }
                 _ => i = (i + 1) & mask,
             }
-        };
-        self.last = (brick, pos);
-        pos
+        }
     }
 
     fn grow(&mut self) {
@@ -190,21 +195,21 @@ impl BrickSet {
         }
     }
 
-    /// Adds `key`.
-    #[inline(always)]
+    /// Adds `key`. For many keys in a row, a [`BrickWriter`] is faster.
+    #[inline]
     pub fn insert(&mut self, key: OcTreeKey) {
-        let pos = self.find_or_add(brick_of(key));
-        let bit = bit_of(key);
-        self.masks[pos][(bit >> 6) & 7] |= 1u64 << (bit & 63);
+        let pos = self.find_or_add_brick(brick_of(key));
+        let cell = cell_of(key);
+        self.masks[pos][cell >> 6] |= 1u64 << (cell & 63);
     }
 
     /// Adds `key`; returns true when it was not in the set before.
     #[inline]
     pub fn insert_new(&mut self, key: OcTreeKey) -> bool {
-        let pos = self.find_or_add(brick_of(key));
-        let bit = bit_of(key);
-        let word = &mut self.masks[pos][(bit >> 6) & 7];
-        let flag = 1u64 << (bit & 63);
+        let pos = self.find_or_add_brick(brick_of(key));
+        let cell = cell_of(key);
+        let word = &mut self.masks[pos][cell >> 6];
+        let flag = 1u64 << (cell & 63);
         let new = *word & flag == 0;
         *word |= flag;
         new
@@ -213,9 +218,9 @@ impl BrickSet {
     /// True when `key` is in the set.
     #[inline]
     pub fn contains(&self, key: OcTreeKey) -> bool {
-        let bit = bit_of(key);
+        let cell = cell_of(key);
         self.find(brick_of(key))
-            .is_some_and(|pos| self.masks[pos][bit >> 6] & (1u64 << (bit & 63)) != 0)
+            .is_some_and(|pos| self.masks[pos][cell >> 6] & (1u64 << (cell & 63)) != 0)
     }
 
     /// The cells of the brick with packed coordinates `brick`, or all zero.
@@ -226,7 +231,7 @@ impl BrickSet {
 
     /// Adds the cells `mask` to the brick with packed coordinates `brick`.
     pub fn or_mask(&mut self, brick: u64, mask: &Mask) {
-        let pos = self.find_or_add(brick);
+        let pos = self.find_or_add_brick(brick);
         for (w, m) in self.masks[pos].iter_mut().zip(mask) {
             *w |= m;
         }
@@ -270,6 +275,66 @@ impl BrickSet {
     }
 }
 
+/// Adds runs of neighbouring keys to a [`BrickSet`]: it keeps the current brick's cells in a
+/// local mask and touches the set only when a key leaves that brick (and when dropped).
+#[derive(Debug)]
+pub struct BrickWriter<'a> {
+    set: &'a mut BrickSet,
+    /// The last key (or `NO_KEY`), the position of its brick and the cells added to it.
+    key: [u32; 3],
+    pos: usize,
+    mask: Mask,
+}
+
+impl<'a> BrickWriter<'a> {
+    /// A writer into `set`.
+    pub fn new(set: &'a mut BrickSet) -> Self {
+        Self {
+            set,
+            key: NO_KEY,
+            pos: 0,
+            mask: [0; 8],
+        }
+    }
+
+    /// Adds the key `(x, y, z)`.
+    #[inline(always)]
+    pub fn insert(&mut self, x: u16, y: u16, z: u16) {
+        let (x, y, z) = (x as u32, y as u32, z as u32);
+        let [lx, ly, lz] = self.key;
+        if (x ^ lx) | (y ^ ly) | (z ^ lz) >= 8 {
+            self.switch(x, y, z);
+        }
+        self.mask[(z & 7) as usize] |= 1u64 << ((x & 7) | (y & 7) << 3);
+    }
+
+    /// Stores the current brick's cells and makes the brick of `(x, y, z)` current.
+    #[inline(never)]
+    fn switch(&mut self, x: u32, y: u32, z: u32) {
+        self.flush();
+        self.pos = self
+            .set
+            .find_or_add_brick(((x as u64 >> 3) << 26) | ((y as u64 >> 3) << 13) | (z as u64 >> 3));
+        self.key = [x, y, z];
+    }
+
+    /// Stores the current brick's cells in the set (a no-op before the first key: then `pos`
+    /// may not name a brick, but the mask is empty).
+    fn flush(&mut self) {
+        if let Some(stored) = self.set.masks.get_mut(self.pos) {
+            for (w, m) in stored.iter_mut().zip(&mut self.mask) {
+                *w |= std::mem::take(m);
+            }
+        }
+    }
+}
+
+impl Drop for BrickWriter<'_> {
+    fn drop(&mut self) {
+        self.flush();
+    }
+}
+
 /// Removes the cells of `other` from `mask`.
 #[inline]
 pub(super) fn subtract(mask: &mut Mask, other: &Mask) {
@@ -288,7 +353,16 @@ pub(super) fn count(mask: &Mask) -> usize {
 #[inline]
 pub(super) fn for_each_key(brick: u64, mask: &Mask, mut emit: impl FnMut(OcTreeKey)) {
     let base = brick_origin(brick);
+    let mut morton: Mask = [0; 8];
     for (w, &word) in mask.iter().enumerate() {
+        let mut bits = word;
+        while bits != 0 {
+            let m = MORTON_OF[(w << 6) | bits.trailing_zeros() as usize] as usize;
+            morton[m >> 6] |= 1u64 << (m & 63);
+            bits &= bits - 1;
+        }
+    }
+    for (w, &word) in morton.iter().enumerate() {
         let mut bits = word;
         while bits != 0 {
             let [x, y, z] = INNER[(w << 6) | bits.trailing_zeros() as usize];
@@ -308,8 +382,9 @@ mod tests {
             for y in 0..8u16 {
                 for z in 0..8u16 {
                     let k = OcTreeKey::new(800 + x, 16 + y, 65528 + z);
-                    assert_eq!(bit_of(k) as u64, k.morton() & 511);
-                    assert_eq!(INNER[bit_of(k)], [x, y, z]);
+                    let m = MORTON_OF[cell_of(k)] as usize;
+                    assert_eq!(m as u64, k.morton() & 511);
+                    assert_eq!(INNER[m], [x, y, z]);
                     assert_eq!(brick_origin(brick_of(k)).morton(), k.morton() & !511);
                 }
             }
@@ -319,6 +394,7 @@ mod tests {
     #[test]
     fn keys_come_out_sorted_and_deduplicated() {
         let mut s = BrickSet::new();
+        let mut via_writer = BrickSet::new();
         let mut expected = Vec::new();
         let mut x: u64 = 12345;
         for _ in 0..20_000 {
@@ -336,12 +412,26 @@ mod tests {
             }
             assert_eq!(s.insert_new(k), new);
             assert!(s.contains(k));
+            let mut w = BrickWriter::new(&mut via_writer);
+            w.insert(k.k[0], k.k[1], k.k[2]);
+            w.insert(k.k[0] ^ 1, k.k[1], k.k[2]);
+            drop(w);
+            via_writer.insert(OcTreeKey::new(k.k[0] ^ 1, k.k[1], k.k[2]));
         }
         expected.sort_unstable();
         let (mut order, mut out) = (Vec::new(), Vec::new());
         s.sorted_keys_into(None, &mut order, &mut out);
         assert_eq!(out.iter().map(|k| k.morton()).collect::<Vec<_>>(), expected);
         assert_eq!(s.len(), expected.len());
+        let mut with_neighbours = BrickSet::new();
+        for &k in &out {
+            with_neighbours.insert(k);
+            with_neighbours.insert(OcTreeKey::new(k.k[0] ^ 1, k.k[1], k.k[2]));
+        }
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        via_writer.sorted_keys_into(None, &mut order, &mut a);
+        with_neighbours.sorted_keys_into(None, &mut order, &mut b);
+        assert_eq!(a, b);
 
         let mut minus = BrickSet::new();
         minus.insert(out[0]);

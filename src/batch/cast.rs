@@ -35,6 +35,11 @@ impl BoxLimit {
 pub(crate) trait KeySink {
     /// A cell the ray crosses (it may repeat).
     fn free(&mut self, key: OcTreeKey);
+    /// [`KeySink::free`] with the key's three components.
+    #[inline(always)]
+    fn free_xyz(&mut self, x: u16, y: u16, z: u16) {
+        self.free(OcTreeKey::new(x, y, z));
+    }
     /// The cell of a measured end point (it may repeat).
     fn occupied(&mut self, key: OcTreeKey);
 }
@@ -44,8 +49,8 @@ struct Free<'a, S>(&'a mut S);
 
 impl<S: KeySink> CellVisitor for Free<'_, S> {
     #[inline(always)]
-    fn cell(&mut self, key: OcTreeKey) {
-        self.0.free(key);
+    fn cell(&mut self, x: u16, y: u16, z: u16) {
+        self.0.free_xyz(x, y, z);
     }
 }
 

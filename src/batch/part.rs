@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use super::bricks::BrickSet;
+use super::bricks::{BrickSet, BrickWriter};
 use super::cast::{Caster, KeySink, Outcome};
 use crate::key::{OcTreeKey, Point3};
 
@@ -55,7 +55,7 @@ pub(super) struct Part {
 
 /// Inserts the keys of a cast into a part's own sets.
 struct PartSink<'a> {
-    free: &'a mut BrickSet,
+    free: BrickWriter<'a>,
     occupied: &'a mut BrickSet,
     traversed: u64,
 }
@@ -63,8 +63,14 @@ struct PartSink<'a> {
 impl KeySink for PartSink<'_> {
     #[inline(always)]
     fn free(&mut self, key: OcTreeKey) {
+        let [x, y, z] = key.k;
+        self.free_xyz(x, y, z);
+    }
+
+    #[inline(always)]
+    fn free_xyz(&mut self, x: u16, y: u16, z: u16) {
         self.traversed += 1;
-        self.free.insert(key);
+        self.free.insert(x, y, z);
     }
 
     #[inline(always)]
@@ -87,7 +93,7 @@ impl Part {
         let start = Instant::now();
         self.clear();
         let mut sink = PartSink {
-            free: &mut self.free,
+            free: BrickWriter::new(&mut self.free),
             occupied: &mut self.occupied,
             traversed: 0,
         };
