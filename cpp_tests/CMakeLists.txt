@@ -50,3 +50,9 @@ if(OCTOBATCH_SANITIZE MATCHES "address")
   add_test(NAME asan_canary COMMAND asan_canary)
   set_tests_properties(asan_canary PROPERTIES PASS_REGULAR_EXPRESSION "AddressSanitizer: heap-buffer-overflow")
 endif()
+octobatch_test(test_map_exact test_map_exact.cpp)
+
+# test_corridor: the corridor benchmark set, generated on first use into the build directory.
+octobatch_test(test_corridor test_corridor.cpp)
+target_compile_definitions(test_corridor PRIVATE OCTOBATCH_CORRIDOR_GRAPH="${CMAKE_BINARY_DIR}/corridor.graph")
+set_tests_properties(test_corridor PROPERTIES TIMEOUT 900)

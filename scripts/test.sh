@@ -5,7 +5,8 @@
 #   3. cargo test --release
 #   4. CMake Release build (C/C++ tests, examples) + ctest, including the consumer test of the
 #      installed package
-#   5. CMake AddressSanitizer build (RelWithDebInfo) + ctest
+#   5. the Rust ScanGraph reader on the corridor set that ctest generated with OctoMap
+#   6. CMake AddressSanitizer build (RelWithDebInfo) + ctest
 # and prints how long each stage took. The CMake builds live in $OCTOBATCH_BUILD_ROOT (default
 # build-ci/) and use cargo's target dir of stage 3, so the crate is not compiled again for them.
 # Environment: OCTOBATCH_BUILD_ROOT, JOBS (default: the number of cores), CARGO_TARGET_DIR.
@@ -59,5 +60,7 @@ stage "cargo fmt --check" cargo fmt --check
 stage "cargo clippy" cargo clippy --all-targets -- -D warnings
 stage "cargo test --release" cargo test --release
 stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release
+stage "ScanGraph reader on the corridor set" env \
+  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --release --test graph
 stage "cmake ASan build + ctest" cmake_build_and_test "$build_root/asan" \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address
