@@ -3,8 +3,8 @@
 //! Every thread's sets are read only. The occupied sets (small) are united first. The free
 //! bricks of all threads are then sorted by Morton code and cut into chunks at brick boundaries;
 //! each chunk unites the masks of equal bricks, removes the occupied cells and writes its keys
-//! into its own slice of the output, so that chunks run in parallel and the result is the same
-//! Morton-ordered set for every thread count.
+//! into its own buffer, and the buffers are copied into place, so that chunks run in parallel and
+//! the result is the same Morton-ordered set for every thread count.
 
 use rayon::prelude::*;
 
@@ -20,7 +20,8 @@ pub(super) struct MergeScratch {
     /// Free bricks of all parts: Morton code of the brick, part, position in the part.
     entries: Vec<(u64, u32, u32)>,
     bounds: Vec<usize>,
-    sizes: Vec<usize>,
+    /// Each chunk's keys, in Morton order.
+    chunks: Vec<Vec<OcTreeKey>>,
 }
 
 /// Below this many free bricks the merge runs on one thread.
@@ -90,52 +91,52 @@ pub(super) fn merge(
     }
     m.bounds.push(m.entries.len());
 
+    // Each chunk writes its keys into its own buffer in one pass; the buffers are then copied
+    // into place.
     let ranges: Vec<(usize, usize)> = m.bounds.windows(2).map(|w| (w[0], w[1])).collect();
+    if m.chunks.len() < ranges.len() {
+        m.chunks.resize_with(ranges.len(), Vec::new);
+    }
     let entries = &m.entries;
     let occ = &m.occupied;
-    let count_chunk = |&(a, b): &(usize, usize)| {
-        let mut n = 0usize;
+    let run_chunk = |(&(a, b), out): (&(usize, usize), &mut Vec<OcTreeKey>)| {
+        out.clear();
         let mut dup = 0u64;
-        for_each_brick(parts, &entries[a..b], occ, |_, mask, d| {
-            n += count(mask);
+        for_each_brick(parts, &entries[a..b], occ, |brick, mask, d| {
             dup += d;
+            for_each_key(brick, mask, |k| out.push(k));
         });
-        (n, dup)
+        dup
     };
-    let counted: Vec<(usize, u64)> = if parallel {
-        ranges.par_iter().map(count_chunk).collect()
+    let chunks = &mut m.chunks[..ranges.len()];
+    duplicates += if parallel {
+        ranges
+            .par_iter()
+            .zip(chunks.par_iter_mut())
+            .map(run_chunk)
+            .sum::<u64>()
     } else {
-        ranges.iter().map(count_chunk).collect()
+        ranges
+            .iter()
+            .zip(chunks.iter_mut())
+            .map(run_chunk)
+            .sum::<u64>()
     };
-    m.sizes.clear();
-    m.sizes.extend(counted.iter().map(|c| c.0));
-    duplicates += counted.iter().map(|c| c.1).sum::<u64>();
 
     free.clear();
-    free.resize(m.sizes.iter().sum(), OcTreeKey::default());
-    let mut slices = Vec::with_capacity(ranges.len());
+    free.resize(chunks.iter().map(Vec::len).sum(), OcTreeKey::default());
+    let mut slices = Vec::with_capacity(chunks.len());
     let mut rest = free.as_mut_slice();
-    for &n in &m.sizes {
-        let (head, tail) = rest.split_at_mut(n);
+    for chunk in chunks.iter() {
+        let (head, tail) = rest.split_at_mut(chunk.len());
         slices.push(head);
         rest = tail;
     }
-    let write_chunk = |(&(a, b), out): (&(usize, usize), &mut &mut [OcTreeKey])| {
-        let mut i = 0;
-        for_each_brick(parts, &entries[a..b], occ, |brick, mask, _| {
-            for_each_key(brick, mask, |k| {
-                out[i] = k;
-                i += 1;
-            });
-        });
-    };
+    let copy = |(out, chunk): (&mut &mut [OcTreeKey], &Vec<OcTreeKey>)| out.copy_from_slice(chunk);
     if parallel {
-        ranges
-            .par_iter()
-            .zip(slices.par_iter_mut())
-            .for_each(write_chunk);
+        slices.par_iter_mut().zip(chunks.par_iter()).for_each(copy);
     } else {
-        ranges.iter().zip(slices.iter_mut()).for_each(write_chunk);
+        slices.iter_mut().zip(chunks.iter()).for_each(copy);
     }
     duplicates
 }
