@@ -6,7 +6,7 @@ project(octobatch VERSION 0.1.0 LANGUAGES C CXX)
 #   octobatch::static     the static library
 #   octobatch::cxx        the header-only C++ layer (links octobatch::octobatch)
 # `cmake --install` installs both libraries, the headers, octobatch-config.cmake, its version
-# file and octobatch.pc.
+# file and octobatch.pc, and the command-line tool `octobatch`.
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -34,11 +34,16 @@ set(OCTOBATCH_CARGO_TARGET_DIR "${CMAKE_BINARY_DIR}/cargo" CACHE PATH "cargo --t
 set(OCTOBATCH_LIB_DIR "${OCTOBATCH_CARGO_TARGET_DIR}/${OCTOBATCH_CARGO_DIR}")
 set(OCTOBATCH_SHARED_LIB "${OCTOBATCH_LIB_DIR}/${CMAKE_SHARED_LIBRARY_PREFIX}octobatch${CMAKE_SHARED_LIBRARY_SUFFIX}")
 set(OCTOBATCH_STATIC_LIB "${OCTOBATCH_LIB_DIR}/${CMAKE_STATIC_LIBRARY_PREFIX}octobatch${CMAKE_STATIC_LIBRARY_SUFFIX}")
+# The command-line tool (src/bin/octobatch.rs), built by the same cargo command.
+set(OCTOBATCH_CLI "${OCTOBATCH_LIB_DIR}/octobatch${CMAKE_EXECUTABLE_SUFFIX}")
 
 file(GLOB_RECURSE OCTOBATCH_RUST_SOURCES CONFIGURE_DEPENDS "${CMAKE_SOURCE_DIR}/src/*.rs")
 add_custom_command(
   OUTPUT "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}"
-  COMMAND "${CARGO_EXECUTABLE}" build --lib --profile ${OCTOBATCH_CARGO_PROFILE}
+  # A byproduct, not an OUTPUT: as an OUTPUT (named octobatch, like the library target) CMake
+  # reports a dependency cycle.
+  BYPRODUCTS "${OCTOBATCH_CLI}"
+  COMMAND "${CARGO_EXECUTABLE}" build --lib --bins --profile ${OCTOBATCH_CARGO_PROFILE}
           --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}"
   WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
   DEPENDS ${OCTOBATCH_RUST_SOURCES} "${CMAKE_SOURCE_DIR}/Cargo.toml" "${CMAKE_SOURCE_DIR}/build.rs"
@@ -72,6 +77,7 @@ add_library(octobatch::cxx ALIAS octobatch_cxx)
 
 # --- install ---------------------------------------------------------------------------------
 install(FILES "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}")
+install(PROGRAMS "${OCTOBATCH_CLI}" DESTINATION "${CMAKE_INSTALL_BINDIR}")
 install(DIRECTORY include/octobatch DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
 
 include(CMakePackageConfigHelpers)

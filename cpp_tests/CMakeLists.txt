@@ -56,3 +56,14 @@ octobatch_test(test_map_exact test_map_exact.cpp)
 octobatch_test(test_corridor test_corridor.cpp)
 target_compile_definitions(test_corridor PRIVATE OCTOBATCH_CORRIDOR_GRAPH="${CMAKE_BINARY_DIR}/corridor.graph")
 set_tests_properties(test_corridor PROPERTIES TIMEOUT 900)
+# corridor_cli: the command-line tool's Rust generator writes test_corridor's set byte for byte.
+if(NOT OCTOBATCH_SANITIZE)
+  add_test(NAME corridor_cli
+    COMMAND "${CMAKE_COMMAND}" "-DOCTOBATCH=${OCTOBATCH_CLI}" "-DREFERENCE=${CMAKE_BINARY_DIR}/corridor.graph"
+            "-DDATA=${OCTOMAP_DATA_DIR}" "-DOUT=${CMAKE_CURRENT_BINARY_DIR}/corridor_cli.graph"
+            -P "${CMAKE_CURRENT_SOURCE_DIR}/corridor_cli.cmake")
+  set_tests_properties(corridor_cli PROPERTIES DEPENDS test_corridor TIMEOUT 600 SKIP_REGULAR_EXPRESSION "skipped:")
+endif()
+octobatch_test(test_map_queries test_map_queries.cpp)
+octobatch_test(test_map_changes test_map_changes.cpp)
+octobatch_test(test_map_files test_map_files.cpp)

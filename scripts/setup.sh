@@ -6,7 +6,7 @@
 # sourced, and checks that cargo, rustfmt and clippy are there.
 set -euo pipefail
 
-packages=(cmake g++ pkg-config liboctomap-dev bzip2)
+packages=(cmake g++ pkg-config liboctomap-dev bzip2 octomap-tools fonts-dejavu-core)
 
 missing=()
 for p in "${packages[@]}"; do

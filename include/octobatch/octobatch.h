@@ -51,8 +51,18 @@ typedef enum ob_status {
 // One thread at a time may use a batch; it may be moved between threads.
 typedef struct ob_batch ob_batch;
 
+// Bytes in memory, such as a `.bt` or `.ot` file (see `ob_map_write_binary_buffer`).
+typedef struct ob_bytes ob_bytes;
+
 // The keys of one cast ray (see `ob_updater_compute_ray_keys`). One thread at a time.
 typedef struct ob_key_ray ob_key_ray;
+
+// A snapshot of leaves (see `ob_map_leaves`). One thread at a time.
+typedef struct ob_leaves ob_leaves;
+
+// An occupancy octree with OctoMap's semantics and files. One thread at a time; different maps
+// may be used from many threads at once.
+typedef struct ob_map ob_map;
 
 // Batches scans for one resolution. One thread at a time; different updaters may run at once.
 typedef struct ob_updater ob_updater;
@@ -124,6 +134,81 @@ typedef struct ob_options {
   bool strict;
 } ob_options;
 
+// OctoMap's occupancy parameters as the tree uses them: float log-odds (the C ABI's
+// `ob_occupancy`).
+typedef struct ob_occupancy {
+  // Added to a cell for a hit (`logodds(prob_hit)`).
+  float prob_hit_log;
+  // Added to a cell for a miss (`logodds(prob_miss)`).
+  float prob_miss_log;
+  // A node is occupied when its log-odds is at least this.
+  float occupancy_thres_log;
+  // Lower clamping bound.
+  float clamping_thres_min_log;
+  // Upper clamping bound.
+  float clamping_thres_max_log;
+} ob_occupancy;
+
+// The occupancy parameters as probabilities, as they were last set (OctoMap keeps only the
+// log-odds; these let a copy into an `octomap::OcTree` reproduce them exactly). The C ABI's
+// `ob_probabilities`.
+typedef struct ob_probabilities {
+  // Probability of a hit being occupied (default 0.7).
+  double hit;
+  // Probability of a miss being occupied (default 0.4).
+  double miss;
+  // Occupancy threshold (default 0.5).
+  double occupancy;
+  // Lower clamping threshold (default 0.1192).
+  double clamping_min;
+  // Upper clamping threshold (default 0.971).
+  double clamping_max;
+} ob_probabilities;
+
+// A frame pose as `octomap::pose6d` stores it: translation, then quaternion `w, x, y, z`.
+typedef struct ob_pose {
+  // Translation x, y, z.
+  float translation[3];
+  // Rotation quaternion w (OctoMap's u), x, y, z.
+  float rotation[4];
+} ob_pose;
+
+// A node found by [`Map::search`]: its log-odds and its depth (smaller than the requested depth
+// when a pruned leaf covers the key). The layout of the C ABI's `ob_node`.
+typedef struct ob_node {
+  // The node's log-odds.
+  float log_odds;
+  // The node's depth (1..=16; 0 for the root).
+  uint32_t depth;
+} ob_node;
+
+// One changed key of change detection.
+typedef struct ob_changed_key {
+  // The leaf's key.
+  struct ob_key key;
+  // True when the node was created (OctoMap's `true`), false when its occupancy flipped.
+  bool is_new;
+} ob_changed_key;
+
+// One leaf: its key (OctoMap's iterator key: the centre key at its depth), depth, edge length,
+// centre and log-odds. The layout of the C ABI's `ob_leaf`.
+typedef struct ob_leaf {
+  // The key of the node (for depth 16 the cell's key; above, the key of its centre).
+  struct ob_key key;
+  // Depth of the node, 0 (root) to 16.
+  uint32_t depth;
+  // Its log-odds.
+  float log_odds;
+  // Its edge length in metres (OctoMap's `getSize`).
+  double size;
+  // Its centre (OctoMap's `getX`, `getY`, `getZ`).
+  double center[3];
+} ob_leaf;
+
+// Called for each leaf by `ob_map_for_each_leaf`; return true to go on, false to stop. It must
+// not unwind (throw) into the library.
+typedef bool (*ob_leaf_callback)(const struct ob_leaf *leaf, void *user);
+
 // Per-scan settings; start from `ob_update_params_default()`.
 typedef struct ob_update_params {
   // Rays longer than this are cut there and add no occupied cell; negative: no limit. Not NaN.
@@ -137,14 +222,6 @@ typedef struct ob_update_params {
   // Maximum corner of the box.
   float bbx_max[3];
 } ob_update_params;
-
-// A frame pose as `octomap::pose6d` stores it: translation, then quaternion `w, x, y, z`.
-typedef struct ob_pose {
-  // Translation x, y, z.
-  float translation[3];
-  // Rotation quaternion w (OctoMap's u), x, y, z.
-  float rotation[4];
-} ob_pose;
 
 // `Method::Serial`: one thread, the reference.
 #define OB_METHOD_SERIAL 0
@@ -231,6 +308,504 @@ enum ob_status ob_batch_thread_count(const struct ob_batch *batch, size_t *n);
 enum ob_status ob_batch_thread_stats(const struct ob_batch *batch,
                                      size_t index,
                                      struct ob_thread_stats *out);
+
+// Creates an empty map with cells of `resolution` metres and OctoMap's default parameters in
+// `*out` (free it with `ob_map_free`). `options` (may be NULL for the defaults) sets the
+// threads of batching and applying and the batching method.
+//
+// Fails with `OB_INVALID_ARGUMENT` for a resolution that is not finite and positive, an
+// unknown method or too many threads.
+//
+// # Safety
+// `options` must be NULL or point to an `ob_options`; `out` NULL or valid for writing a pointer.
+enum ob_status ob_map_new(double resolution, const struct ob_options *options, struct ob_map **out);
+
+// Frees a map; NULL does nothing.
+//
+// # Safety
+// `map` must be NULL or a map from this library that was not freed yet.
+void ob_map_free(struct ob_map *map);
+
+// Writes the map's resolution to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_resolution(const struct ob_map *map, double *out);
+
+// Writes the number of threads the map works with to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_threads(const struct ob_map *map, size_t *out);
+
+// Copies the occupancy parameters in log-odds (as the tree uses them) to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_get_occupancy(const struct ob_map *map, struct ob_occupancy *out);
+
+// Sets the log-odds parameters directly (to copy them from an `octomap::OcTree` exactly).
+// `OB_INVALID_ARGUMENT` for NaN.
+//
+// # Safety
+// `map` NULL or live; `occupancy` NULL or readable.
+enum ob_status ob_map_set_occupancy(struct ob_map *map, const struct ob_occupancy *occupancy);
+
+// Copies the parameters as probabilities, as last set, to `*out` (OctoMap's getters return
+// `probability(log-odds)` instead; see `ob_map_get_occupancy`).
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_get_probabilities(const struct ob_map *map, struct ob_probabilities *out);
+
+// OctoMap's `setProbHit`: `OB_INVALID_ARGUMENT` unless in [0.5, 1).
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_set_prob_hit(struct ob_map *map, double probability);
+
+// OctoMap's `setProbMiss`: `OB_INVALID_ARGUMENT` unless in (0, 0.5].
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_set_prob_miss(struct ob_map *map, double probability);
+
+// OctoMap's `setOccupancyThres`: `OB_INVALID_ARGUMENT` unless in (0, 1).
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_set_occupancy_thres(struct ob_map *map, double probability);
+
+// OctoMap's `setClampingThresMin`: `OB_INVALID_ARGUMENT` unless in (0, 1).
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_set_clamping_thres_min(struct ob_map *map, double probability);
+
+// OctoMap's `setClampingThresMax`: `OB_INVALID_ARGUMENT` unless in (0, 1).
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_set_clamping_thres_max(struct ob_map *map, double probability);
+
+// OctoMap's `isNodeOccupied` for a node of log-odds `log_odds`, to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_is_node_occupied(const struct ob_map *map, float log_odds, bool *out);
+
+// OctoMap's `isNodeAtThreshold` for a node of log-odds `log_odds`, to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_is_node_at_threshold(const struct ob_map *map, float log_odds, bool *out);
+
+// OctoMap's `updateNode(key, log_odds_update, lazy_eval)`. The cell's log-odds afterwards goes
+// to `*log_odds` (may be NULL).
+//
+// # Safety
+// `map` NULL or live; `log_odds` NULL or writable.
+enum ob_status ob_map_update_node(struct ob_map *map,
+                                  struct ob_key key,
+                                  float log_odds_update,
+                                  bool lazy_eval,
+                                  float *log_odds);
+
+// OctoMap's `updateNode(key, occupied, lazy_eval)`: a hit (`prob_hit`) or a miss
+// (`prob_miss`). The cell's log-odds afterwards goes to `*log_odds` (may be NULL).
+//
+// # Safety
+// `map` NULL or live; `log_odds` NULL or writable.
+enum ob_status ob_map_update_node_occupied(struct ob_map *map,
+                                           struct ob_key key,
+                                           bool occupied,
+                                           bool lazy_eval,
+                                           float *log_odds);
+
+// OctoMap's `updateNode(point, log_odds_update, lazy_eval)` for the point `xyz` (3 floats):
+// `OB_OUT_OF_RANGE` (and no change) when it is outside the key range or not finite.
+//
+// # Safety
+// `map` NULL or live; `xyz` NULL or 3 readable floats; `log_odds` NULL or writable.
+enum ob_status ob_map_update_node_point(struct ob_map *map,
+                                        const float *xyz,
+                                        float log_odds_update,
+                                        bool lazy_eval,
+                                        float *log_odds);
+
+// OctoMap's `updateNode(point, occupied, lazy_eval)`; `OB_OUT_OF_RANGE` as
+// `ob_map_update_node_point`.
+//
+// # Safety
+// `map` NULL or live; `xyz` NULL or 3 readable floats; `log_odds` NULL or writable.
+enum ob_status ob_map_update_node_point_occupied(struct ob_map *map,
+                                                 const float *xyz,
+                                                 bool occupied,
+                                                 bool lazy_eval,
+                                                 float *log_odds);
+
+// OctoMap's `insertPointCloud(scan, sensor_origin, maxrange, lazy_eval, discretize)`, and with
+// `frame` (may be NULL) `insertPointCloud(scan, sensor_origin, frame_origin, ...)`: batches the
+// `n` points at `xyz` (see `ob_updater_compute_update`) with the map's bounding-box limit and
+// applies the batch, in parallel over subtrees. Errors as `ob_updater_compute_update`; on
+// failure the map is unchanged.
+//
+// # Safety
+// `map` NULL or live; `xyz` valid for `3 n` floats (NULL when `n` is 0); `origin` NULL or 3
+// readable floats; `frame` NULL or readable.
+enum ob_status ob_map_insert_point_cloud(struct ob_map *map,
+                                         const float *xyz,
+                                         size_t n,
+                                         const float *origin,
+                                         const struct ob_pose *frame,
+                                         double maxrange,
+                                         bool lazy_eval,
+                                         bool discretize);
+
+// Applies a batch as `insertPointCloud` does (every free key a miss, then every occupied key a
+// hit). The batch must come from an updater of the map's resolution.
+//
+// # Safety
+// `map` and `batch` NULL or live.
+enum ob_status ob_map_apply_batch(struct ob_map *map, const struct ob_batch *batch, bool lazy_eval);
+
+// OctoMap's loop over key lists: `updateNode(key, false, lazy_eval)` for each of the `n_free`
+// keys at `free`, in order, then `updateNode(key, true, lazy_eval)` for each of the
+// `n_occupied` keys at `occupied` (e.g. an `octomap::KeySet` copied into arrays). Lists
+// without repeated keys and without keys in both are applied as a batch, in parallel; the
+// result is the same. The pointers may be NULL when their count is 0.
+//
+// # Safety
+// `map` NULL or live; `free` and `occupied` valid for their counts.
+enum ob_status ob_map_update_keys(struct ob_map *map,
+                                  const struct ob_key *free,
+                                  size_t n_free,
+                                  const struct ob_key *occupied,
+                                  size_t n_occupied,
+                                  bool lazy_eval);
+
+// The statistics of the last `ob_map_insert_point_cloud`'s batch to `*stats`, the seconds its
+// apply took to `*apply_seconds` and the subtrees it was split into (1: serial) to `*tasks`.
+//
+// # Safety
+// `map` NULL or live; the outputs NULL or writable.
+enum ob_status ob_map_last_insert_stats(const struct ob_map *map,
+                                        struct ob_batch_stats *stats,
+                                        double *apply_seconds,
+                                        size_t *tasks);
+
+// OctoMap's `updateInnerOccupancy()`: every inner node to its largest child.
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_update_inner_occupancy(struct ob_map *map);
+
+// OctoMap's `prune()`.
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_prune(struct ob_map *map);
+
+// OctoMap's `expand()`: every pruned node expanded down to depth 16.
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_expand(struct ob_map *map);
+
+// OctoMap's `toMaxLikelihood()`.
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_to_max_likelihood(struct ob_map *map);
+
+// OctoMap's `clear()`: deletes every node.
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_clear(struct ob_map *map);
+
+// OctoMap's `resetChangeDetection()`.
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_reset_change_detection(struct ob_map *map);
+
+// OctoMap's `search(key, depth)` (`depth` 0 = 16): `*found` tells whether a node holds the key;
+// if so its log-odds and depth go to `*node`. `OB_INVALID_ARGUMENT` for a depth above 16.
+//
+// # Safety
+// `map` NULL or live; `found` and `node` NULL or writable.
+enum ob_status ob_map_search(const struct ob_map *map,
+                             struct ob_key key,
+                             unsigned int depth,
+                             bool *found,
+                             struct ob_node *node);
+
+// OctoMap's `search(point, depth)`: as `ob_map_search`; a point outside the key range (or not
+// finite) is not found.
+//
+// # Safety
+// `map` NULL or live; `xyz` NULL or 3 readable floats; `found` and `node` NULL or writable.
+enum ob_status ob_map_search_point(const struct ob_map *map,
+                                   const float *xyz,
+                                   unsigned int depth,
+                                   bool *found,
+                                   struct ob_node *node);
+
+// OctoMap's `castRay(origin, direction, end, ignoreUnknownCells, maxRange)`: `*hit` is its
+// return value; `*end_set` tells whether OctoMap sets `end`, and if so `end` (3 floats) gets
+// it. A ray from outside the key range or with a zero direction is no hit, with no end.
+//
+// # Safety
+// `map` NULL or live; `origin` and `direction` NULL or 3 readable floats; `hit` and `end_set`
+// NULL or writable; `end` NULL or 3 writable floats.
+enum ob_status ob_map_cast_ray(const struct ob_map *map,
+                               const float *origin,
+                               const float *direction,
+                               bool ignore_unknown,
+                               double max_range,
+                               bool *hit,
+                               bool *end_set,
+                               float *end);
+
+// OctoMap's `size()`: the number of nodes, to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_size(const struct ob_map *map, size_t *out);
+
+// OctoMap's `getNumLeafNodes()`, to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_num_leaf_nodes(const struct ob_map *map, size_t *out);
+
+// The bytes the map holds (node store and the map itself), to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_memory_usage(const struct ob_map *map, size_t *out);
+
+// OctoMap's `volume()`, to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_volume(const struct ob_map *map, double *out);
+
+// OctoMap's `isChangeDetectionEnabled()`, to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_change_detection_enabled(const struct ob_map *map, bool *out);
+
+// OctoMap's `numChangesDetected()`, to `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_num_changes_detected(const struct ob_map *map, size_t *out);
+
+// OctoMap's `getMetricMin(x, y, z)` to `out` (3 doubles).
+//
+// # Safety
+// `map` NULL or live; `out` NULL or 3 writable doubles.
+enum ob_status ob_map_metric_min(const struct ob_map *map, double *out);
+
+// OctoMap's `getMetricMax(x, y, z)` to `out` (3 doubles).
+//
+// # Safety
+// `map` NULL or live; `out` NULL or 3 writable doubles.
+enum ob_status ob_map_metric_max(const struct ob_map *map, double *out);
+
+// OctoMap's `getMetricSize(x, y, z)` to `out` (3 doubles).
+//
+// # Safety
+// `map` NULL or live; `out` NULL or 3 writable doubles.
+enum ob_status ob_map_metric_size(const struct ob_map *map, double *out);
+
+// The key of the point `xyz` (OctoMap's `coordToKeyChecked`) to `*out`; `OB_OUT_OF_RANGE` when
+// it is outside the key range or not finite.
+//
+// # Safety
+// `map` NULL or live; `xyz` NULL or 3 readable floats; `out` NULL or writable.
+enum ob_status ob_map_coord_to_key(const struct ob_map *map, const float *xyz, struct ob_key *out);
+
+// The centre of the node of key `key` at `depth` (OctoMap's `keyToCoord(key, depth)`, as
+// doubles; `depth` 16 for a cell) to `out` (3 doubles). `OB_INVALID_ARGUMENT` above 16.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or 3 writable doubles.
+enum ob_status ob_map_key_to_coord(const struct ob_map *map,
+                                   struct ob_key key,
+                                   unsigned int depth,
+                                   double *out);
+
+// OctoMap's `setBBXMin` (3 floats); `OB_OUT_OF_RANGE` (and no change) outside the key range.
+//
+// # Safety
+// `map` NULL or live; `xyz` NULL or 3 readable floats.
+enum ob_status ob_map_set_bbx_min(struct ob_map *map, const float *xyz);
+
+// OctoMap's `setBBXMax` (3 floats); `OB_OUT_OF_RANGE` (and no change) outside the key range.
+//
+// # Safety
+// `map` NULL or live; `xyz` NULL or 3 readable floats.
+enum ob_status ob_map_set_bbx_max(struct ob_map *map, const float *xyz);
+
+// OctoMap's `useBBXLimit`: limits `ob_map_insert_point_cloud` to the box.
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_use_bbx_limit(struct ob_map *map, bool enable);
+
+// The box's corners to `min` and `max` (3 floats each) and whether the limit is on
+// (OctoMap's `bbxSet`) to `*enabled`.
+//
+// # Safety
+// `map` NULL or live; `min`, `max` NULL or 3 writable floats; `enabled` NULL or writable.
+enum ob_status ob_map_get_bbx(const struct ob_map *map, float *min, float *max, bool *enabled);
+
+// OctoMap's `inBBX(point)` to `*out`.
+//
+// # Safety
+// `map` NULL or live; `xyz` NULL or 3 readable floats; `out` NULL or writable.
+enum ob_status ob_map_in_bbx(const struct ob_map *map, const float *xyz, bool *out);
+
+// OctoMap's `enableChangeDetection`.
+//
+// # Safety
+// `map` must be NULL or live.
+enum ob_status ob_map_enable_change_detection(struct ob_map *map, bool enable);
+
+// The changed keys in Morton order: writes the first `min(capacity, total)` to `out` (may be
+// NULL when `capacity` is 0) and the total to `*n`. Call with `capacity` 0 to learn the count.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or valid for `capacity` writes; `n` NULL or writable.
+enum ob_status ob_map_changed_keys(const struct ob_map *map,
+                                   struct ob_changed_key *out,
+                                   size_t capacity,
+                                   size_t *n);
+
+// Calls `callback(leaf, user)` for every leaf in OctoMap's order (depth first, children 0..7),
+// down to `max_depth` (0 = 16), within the key box `bbx_min`..`bbx_max` (both NULL for none;
+// OctoMap's `leaf_bbx_iterator`), until it returns false. `*completed` (may be NULL) tells
+// whether every leaf was visited. `OB_INVALID_ARGUMENT` for a depth above 16.
+//
+// # Safety
+// `map` NULL or live and not changed by the callback; `bbx_min`/`bbx_max` NULL or readable;
+// `callback` must not unwind; `completed` NULL or writable.
+enum ob_status ob_map_for_each_leaf(const struct ob_map *map,
+                                    unsigned int max_depth,
+                                    const struct ob_key *bbx_min,
+                                    const struct ob_key *bbx_max,
+                                    ob_leaf_callback callback,
+                                    void *user,
+                                    bool *completed);
+
+// A snapshot of the leaves that `ob_map_for_each_leaf` would visit, in `*out` (free it with
+// `ob_leaves_free`; it does not change with the map).
+//
+// # Safety
+// `map` NULL or live; `bbx_min`/`bbx_max` NULL or readable; `out` NULL or writable.
+enum ob_status ob_map_leaves(const struct ob_map *map,
+                             unsigned int max_depth,
+                             const struct ob_key *bbx_min,
+                             const struct ob_key *bbx_max,
+                             struct ob_leaves **out);
+
+// A view of the snapshot's leaves: `*data` (NULL when `*n` is 0) and `*n`, valid until
+// `ob_leaves_free`.
+//
+// # Safety
+// `leaves` NULL or live; `data` and `n` NULL or writable.
+enum ob_status ob_leaves_view(const struct ob_leaves *leaves,
+                              const struct ob_leaf **data,
+                              size_t *n);
+
+// Frees a leaf snapshot; NULL does nothing.
+//
+// # Safety
+// `leaves` must be NULL or a snapshot from `ob_map_leaves` that was not freed yet.
+void ob_leaves_free(struct ob_leaves *leaves);
+
+// OctoMap's `writeBinary(filename)`: converts the map to maximum likelihood and prunes it (this
+// changes the map, as in OctoMap), then writes the `.bt`. `OB_IO` when writing fails.
+//
+// # Safety
+// `map` NULL or live; `path` NULL or a NUL-terminated string.
+enum ob_status ob_map_write_binary(struct ob_map *map, const char *path);
+
+// OctoMap's `writeBinaryConst(filename)`: the `.bt` of the map as it is.
+//
+// # Safety
+// `map` NULL or live; `path` NULL or a NUL-terminated string.
+enum ob_status ob_map_write_binary_const(const struct ob_map *map, const char *path);
+
+// OctoMap's `write(filename)`: the `.ot` with every node's log-odds.
+//
+// # Safety
+// `map` NULL or live; `path` NULL or a NUL-terminated string.
+enum ob_status ob_map_write(const struct ob_map *map, const char *path);
+
+// OctoMap's `readBinary(filename)`: replaces the map's nodes and resolution by the `.bt` file.
+// `OB_IO` when it cannot be read, `OB_FORMAT` (with the byte offset in the message) when it is
+// not a valid `.bt`; on failure the map is unchanged.
+//
+// # Safety
+// `map` NULL or live; `path` NULL or a NUL-terminated string.
+enum ob_status ob_map_read_binary(struct ob_map *map, const char *path);
+
+// OctoMap's `AbstractOcTree::read(filename)`: a new map from a `.ot` file (id `OcTree`) with
+// OctoMap's default parameters and `options` (may be NULL), in `*out`. `OB_IO`, `OB_FORMAT`.
+//
+// # Safety
+// `path` NULL or a NUL-terminated string; `options` NULL or readable; `out` NULL or writable.
+enum ob_status ob_map_read(const char *path, const struct ob_options *options, struct ob_map **out);
+
+// As `ob_map_write_binary`, into a new `ob_bytes` in `*out` (free it with `ob_bytes_free`).
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_write_binary_buffer(struct ob_map *map, struct ob_bytes **out);
+
+// As `ob_map_write_binary_const`, into a new `ob_bytes` in `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_write_binary_const_buffer(const struct ob_map *map, struct ob_bytes **out);
+
+// As `ob_map_write`, into a new `ob_bytes` in `*out`.
+//
+// # Safety
+// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_write_buffer(const struct ob_map *map, struct ob_bytes **out);
+
+// As `ob_map_read_binary`, from the `n` bytes at `data` (NULL when `n` is 0).
+//
+// # Safety
+// `map` NULL or live; `data` valid for `n` bytes.
+enum ob_status ob_map_read_binary_buffer(struct ob_map *map, const uint8_t *data, size_t n);
+
+// As `ob_map_read`, from the `n` bytes at `data` (NULL when `n` is 0).
+//
+// # Safety
+// `data` valid for `n` bytes; `options` NULL or readable; `out` NULL or writable.
+enum ob_status ob_map_read_buffer(const uint8_t *data,
+                                  size_t n,
+                                  const struct ob_options *options,
+                                  struct ob_map **out);
+
+// A view of the bytes: `*data` (NULL when `*n` is 0) and `*n`, valid until `ob_bytes_free`.
+//
+// # Safety
+// `bytes` NULL or live; `data` and `n` NULL or writable.
+enum ob_status ob_bytes_view(const struct ob_bytes *bytes, const uint8_t **data, size_t *n);
+
+// Frees bytes from this library; NULL does nothing.
+//
+// # Safety
+// `bytes` must be NULL or bytes from this library that were not freed yet.
+void ob_bytes_free(struct ob_bytes *bytes);
 
 // Creates an empty key ray in `*out`; free it with `ob_key_ray_free`.
 //
@@ -341,10 +916,10 @@ enum ob_status ob_updater_compute_ray_keys(const struct ob_updater *updater,
 enum ob_status ob_updater_threads(const struct ob_updater *updater, size_t *out);
 
 // Describes thread `thread`'s share of the last batch's ray distribution: its box in spherical
-// coordinates (`box_out` = azimuth min, azimuth max, polar min, polar max; radians; all zero
-// for `OB_METHOD_AUTO`, which cuts the scan into runs), its ray count and its estimated
-// workload. `OB_OUT_OF_RANGE` when the last batch was not distributed (serial or shared
-// method, or no batch yet) or `thread` is not below the thread count.
+// coordinates (`box_out` = azimuth min, azimuth max, polar min, polar max; radians), its ray
+// count and its estimated workload. `OB_OUT_OF_RANGE` when the last batch was not distributed
+// (only `OB_METHOD_KD_MIDPOINT` and `OB_METHOD_KD_BALANCED` distribute; or no batch yet) or
+// `thread` is not below the thread count.
 //
 // # Safety
 // `updater` NULL or live; `box_out` NULL or 4 writable floats; `rays` and `workload` NULL or

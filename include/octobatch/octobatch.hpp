@@ -9,10 +9,17 @@
 #include <octobatch/octobatch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
+#include <istream>
+#include <iterator>
+#include <memory>
+#include <ostream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -328,8 +335,8 @@ class Updater {
     return n;
   }
 
-  /// How the last batch's rays were distributed over threads (empty for Method::Serial and
-  /// Method::Shared, which do not distribute).
+  /// How the last batch's rays were distributed over threads (empty unless the method is
+  /// Method::KdMidpoint or Method::KdBalanced, which distribute rays up front).
   std::vector<ThreadShare> distribution() const {
     std::vector<ThreadShare> out;
     for (std::size_t t = 0;; ++t) {
@@ -373,6 +380,515 @@ class Updater {
   ob_update_params params_;
   Batch batch_;
 };
+
+// ============================================================================================
+// octobatch::Map: a Rust-owned occupancy octree with octomap::OcTree's semantics and files.
+// (This section is maintained with src/map and src/ffi/map.rs.)
+// ============================================================================================
+
+/// A node found by Map::search; converts to false when nothing was found (unknown space).
+class Node {
+ public:
+  Node() = default;
+  /// A found node.
+  explicit Node(const ob_node& n) : n_(n), found_(true) {}
+  /// True when a node was found.
+  explicit operator bool() const { return found_; }
+  /// Its log-odds (OcTreeNode::getLogOdds).
+  float getLogOdds() const { return n_.log_odds; }
+  /// Its log-odds (OcTreeNode::getValue).
+  float getValue() const { return n_.log_odds; }
+  /// Its occupancy probability (OcTreeNode::getOccupancy).
+  double getOccupancy() const { return 1. - (1. / (1. + std::exp(double(n_.log_odds)))); }
+  /// Its depth: the requested depth, or less when a pruned leaf covers the key.
+  unsigned getDepth() const { return n_.depth; }
+
+ private:
+  ob_node n_{0.0f, 0};
+  bool found_ = false;
+};
+
+/// One leaf of a Map: key (OctoMap's iterator key), depth, size, centre and log-odds.
+struct Leaf : ob_leaf {
+  /// The node's key (for depth 16 the cell's key, above the key of its centre).
+  const Key& getKey() const { return key; }
+  /// Its depth, 0 (root) to 16.
+  unsigned getDepth() const { return depth; }
+  /// Its log-odds.
+  float getLogOdds() const { return log_odds; }
+  /// Its log-odds (OcTreeNode::getValue).
+  float getValue() const { return log_odds; }
+  /// Its occupancy probability.
+  double getOccupancy() const { return 1. - (1. / (1. + std::exp(double(log_odds)))); }
+  /// Its edge length in metres.
+  double getSize() const { return size; }
+  /// Its centre, x.
+  double getX() const { return center[0]; }
+  /// Its centre, y.
+  double getY() const { return center[1]; }
+  /// Its centre, z.
+  double getZ() const { return center[2]; }
+  /// Its centre as a point3d (needs <octobatch/octomap.hpp>).
+  inline octomap::point3d getCoordinate() const;
+};
+static_assert(sizeof(Leaf) == sizeof(ob_leaf), "Leaf adds no members to ob_leaf");
+
+/// A snapshot of leaves in OctoMap's order (depth first, children 0..7), for range-for.
+class Leaves {
+ public:
+  /// No leaves.
+  Leaves() = default;
+  /// Takes ownership of a snapshot handle.
+  explicit Leaves(ob_leaves* h) : h_(h) {
+    const ob_leaf* d = nullptr;
+    check(ob_leaves_view(h, &d, &n_));
+    data_ = static_cast<const Leaf*>(d);
+  }
+  const Leaf* begin() const { return data_; }                       ///< first leaf
+  const Leaf* end() const { return data_ + n_; }                    ///< one past the last
+  std::size_t size() const { return n_; }                           ///< number of leaves
+  bool empty() const { return n_ == 0; }                            ///< true without leaves
+  const Leaf& operator[](std::size_t i) const { return data_[i]; }  ///< leaf i, unchecked
+
+ private:
+  Handle<ob_leaves, ob_leaves_free> h_;
+  const Leaf* data_ = nullptr;
+  std::size_t n_ = 0;
+};
+
+/// Bytes owned by the library (a .bt or .ot file in memory).
+class Bytes {
+ public:
+  /// Takes ownership of a bytes handle.
+  explicit Bytes(ob_bytes* h) : h_(h) { check(ob_bytes_view(h, &data_, &n_)); }
+  const std::uint8_t* data() const { return data_; }  ///< the bytes (nullptr when empty)
+  std::size_t size() const { return n_; }            ///< how many
+  /// A copy as a string.
+  std::string str() const { return n_ ? std::string(reinterpret_cast<const char*>(data_), n_) : std::string(); }
+
+ private:
+  Handle<ob_bytes, ob_bytes_free> h_;
+  const std::uint8_t* data_ = nullptr;
+  std::size_t n_ = 0;
+};
+
+/// A changed key of change detection: the key and whether the node is new.
+typedef ob_changed_key ChangedKey;
+
+/// An occupancy octree with the semantics of octomap::OcTree, bit for bit (same updates, same
+/// queries, same .bt and .ot bytes), whose batches are computed and applied in parallel.
+///
+/// Method names and defaults follow OctoMap. Failures throw octobatch::Error; the file methods
+/// that return bool in OctoMap return true, or throw. One Map is used by one thread at a time.
+class Map {
+ public:
+  /// An empty map with cells of `resolution` metres and OctoMap's default parameters.
+  explicit Map(double resolution, const Options& options = Options()) {
+    ob_map* m = nullptr;
+    check(ob_map_new(resolution, &options.c(), &m));
+    h_ = Handle<ob_map, ob_map_free>(m);
+  }
+  /// Takes ownership of a map handle.
+  explicit Map(ob_map* handle) : h_(handle) {}
+
+  /// A map read from a .ot file (AbstractOcTree::read), with OctoMap's default parameters.
+  static Map read(const std::string& filename, const Options& options = Options()) {
+    ob_map* m = nullptr;
+    check(ob_map_read(filename.c_str(), &options.c(), &m));
+    return Map(m);
+  }
+  /// A map read from the rest of a stream holding a .ot.
+  static Map read(std::istream& s, const Options& options = Options()) {
+    const std::string b = slurp(s);
+    return readBuffer(b.data(), b.size(), options);
+  }
+  /// A map read from a .ot in memory.
+  static Map readBuffer(const void* data, std::size_t n, const Options& options = Options()) {
+    ob_map* m = nullptr;
+    check(ob_map_read_buffer(static_cast<const std::uint8_t*>(data), n, &options.c(), &m));
+    return Map(m);
+  }
+  /// A copy of an octomap::OcTree: nodes, parameters, bounding box (needs <octobatch/octomap.hpp>).
+  static inline Map fromOcTree(const octomap::OcTree& tree, const Options& options = Options());
+  /// A copy as an octomap::OcTree with the same nodes and parameters (needs <octobatch/octomap.hpp>).
+  inline std::unique_ptr<octomap::OcTree> toOcTree() const;
+
+  /// The cell size in metres.
+  double getResolution() const { return get<double>(ob_map_resolution); }
+  /// Worker threads of batching and applying.
+  std::size_t threads() const { return get<std::size_t>(ob_map_threads); }
+  /// OctoMap's getTreeDepth (16).
+  unsigned getTreeDepth() const { return OB_TREE_DEPTH; }
+  /// OctoMap's getTreeType.
+  std::string getTreeType() const { return "OcTree"; }
+
+  // --- parameters --------------------------------------------------------------------------
+  void setProbHit(double p) { check(ob_map_set_prob_hit(h(), p)); }                  ///< in [0.5, 1)
+  void setProbMiss(double p) { check(ob_map_set_prob_miss(h(), p)); }                ///< in (0, 0.5]
+  void setOccupancyThres(double p) { check(ob_map_set_occupancy_thres(h(), p)); }    ///< in (0, 1)
+  void setClampingThresMin(double p) { check(ob_map_set_clamping_thres_min(h(), p)); }  ///< in (0, 1)
+  void setClampingThresMax(double p) { check(ob_map_set_clamping_thres_max(h(), p)); }  ///< in (0, 1)
+  double getProbHit() const { return prob(occupancy().prob_hit_log); }                 ///< as OctoMap
+  double getProbMiss() const { return prob(occupancy().prob_miss_log); }               ///< as OctoMap
+  double getOccupancyThres() const { return prob(occupancy().occupancy_thres_log); }   ///< as OctoMap
+  double getClampingThresMin() const { return prob(occupancy().clamping_thres_min_log); }  ///< as OctoMap
+  double getClampingThresMax() const { return prob(occupancy().clamping_thres_max_log); }  ///< as OctoMap
+  float getProbHitLog() const { return occupancy().prob_hit_log; }                     ///< log-odds
+  float getProbMissLog() const { return occupancy().prob_miss_log; }                   ///< log-odds
+  float getOccupancyThresLog() const { return occupancy().occupancy_thres_log; }       ///< log-odds
+  float getClampingThresMinLog() const { return occupancy().clamping_thres_min_log; }  ///< log-odds
+  float getClampingThresMaxLog() const { return occupancy().clamping_thres_max_log; }  ///< log-odds
+  /// All five log-odds parameters.
+  ob_occupancy occupancy() const { return get<ob_occupancy>(ob_map_get_occupancy); }
+  /// Sets the five log-odds parameters directly (as copied from an OcTree).
+  void setOccupancy(const ob_occupancy& o) { check(ob_map_set_occupancy(h(), &o)); }
+  /// The parameters as probabilities, as last set.
+  ob_probabilities probabilities() const { return get<ob_probabilities>(ob_map_get_probabilities); }
+  /// OctoMap's isNodeOccupied.
+  bool isNodeOccupied(const Node& n) const { return isOccupied(n.getLogOdds()); }
+  /// OctoMap's isNodeOccupied for a leaf.
+  bool isNodeOccupied(const Leaf& l) const { return isOccupied(l.log_odds); }
+  /// OctoMap's isNodeAtThreshold.
+  bool isNodeAtThreshold(const Node& n) const { return atThreshold(n.getLogOdds()); }
+  /// OctoMap's isNodeAtThreshold for a leaf.
+  bool isNodeAtThreshold(const Leaf& l) const { return atThreshold(l.log_odds); }
+
+  // --- updates -----------------------------------------------------------------------------
+  /// OctoMap's updateNode(key, log_odds_update, lazy_eval): the cell's log-odds afterwards.
+  float updateNode(const Key& key, float log_odds_update, bool lazy_eval = false) {
+    float v = 0;
+    check(ob_map_update_node(h(), key, log_odds_update, lazy_eval, &v));
+    return v;
+  }
+  /// OctoMap's updateNode(key, occupied, lazy_eval): the cell's log-odds afterwards.
+  float updateNode(const Key& key, bool occupied, bool lazy_eval = false) {
+    float v = 0;
+    check(ob_map_update_node_occupied(h(), key, occupied, lazy_eval, &v));
+    return v;
+  }
+  /// OctoMap's updateNode(point, log_odds_update, lazy_eval): false (and no change) when the
+  /// point is outside the key range.
+  bool updateNode(const float* xyz, float log_odds_update, bool lazy_eval = false) {
+    return inRange(ob_map_update_node_point(h(), xyz, log_odds_update, lazy_eval, nullptr));
+  }
+  /// OctoMap's updateNode(point, occupied, lazy_eval): false outside the key range.
+  bool updateNode(const float* xyz, bool occupied, bool lazy_eval = false) {
+    return inRange(ob_map_update_node_point_occupied(h(), xyz, occupied, lazy_eval, nullptr));
+  }
+  /// updateNode on a point3d (needs <octobatch/octomap.hpp>).
+  inline bool updateNode(const octomap::point3d& p, float log_odds_update, bool lazy_eval = false);
+  /// updateNode on a point3d (needs <octobatch/octomap.hpp>).
+  inline bool updateNode(const octomap::point3d& p, bool occupied, bool lazy_eval = false);
+  /// updateNode on an octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
+  inline float updateNode(const octomap::OcTreeKey& key, float log_odds_update, bool lazy_eval = false);
+  /// updateNode on an octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
+  inline float updateNode(const octomap::OcTreeKey& key, bool occupied, bool lazy_eval = false);
+
+  /// OctoMap's insertPointCloud on `n` points at `xyz` seen from `origin` (3 floats); `frame`
+  /// (may be nullptr) is the frame pose of points and origin.
+  void insertPointCloud(const float* xyz, std::size_t n, const float* origin, const ob_pose* frame = nullptr,
+                        double maxrange = -1.0, bool lazy_eval = false, bool discretize = false) {
+    check(ob_map_insert_point_cloud(h(), xyz, n, origin, frame, maxrange, lazy_eval, discretize));
+  }
+  /// OctoMap's insertPointCloud(scan, sensor_origin, maxrange, lazy_eval, discretize).
+  inline void insertPointCloud(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
+                               double maxrange = -1.0, bool lazy_eval = false, bool discretize = false);
+  /// OctoMap's insertPointCloud(scan, sensor_origin, frame_origin, maxrange, lazy_eval, discretize).
+  inline void insertPointCloud(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
+                               const octomap::pose6d& frame_origin, double maxrange = -1.0,
+                               bool lazy_eval = false, bool discretize = false);
+  /// Applies a batch of an Updater of the same resolution, as insertPointCloud does.
+  void applyBatch(const Batch& batch, bool lazy_eval = false) {
+    check(ob_map_apply_batch(h(), batch.handle(), lazy_eval));
+  }
+  /// OctoMap's loop over key lists: updateNode(key, false) for each free key in order, then
+  /// updateNode(key, true) for each occupied key (applied as a batch when no key repeats).
+  void updateKeys(const Key* free, std::size_t n_free, const Key* occupied, std::size_t n_occupied,
+                  bool lazy_eval = false) {
+    check(ob_map_update_keys(h(), free, n_free, occupied, n_occupied, lazy_eval));
+  }
+  /// updateKeys on two sets of octomap::OcTreeKey (e.g. OctoMap's KeySets from computeUpdate).
+  template <class KeySet>
+  void updateKeys(const KeySet& free_cells, const KeySet& occupied_cells, bool lazy_eval = false) {
+    std::vector<Key> f, o;
+    f.reserve(free_cells.size());
+    o.reserve(occupied_cells.size());
+    for (const auto& k : free_cells) f.push_back(Key{{k[0], k[1], k[2]}});
+    for (const auto& k : occupied_cells) o.push_back(Key{{k[0], k[1], k[2]}});
+    updateKeys(f.data(), f.size(), o.data(), o.size(), lazy_eval);
+  }
+  /// Statistics of the last insertPointCloud's batch.
+  BatchStats lastBatchStats() const {
+    BatchStats s;
+    double secs = 0;
+    std::size_t tasks = 0;
+    check(ob_map_last_insert_stats(h(), &s, &secs, &tasks));
+    return s;
+  }
+  /// Seconds the last batch took to apply.
+  double lastApplySeconds() const {
+    BatchStats s;
+    double secs = 0;
+    std::size_t tasks = 0;
+    check(ob_map_last_insert_stats(h(), &s, &secs, &tasks));
+    return secs;
+  }
+
+  void updateInnerOccupancy() { check(ob_map_update_inner_occupancy(h())); }  ///< OctoMap's
+  void prune() { check(ob_map_prune(h())); }                                 ///< OctoMap's
+  void expand() { check(ob_map_expand(h())); }                               ///< OctoMap's
+  void toMaxLikelihood() { check(ob_map_to_max_likelihood(h())); }           ///< OctoMap's
+  void clear() { check(ob_map_clear(h())); }                                 ///< OctoMap's
+
+  // --- queries -----------------------------------------------------------------------------
+  /// OctoMap's search(key, depth): the node, or a false Node in unknown space.
+  Node search(const Key& key, unsigned depth = 0) const {
+    bool found = false;
+    ob_node n;
+    check(ob_map_search(h(), key, depth, &found, &n));
+    return found ? Node(n) : Node();
+  }
+  /// OctoMap's search(point, depth) on 3 floats.
+  Node search(const float* xyz, unsigned depth = 0) const {
+    bool found = false;
+    ob_node n;
+    check(ob_map_search_point(h(), xyz, depth, &found, &n));
+    return found ? Node(n) : Node();
+  }
+  /// search on a point3d (needs <octobatch/octomap.hpp>).
+  inline Node search(const octomap::point3d& p, unsigned depth = 0) const;
+  /// search on an octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
+  inline Node search(const octomap::OcTreeKey& key, unsigned depth = 0) const;
+  /// search on coordinates.
+  Node search(double x, double y, double z, unsigned depth = 0) const {
+    const float p[3] = {float(x), float(y), float(z)};
+    return search(p, depth);
+  }
+
+  /// OctoMap's castRay on 3-float points: true on a hit; `end` (3 floats) is set where OctoMap
+  /// sets it and left alone otherwise.
+  bool castRay(const float* origin, const float* direction, float* end, bool ignoreUnknownCells = false,
+               double maxRange = -1.0) const {
+    bool hit = false, set = false;
+    float e[3];
+    check(ob_map_cast_ray(h(), origin, direction, ignoreUnknownCells, maxRange, &hit, &set, e));
+    if (set) std::copy(e, e + 3, end);
+    return hit;
+  }
+  /// OctoMap's castRay(origin, direction, end, ignoreUnknownCells, maxRange) (needs
+  /// <octobatch/octomap.hpp>).
+  inline bool castRay(const octomap::point3d& origin, const octomap::point3d& direction,
+                      octomap::point3d& end, bool ignoreUnknownCells = false, double maxRange = -1.0) const;
+
+  std::size_t size() const { return get<std::size_t>(ob_map_size); }                      ///< nodes
+  std::size_t getNumLeafNodes() const { return get<std::size_t>(ob_map_num_leaf_nodes); }  ///< leaves
+  /// Bytes the map holds (node store and the map).
+  std::size_t memoryUsage() const { return get<std::size_t>(ob_map_memory_usage); }
+  double volume() const { return get<double>(ob_map_volume); }  ///< OctoMap's volume()
+  /// OctoMap's getMetricMin.
+  void getMetricMin(double& x, double& y, double& z) const { get3(ob_map_metric_min, x, y, z); }
+  /// OctoMap's getMetricMax.
+  void getMetricMax(double& x, double& y, double& z) const { get3(ob_map_metric_max, x, y, z); }
+  /// OctoMap's getMetricSize.
+  void getMetricSize(double& x, double& y, double& z) const { get3(ob_map_metric_size, x, y, z); }
+
+  /// OctoMap's coordToKeyChecked on 3 floats: false outside the key range.
+  bool coordToKeyChecked(const float* xyz, Key& key) const { return inRange(ob_map_coord_to_key(h(), xyz, &key)); }
+  /// OctoMap's coordToKeyChecked on a point3d (needs <octobatch/octomap.hpp>).
+  inline bool coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey& key) const;
+  /// OctoMap's keyToCoord(key, depth) per axis, as doubles.
+  void keyToCoord(const Key& key, unsigned depth, double* xyz) const { check(ob_map_key_to_coord(h(), key, depth, xyz)); }
+
+  // --- bounding box ------------------------------------------------------------------------
+  void setBBXMin(const float* xyz) { check(ob_map_set_bbx_min(h(), xyz)); }  ///< OctoMap's setBBXMin
+  void setBBXMax(const float* xyz) { check(ob_map_set_bbx_max(h(), xyz)); }  ///< OctoMap's setBBXMax
+  inline void setBBXMin(const octomap::point3d& min);  ///< (needs <octobatch/octomap.hpp>)
+  inline void setBBXMax(const octomap::point3d& max);  ///< (needs <octobatch/octomap.hpp>)
+  void useBBXLimit(bool enable) { check(ob_map_use_bbx_limit(h(), enable)); }  ///< OctoMap's
+  /// OctoMap's bbxSet.
+  bool bbxSet() const {
+    float a[3], b[3];
+    bool on = false;
+    check(ob_map_get_bbx(h(), a, b, &on));
+    return on;
+  }
+  /// The box's corners.
+  void getBBX(float* min, float* max) const {
+    bool on = false;
+    check(ob_map_get_bbx(h(), min, max, &on));
+  }
+  inline octomap::point3d getBBXMin() const;  ///< (needs <octobatch/octomap.hpp>)
+  inline octomap::point3d getBBXMax() const;  ///< (needs <octobatch/octomap.hpp>)
+  /// OctoMap's inBBX(point).
+  bool inBBX(const float* xyz) const {
+    bool in = false;
+    check(ob_map_in_bbx(h(), xyz, &in));
+    return in;
+  }
+
+  // --- change detection --------------------------------------------------------------------
+  void enableChangeDetection(bool enable) { check(ob_map_enable_change_detection(h(), enable)); }  ///< OctoMap's
+  bool isChangeDetectionEnabled() const { return get<bool>(ob_map_change_detection_enabled); }   ///< OctoMap's
+  void resetChangeDetection() { check(ob_map_reset_change_detection(h())); }                     ///< OctoMap's
+  std::size_t numChangesDetected() const { return get<std::size_t>(ob_map_num_changes_detected); }  ///< OctoMap's
+  /// The changed keys, in Morton order (OctoMap's changedKeysBegin..End as a vector).
+  std::vector<ChangedKey> changedKeys() const {
+    std::size_t n = 0;
+    check(ob_map_changed_keys(h(), nullptr, 0, &n));
+    std::vector<ChangedKey> out(n);
+    if (n) check(ob_map_changed_keys(h(), out.data(), n, &n));
+    out.resize(std::min(n, out.size()));
+    return out;
+  }
+
+  // --- leaves ------------------------------------------------------------------------------
+  /// A snapshot of the leaves (begin_leafs(maxDepth)), for range-for.
+  Leaves leaves(unsigned maxDepth = 0) const { return snapshot(maxDepth, nullptr, nullptr); }
+  /// A snapshot of the leaves in the key box (begin_leafs_bbx(min, max, maxDepth)).
+  Leaves leavesBBX(const Key& min, const Key& max, unsigned maxDepth = 0) const {
+    return snapshot(maxDepth, &min, &max);
+  }
+  /// A snapshot of the leaves in the box between two points (begin_leafs_bbx(min, max,
+  /// maxDepth)): none when a corner is outside the key range (needs <octobatch/octomap.hpp>).
+  inline Leaves leavesBBX(const octomap::point3d& min, const octomap::point3d& max, unsigned maxDepth = 0) const;
+  /// Calls f(const Leaf&) for every leaf; f may return bool (false stops) or nothing.
+  template <class F>
+  void forEachLeaf(F&& f, unsigned maxDepth = 0) const {
+    visit(maxDepth, nullptr, nullptr, f);
+  }
+  /// Calls f(const Leaf&) for every leaf in the key box.
+  template <class F>
+  void forEachLeafBBX(const Key& min, const Key& max, F&& f, unsigned maxDepth = 0) const {
+    visit(maxDepth, &min, &max, f);
+  }
+
+  // --- files -------------------------------------------------------------------------------
+  /// OctoMap's writeBinary(filename): converts to maximum likelihood and prunes (changing the
+  /// map, as OctoMap does), then writes the .bt. True, or throws.
+  bool writeBinary(const std::string& filename) {
+    check(ob_map_write_binary(h(), filename.c_str()));
+    return true;
+  }
+  /// OctoMap's writeBinary(ostream).
+  bool writeBinary(std::ostream& s) { return put(s, writeBinaryToBuffer()); }
+  /// OctoMap's writeBinaryConst(filename).
+  bool writeBinaryConst(const std::string& filename) const {
+    check(ob_map_write_binary_const(h(), filename.c_str()));
+    return true;
+  }
+  /// OctoMap's writeBinaryConst(ostream).
+  bool writeBinaryConst(std::ostream& s) const { return put(s, writeBinaryConstToBuffer()); }
+  /// OctoMap's readBinary(filename): replaces nodes and resolution; throws (map unchanged) on
+  /// a missing or invalid file.
+  bool readBinary(const std::string& filename) {
+    check(ob_map_read_binary(h(), filename.c_str()));
+    return true;
+  }
+  /// OctoMap's readBinary(istream), reading the rest of the stream.
+  bool readBinary(std::istream& s) {
+    const std::string b = slurp(s);
+    readBinaryBuffer(b.data(), b.size());
+    return true;
+  }
+  /// OctoMap's write(filename): the .ot.
+  bool write(const std::string& filename) const {
+    check(ob_map_write(h(), filename.c_str()));
+    return true;
+  }
+  /// OctoMap's write(ostream).
+  bool write(std::ostream& s) const { return put(s, writeToBuffer()); }
+  /// writeBinary into memory (changes the map as writeBinary).
+  Bytes writeBinaryToBuffer() { return bytes(ob_map_write_binary_buffer, h()); }
+  /// writeBinaryConst into memory.
+  Bytes writeBinaryConstToBuffer() const { return bytes(ob_map_write_binary_const_buffer, h()); }
+  /// write (.ot) into memory.
+  Bytes writeToBuffer() const { return bytes(ob_map_write_buffer, h()); }
+  /// readBinary from memory.
+  void readBinaryBuffer(const void* data, std::size_t n) {
+    check(ob_map_read_binary_buffer(h(), static_cast<const std::uint8_t*>(data), n));
+  }
+
+  /// The C handle.
+  ob_map* handle() const { return h_.get(); }
+
+ private:
+  ob_map* h() const { return h_.get(); }
+  static double prob(float l) { return 1. - (1. / (1. + std::exp(double(l)))); }
+  bool isOccupied(float l) const {
+    bool b = false;
+    check(ob_map_is_node_occupied(h(), l, &b));
+    return b;
+  }
+  bool atThreshold(float l) const {
+    bool b = false;
+    check(ob_map_is_node_at_threshold(h(), l, &b));
+    return b;
+  }
+  static bool inRange(ob_status s) {
+    if (s == OB_OUT_OF_RANGE) return false;
+    check(s);
+    return true;
+  }
+  template <class T>
+  T get(ob_status (*f)(const ob_map*, T*)) const {
+    T v;
+    check(f(h(), &v));
+    return v;
+  }
+  void get3(ob_status (*f)(const ob_map*, double*), double& x, double& y, double& z) const {
+    double v[3];
+    check(f(h(), v));
+    x = v[0], y = v[1], z = v[2];
+  }
+  template <class M>
+  static Bytes bytes(ob_status (*f)(M*, ob_bytes**), ob_map* m) {
+    ob_bytes* b = nullptr;
+    check(f(m, &b));
+    return Bytes(b);
+  }
+  static bool put(std::ostream& s, const Bytes& b) {
+    s.write(reinterpret_cast<const char*>(b.data()), std::streamsize(b.size()));
+    if (!s.good()) throw Error(OB_IO, "writing to the output stream failed");
+    return true;
+  }
+  static std::string slurp(std::istream& s) {
+    return std::string(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>());
+  }
+  Leaves snapshot(unsigned maxDepth, const Key* min, const Key* max) const {
+    ob_leaves* l = nullptr;
+    check(ob_map_leaves(h(), maxDepth, min, max, &l));
+    return Leaves(l);
+  }
+  template <class F>
+  struct Visit {
+    F* f;
+    std::exception_ptr error;
+    static bool call(F& f, const Leaf& l, std::true_type) { return f(l); }
+    static bool call(F& f, const Leaf& l, std::false_type) { return f(l), true; }
+    static bool trampoline(const ob_leaf* leaf, void* user) {
+      Visit* v = static_cast<Visit*>(user);
+      try {
+        typedef decltype((*v->f)(std::declval<const Leaf&>())) R;
+        return call(*v->f, *static_cast<const Leaf*>(leaf), std::is_same<R, bool>());
+      } catch (...) {
+        v->error = std::current_exception();
+        return false;
+      }
+    }
+  };
+  template <class F>
+  void visit(unsigned maxDepth, const Key* min, const Key* max, F& f) const {
+    Visit<F> v{&f, nullptr};
+    check(ob_map_for_each_leaf(h(), maxDepth, min, max, &Visit<F>::trampoline, &v, nullptr));
+    if (v.error) std::rethrow_exception(v.error);
+  }
+
+  Handle<ob_map, ob_map_free> h_;
+};
+
+// ============================================================================================
+// end of octobatch::Map
+// ============================================================================================
 
 }  // namespace octobatch
 

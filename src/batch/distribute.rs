@@ -6,10 +6,6 @@
 //! traverse) divides in proportion to the threads on each side ([`Split::Balanced`]), and the
 //! halves are split again until there is one box per thread. Any thread count works: a box for
 //! `t` threads gives `t / 2` to its lower half and the rest to its upper half.
-//!
-//! [`chunks`] is the cheap distribution of the `auto` method: contiguous runs of the scan in its
-//! own order, cut where the workload divides evenly. Scanners emit neighbouring directions one
-//! after the other, so such runs are as coherent as k-d boxes without any trigonometry.
 
 use std::ops::Range;
 
@@ -39,7 +35,7 @@ pub struct SphericalBox {
 /// How the rays of the last scan were distributed over threads.
 #[derive(Clone, Debug, Default)]
 pub struct Distribution {
-    /// Spherical coordinates `[azimuth, polar]` of every ray (empty for [`chunks`]).
+    /// Spherical coordinates `[azimuth, polar]` of every ray.
     pub coords: Vec<[f32; 2]>,
     /// Estimated workload of every ray: the key distance (L1) from the origin's cell to its end.
     pub workloads: Vec<u32>,
@@ -47,7 +43,7 @@ pub struct Distribution {
     pub order: Vec<u32>,
     /// Each thread's range of `order`.
     pub ranges: Vec<Range<usize>>,
-    /// Each thread's box (empty for [`chunks`]).
+    /// Each thread's box.
     pub boxes: Vec<SphericalBox>,
 }
 
@@ -135,25 +131,6 @@ pub(super) fn kd_tree(
         split,
     };
     node.divide(order, 0, threads.max(1), ranges, boxes);
-}
-
-/// The contiguous, workload-balanced distribution of `points` over `threads` runs.
-pub(super) fn chunks(caster: &Caster, points: &[Point3], threads: usize, out: &mut Distribution) {
-    out.reset(caster, points);
-    let threads = threads.max(1);
-    let total: u64 = out.workloads.iter().map(|&w| w as u64).sum();
-    let mut start = 0;
-    let mut acc = 0u64;
-    let mut i = 0;
-    for t in 1..=threads {
-        let target = total * t as u64 / threads as u64;
-        while i < points.len() && (acc < target || t == threads) {
-            acc += out.workloads[i] as u64;
-            i += 1;
-        }
-        out.ranges.push(start..i);
-        start = i;
-    }
 }
 
 /// The shared inputs of the k-d recursion.

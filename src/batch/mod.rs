@@ -36,9 +36,10 @@ pub enum Method {
     KdMidpoint,
     /// The paper's spherical k-d ray distribution with workload-balanced splits.
     KdBalanced,
-    /// The project's own fastest exact method: serial on one thread; otherwise contiguous,
-    /// workload-balanced runs of the scan (no trigonometry), per-thread brick sets and the
-    /// parallel merge.
+    /// The project's own fastest exact method: serial on one thread; otherwise the scan is cut
+    /// into short contiguous runs (neighbouring directions, as scanners emit them) that the
+    /// threads take by work stealing, each into its own brick sets, then the parallel merge. It
+    /// needs no trigonometry and no workload estimate, and balances itself.
     #[default]
     Auto,
 }
@@ -304,7 +305,7 @@ impl Updater {
     }
 
     /// How the rays of the last batch were distributed over threads, for the methods that
-    /// distribute (`kd_midpoint`, `kd_balanced`, and `auto` on several threads).
+    /// distribute them up front (`kd_midpoint`, `kd_balanced`).
     pub fn distribution(&self) -> Option<&Distribution> {
         self.scratch
             .distributed
@@ -362,10 +363,7 @@ impl Updater {
         if all_parts.len() < parts {
             all_parts.resize_with(parts, Default::default);
         }
-        *distributed = matches!(
-            method,
-            Method::KdMidpoint | Method::KdBalanced | Method::Auto
-        );
+        *distributed = matches!(method, Method::KdMidpoint | Method::KdBalanced);
         let pool = &self.pool;
         let in_pool = |f: &mut (dyn FnMut() + Send)| match pool {
             Some(pool) => pool.install(f),
@@ -378,8 +376,7 @@ impl Updater {
             Method::KdBalanced => {
                 distribute::kd_tree(&caster, points, threads, Split::Balanced, distribution)
             }
-            Method::Auto => distribute::chunks(&caster, points, threads, distribution),
-            Method::Serial | Method::Shared => {}
+            Method::Serial | Method::Shared | Method::Auto => {}
         });
         stats.distribute_seconds = start.elapsed().as_secs_f64();
 
@@ -389,7 +386,8 @@ impl Updater {
         match method {
             Method::Serial => parts[0].batch(&caster, points.iter().copied()),
             Method::Shared => in_pool(&mut || shared::batch(&caster, points, &mut parts[0])),
-            _ => in_pool(&mut || {
+            Method::Auto => in_pool(&mut || part::batch_stealing(&caster, points, parts)),
+            Method::KdMidpoint | Method::KdBalanced => in_pool(&mut || {
                 parts.par_iter_mut().enumerate().for_each(|(t, part)| {
                     let rays = distribution.rays_of(t).iter();
                     part.batch(&caster, rays.map(|&i| points[i as usize]))

@@ -1,6 +1,9 @@
 //! One thread's share of a batch: its own free and occupied sets, filled without locks.
 
+use std::sync::Mutex;
 use std::time::Instant;
+
+use rayon::prelude::*;
 
 use super::bricks::{BrickSet, BrickWriter};
 use super::cast::{Caster, KeySink, Outcome};
@@ -56,7 +59,7 @@ pub(super) struct Part {
 /// Inserts the keys of a cast into a part's own sets.
 struct PartSink<'a> {
     free: BrickWriter<'a>,
-    occupied: &'a mut BrickSet,
+    occupied: BrickWriter<'a>,
     traversed: u64,
 }
 
@@ -75,7 +78,7 @@ impl KeySink for PartSink<'_> {
 
     #[inline(always)]
     fn occupied(&mut self, key: OcTreeKey) {
-        self.occupied.insert(key);
+        self.occupied.insert(key.k[0], key.k[1], key.k[2]);
     }
 }
 
@@ -90,11 +93,16 @@ impl Part {
 
     /// Clears the part, then casts `points` into its sets.
     pub fn batch(&mut self, caster: &Caster, points: impl Iterator<Item = Point3>) {
-        let start = Instant::now();
         self.clear();
+        self.add(caster, points);
+    }
+
+    /// Casts `points` into the part's sets, adding to what they hold.
+    pub fn add(&mut self, caster: &Caster, points: impl Iterator<Item = Point3>) {
+        let start = Instant::now();
         let mut sink = PartSink {
             free: BrickWriter::new(&mut self.free),
-            occupied: &mut self.occupied,
+            occupied: BrickWriter::new(&mut self.occupied),
             traversed: 0,
         };
         let mut counts = Counts::default();
@@ -102,7 +110,23 @@ impl Part {
             counts.record(caster.cast(p, &mut self.ray, &mut sink));
         }
         counts.traversed = sink.traversed;
-        self.counts = counts;
-        self.seconds = start.elapsed().as_secs_f64();
+        self.counts.add(&counts);
+        self.seconds += start.elapsed().as_secs_f64();
     }
+}
+
+/// Points per run that `auto` hands to a thread at a time.
+const RUN: usize = 1024;
+
+/// Casts `points` into `parts` on the current rayon pool: short contiguous runs of the scan, each
+/// taken by whichever thread is free (work stealing) and cast into that thread's own part.
+pub(super) fn batch_stealing(caster: &Caster, points: &[Point3], parts: &mut [Part]) {
+    parts.iter_mut().for_each(Part::clear);
+    // Each worker only ever locks its own part, so the locks are never contended.
+    let parts: Vec<Mutex<&mut Part>> = parts.iter_mut().map(Mutex::new).collect();
+    points.par_chunks(RUN).for_each(|run| {
+        let t = rayon::current_thread_index().unwrap_or(0) % parts.len();
+        let mut part = parts[t].lock().expect("part lock");
+        part.add(caster, run.iter().copied());
+    });
 }

@@ -1,5 +1,5 @@
 //! The C ABI: status codes, the per-thread last error, the panic boundary, and one module per C
-//! type (`ob_updater`, `ob_batch`, `ob_key_ray`).
+//! type (`ob_updater`, `ob_batch`, `ob_key_ray`, `ob_map` with `ob_leaves` and `ob_bytes`).
 //!
 //! Conventions, for every exported function:
 //! * the handle comes first and outputs last; outputs are written only when the call returns
@@ -14,10 +14,12 @@
 #![allow(non_camel_case_types)]
 
 mod batch;
+mod map;
 mod ray;
 mod updater;
 
 pub use batch::*;
+pub use map::*;
 pub use ray::*;
 pub use updater::*;
 

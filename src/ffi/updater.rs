@@ -290,10 +290,10 @@ pub unsafe extern "C" fn ob_updater_threads(
 }
 
 /// Describes thread `thread`'s share of the last batch's ray distribution: its box in spherical
-/// coordinates (`box_out` = azimuth min, azimuth max, polar min, polar max; radians; all zero
-/// for `OB_METHOD_AUTO`, which cuts the scan into runs), its ray count and its estimated
-/// workload. `OB_OUT_OF_RANGE` when the last batch was not distributed (serial or shared
-/// method, or no batch yet) or `thread` is not below the thread count.
+/// coordinates (`box_out` = azimuth min, azimuth max, polar min, polar max; radians), its ray
+/// count and its estimated workload. `OB_OUT_OF_RANGE` when the last batch was not distributed
+/// (only `OB_METHOD_KD_MIDPOINT` and `OB_METHOD_KD_BALANCED` distribute; or no batch yet) or
+/// `thread` is not below the thread count.
 ///
 /// # Safety
 /// `updater` NULL or live; `box_out` NULL or 4 writable floats; `rays` and `workload` NULL or

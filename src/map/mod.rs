@@ -12,9 +12,15 @@
 //! * nodes live in an arena of 64-byte blocks of eight children addressed by `u32` (no heap
 //!   allocation per node, no pointers);
 //! * a batch is applied in Morton order, merging its free and occupied keys, with each inner node
-//!   finalized once (see [`update`]); the tree is the one OctoMap builds key by key;
-//! * with several threads, a batch is applied in parallel over disjoint subtrees (see
-//!   [`parallel`]), with the same result for every thread count.
+//!   finalized once (`src/map/update.rs`); the tree is the one OctoMap builds key by key;
+//! * with several threads, a batch is applied in parallel over disjoint subtrees
+//!   (`src/map/parallel.rs`), with the same result for every thread count.
+//!
+//! One deliberate difference in behaviour: OctoMap's `leaf_bbx_iterator` over a box with a corner
+//! outside the key range still yields the root once; [`Map::leaves_in_box`] yields nothing.
+//!
+//! Leaves come in OctoMap's order: depth first, children 0..7 (child index = x bit + 2 y bit +
+//! 4 z bit), as [`Leaves`] describes.
 //!
 //! A `Map` is used by one thread at a time; it owns thread pools for batching and applying.
 
@@ -47,7 +53,9 @@ pub fn probability(logodds: f64) -> f64 {
     1.0 - (1.0 / (1.0 + logodds.exp()))
 }
 
-/// OctoMap's occupancy parameters as the tree uses them: float log-odds.
+/// OctoMap's occupancy parameters as the tree uses them: float log-odds (the C ABI's
+/// `ob_occupancy`).
+#[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Occupancy {
     /// Added to a cell for a hit (`logodds(prob_hit)`).
@@ -63,7 +71,9 @@ pub struct Occupancy {
 }
 
 /// The occupancy parameters as probabilities, as they were last set (OctoMap keeps only the
-/// log-odds; these let a copy into an `octomap::OcTree` reproduce them exactly).
+/// log-odds; these let a copy into an `octomap::OcTree` reproduce them exactly). The C ABI's
+/// `ob_probabilities`.
+#[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Probabilities {
     /// Probability of a hit being occupied (default 0.7).
@@ -87,6 +97,26 @@ impl Default for Probabilities {
             clamping_min: 0.1192,
             clamping_max: 0.971,
         }
+    }
+}
+
+impl Occupancy {
+    /// The five values, in field order.
+    fn values(&self) -> [f32; 5] {
+        [
+            self.prob_hit_log,
+            self.prob_miss_log,
+            self.occupancy_thres_log,
+            self.clamping_thres_min_log,
+            self.clamping_thres_max_log,
+        ]
+    }
+
+    /// True when a value is `-0.0`, which clamping and updates can put into the tree.
+    pub(crate) fn has_negative_zero(&self) -> bool {
+        self.values()
+            .iter()
+            .any(|v| v.to_bits() == (-0.0f32).to_bits())
     }
 }
 
@@ -243,19 +273,13 @@ impl Map {
     /// Sets the log-odds parameters directly (as copied from an `octomap::OcTree`); the
     /// probabilities become `probability(log-odds)`. Fails on NaN.
     pub fn set_occupancy(&mut self, occ: Occupancy) -> Result<()> {
-        let all = [
-            occ.prob_hit_log,
-            occ.prob_miss_log,
-            occ.occupancy_thres_log,
-            occ.clamping_thres_min_log,
-            occ.clamping_thres_max_log,
-        ];
-        if all.iter().any(|v| v.is_nan()) {
+        if occ.values().iter().any(|v| v.is_nan()) {
             return Err(Error::invalid(format!(
                 "occupancy parameters {occ:?} contain NaN"
             )));
         }
         self.occ = occ;
+        self.negative_zero |= occ.has_negative_zero();
         let p = |l: f32| probability(l as f64);
         self.probs = Probabilities {
             hit: p(occ.prob_hit_log),
@@ -488,14 +512,59 @@ impl Map {
     /// free key, then `updateNode(key, true)` for every occupied key. The batch must come from
     /// an [`Updater`] of the map's resolution.
     pub fn apply_batch(&mut self, batch: &Batch, lazy_eval: bool) {
-        let mode = if self.negative_zero {
+        let mode = self.batch_mode(lazy_eval);
+        self.apply_keys(batch.free(), batch.occupied(), mode);
+    }
+
+    /// OctoMap's loop of `insertPointCloud` on any key lists: `updateNode(key, false)` for every
+    /// free key in order, then `updateNode(key, true)` for every occupied key. Lists without
+    /// repeated keys, and without keys in both, are applied as a batch (sorted into Morton order,
+    /// in parallel): the order of distinct cells does not change the tree. Others go key by key.
+    pub fn update_keys(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], lazy_eval: bool) {
+        let sorted = |keys: &[OcTreeKey]| {
+            let mut v = keys.to_vec();
+            v.sort_unstable_by_key(|k| k.morton());
+            v
+        };
+        let (f, o) = (sorted(free), sorted(occupied));
+        let unique = |v: &[OcTreeKey]| v.windows(2).all(|w| w[0] != w[1]);
+        let disjoint = {
+            let (mut i, mut j) = (0, 0);
+            let mut ok = true;
+            while ok && i < f.len() && j < o.len() {
+                let (a, b) = (f[i].morton(), o[j].morton());
+                ok = a != b;
+                if a < b {
+                    i += 1;
+                } else {
+                    j += 1;
+                }
+            }
+            ok
+        };
+        if unique(&f) && unique(&o) && disjoint {
+            let mode = self.batch_mode(lazy_eval);
+            self.apply_keys(&f, &o, mode);
+        } else {
+            for &k in free {
+                self.update_node_occupied(k, false, lazy_eval);
+            }
+            for &k in occupied {
+                self.update_node_occupied(k, true, lazy_eval);
+            }
+        }
+    }
+
+    /// How a batch is applied: key by key as OctoMap when the tree may hold a `-0.0` (whose sign
+    /// only OctoMap's order of operations reproduces), otherwise deferred or lazy.
+    pub(crate) fn batch_mode(&self, lazy_eval: bool) -> Mode {
+        if self.negative_zero {
             Mode::Eager
         } else if lazy_eval {
             Mode::Lazy
         } else {
             Mode::Deferred
-        };
-        self.apply_keys(batch.free(), batch.occupied(), mode);
+        }
     }
 
     /// Applies free and occupied keys (each ascending in Morton order, disjoint) in `mode`.

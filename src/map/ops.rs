@@ -119,6 +119,6 @@ impl Map {
     pub fn clear(&mut self) {
         self.arena = Arena::default();
         self.size = 0;
-        self.negative_zero = false;
+        self.negative_zero = self.occupancy().has_negative_zero();
     }
 }

@@ -144,7 +144,7 @@ pub(crate) fn apply_serial(
         size,
         changes,
     } = t;
-    let detect = changes.as_deref().map(|c| &*c);
+    let detect = changes.as_deref();
     let mut w = Walker::new(arena, (0, 0), 0, false, bounds, mode, detect);
     apply_keys(&mut w, free, occ, miss, hit);
     let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
@@ -264,12 +264,27 @@ fn run_parallel(
             Some((t, top, blk.value[s], blk.child[s]))
         })
         .collect();
+    // The arena's free blocks are shared out, in proportion to the tasks' keys.
+    let total: usize = jobs
+        .iter()
+        .map(|(t, ..)| t.free.len() + t.occupied.len())
+        .sum();
+    let mut spare: Vec<Vec<u32>> = Vec::with_capacity(jobs.len());
+    let avail = arena.free.len();
+    for (t, ..) in &jobs {
+        let keys = t.free.len() + t.occupied.len();
+        let n = ((avail as u128 * keys as u128) / total.max(1) as u128) as usize;
+        let n = n.min(arena.free.len());
+        spare.push(arena.free.split_off(arena.free.len() - n));
+    }
     let shared = Shared::new(&mut arena.blocks);
-    let detect = changes.as_deref().map(|c| &*c);
-    let mut outcomes: Vec<Outcome> = pool.install(|| {
+    let detect = changes.as_deref();
+    let outcomes: Vec<Outcome> = pool.install(|| {
         jobs.par_iter()
-            .map(|&(task, top, value, child)| {
-                let mut store = TaskStore::new(shared, value, child);
+            .zip(spare)
+            .map(|(&(task, top, value, child), spare)| {
+                let keys = task.free.len() + task.occupied.len();
+                let mut store = TaskStore::new(shared, value, child, spare, keys / 8);
                 let mut w = Walker::new(
                     &mut store,
                     (LOCAL, 0),
@@ -309,16 +324,34 @@ fn run_parallel(
         next < LOCAL as usize,
         "octobatch map: more than 2^31 node blocks"
     );
+    let need = next - arena.blocks.len();
+    if arena.blocks.capacity() - arena.blocks.len() < need {
+        // Grow by at least a quarter, as the arena does itself.
+        arena.blocks.reserve_exact(need.max(arena.blocks.len() / 4));
+    }
+    let old = arena.blocks.len();
+    arena.blocks.resize(next, Block::NONE);
+    let mut rest = &mut arena.blocks[old..];
+    let mut slots = Vec::with_capacity(outcomes.len());
+    for o in &outcomes {
+        let (mine, others) = std::mem::take(&mut rest).split_at_mut(o.store.local.len() - 1);
+        slots.push(mine);
+        rest = others;
+    }
     pool.install(|| {
-        outcomes.par_iter_mut().zip(&bases).for_each(|(o, &base)| {
-            for blk in &mut o.store.local[1..] {
-                for c in &mut blk.child {
-                    *c = relocate(*c, base);
+        outcomes
+            .par_iter()
+            .zip(slots)
+            .zip(&bases)
+            .for_each(|((o, dst), &base)| {
+                for (d, s) in dst.iter_mut().zip(&o.store.local[1..]) {
+                    *d = *s;
+                    for c in &mut d.child {
+                        *c = relocate(*c, base);
+                    }
                 }
-            }
-        })
+            })
     });
-    arena.blocks.reserve(next - arena.blocks.len());
     for ((o, &base), &(_, top, _, _)) in outcomes.iter().zip(&bases).zip(&jobs) {
         let st = &o.store;
         for &(b, s) in &st.fixups {
@@ -328,7 +361,6 @@ fn run_parallel(
         let (b, s) = (top.root.0 as usize, top.root.1 as usize);
         arena.blocks[b].value[s] = st.local[0].value[0];
         arena.blocks[b].child[s] = relocate(st.local[0].child[0], base);
-        arena.blocks.extend_from_slice(&st.local[1..]);
         arena.free.extend_from_slice(&st.freed_shared);
         arena
             .free

@@ -7,7 +7,8 @@ use crate::key::{OcTreeKey, Point3, TREE_DEPTH};
 use crate::ray::norm;
 
 /// A node found by [`Map::search`]: its log-odds and its depth (smaller than the requested depth
-/// when a pruned leaf covers the key).
+/// when a pruned leaf covers the key). The layout of the C ABI's `ob_node`.
+#[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NodeInfo {
     /// The node's log-odds.

@@ -153,6 +153,10 @@ impl Store for Arena {
             }
             None => {
                 let b = check_index(self.blocks.len());
+                if self.blocks.len() == self.blocks.capacity() {
+                    // Grow by a quarter: memoryUsage stays close to what the tree needs.
+                    self.blocks.reserve_exact((self.blocks.len() / 4).max(1024));
+                }
                 self.blocks.push(block);
                 b
             }
@@ -194,7 +198,8 @@ pub(crate) struct TaskStore {
     shared: Shared,
     /// Own blocks; `local[0]` is the subtree root's container.
     pub local: Vec<Block>,
-    /// Arena blocks this task released (reused by it first, then given back to the arena).
+    /// Free arena blocks this task owns: given to it or released by it (reused first, then
+    /// given back to the arena).
     pub freed_shared: Vec<u32>,
     /// Own blocks this task released (tagged).
     pub freed_local: Vec<u32>,
@@ -203,15 +208,18 @@ pub(crate) struct TaskStore {
 }
 
 impl TaskStore {
-    /// A store over `shared` whose subtree root is `(value, child)`.
-    pub fn new(shared: Shared, value: f32, child: u32) -> Self {
+    /// A store over `shared` whose subtree root is `(value, child)`, allocating from the free
+    /// arena blocks `spare` first, with room for `expected` blocks of its own.
+    pub fn new(shared: Shared, value: f32, child: u32, spare: Vec<u32>, expected: usize) -> Self {
         let mut root = Block::NONE;
         root.value[0] = value;
         root.child[0] = child;
+        let mut local = Vec::with_capacity(expected + 1);
+        local.push(root);
         Self {
             shared,
-            local: vec![root],
-            freed_shared: Vec::new(),
+            local,
+            freed_shared: spare,
             freed_local: Vec::new(),
             fixups: Vec::new(),
         }

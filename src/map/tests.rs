@@ -144,6 +144,7 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
     for (_, m) in &mut maps {
         m.enable_change_detection(true);
     }
+    let mut parallel_runs = vec![0; maps.len()];
     for step in 0..steps {
         let (pf, po) = match rng.below(3) {
             0 => (60, 30),
@@ -159,6 +160,9 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
             } else {
                 let mode = if lazy { Mode::Lazy } else { Mode::Deferred };
                 m.apply_keys(&free, &occ, mode);
+                if m.last_apply().tasks > 1 {
+                    parallel_runs[i] += 1;
+                }
             }
             match op {
                 0 => m.prune(),
@@ -172,6 +176,10 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
             check_same(&format!("seed {seed} step {step} {name}"), &maps[0].1, m);
         }
     }
+    assert!(
+        parallel_runs[2..].iter().all(|&n| n > steps / 2),
+        "{parallel_runs:?}"
+    );
 }
 
 #[test]
@@ -179,7 +187,7 @@ fn batches_equal_the_key_by_key_reference_for_every_thread_count() {
     // Across the depth-1 split (all eight octants), then inside one octant.
     run_sequence(1, 32768 - 6, 12, 40);
     run_sequence(2, 32768 + 40, 9, 40);
-    run_sequence(3, 1000, 8, 60);
+    run_sequence(3, 1020, 8, 60);
 }
 
 #[test]
@@ -196,7 +204,11 @@ fn parallel_apply_handles_pruned_tops() {
         b.apply_keys(&none, &all, Mode::Deferred);
     }
     check_same("saturated", &a, &b);
-    assert!(a.size() < 100, "pruned: {}", a.size());
+    assert_eq!(
+        a.size(),
+        1 + 8 * 13,
+        "eight pruned 8^3 leaves under their chains"
+    );
     for step in 0..30 {
         let (free, occ) = random_batch(&mut rng, 32768 - 8, 16, 10, 10);
         let lazy = step % 4 == 3;
@@ -204,4 +216,44 @@ fn parallel_apply_handles_pruned_tops() {
         b.apply_keys(&free, &occ, if lazy { Mode::Lazy } else { Mode::Deferred });
         check_same(&format!("after step {step}"), &a, &b);
     }
+}
+
+#[test]
+fn negative_zero_maps_apply_batches_key_by_key() {
+    // Eight cells under one parent, all log-odds 0 (probability 0.5); half of them -0.0, as a
+    // .ot file can hold them. A batch that prunes the parent and expands it again copies one
+    // sibling's bits in OctoMap; the map must do the same.
+    let mut m = map(4);
+    m.min_task_keys = 1;
+    m.set_prob_miss(0.5).unwrap();
+    let cells: Vec<OcTreeKey> = (0..8u16)
+        .map(|i| OcTreeKey::new(32768 + (i & 1), 32768 + ((i >> 1) & 1), 32768 + (i >> 2)))
+        .collect();
+    for &k in &cells {
+        m.update_node(k, 0.0, false);
+    }
+    // Unpruned, with mixed signs: rebuild the parent's block by hand.
+    m.expand();
+    let mut flipped = 0;
+    for b in &mut m.arena.blocks {
+        for i in 0..8 {
+            if b.child[i] == store::LEAF && b.value[i] == 0.0 && i % 2 == 1 {
+                b.value[i] = -0.0;
+                flipped += 1;
+            }
+        }
+    }
+    assert!(flipped > 0);
+    m.negative_zero = true;
+    let mut reference = Map::new(0.1, Options::default()).unwrap();
+    reference.arena = m.arena.clone();
+    reference.size = m.size;
+    reference.set_prob_miss(0.5).unwrap();
+    let mut free = cells[..3].to_vec();
+    free.sort_by_key(|k| k.morton());
+    let mode = m.batch_mode(false);
+    assert_eq!(mode, Mode::Eager);
+    m.apply_keys(&free, &[], mode);
+    reference_apply(&mut reference, &free, &[], false);
+    check_same("negative zero", &reference, &m);
 }

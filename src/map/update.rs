@@ -253,7 +253,11 @@ impl<'a, S: Store> Walker<'a, S> {
         self.fresh = false;
         let dirty = self.mode != Mode::Lazy;
         if dirty {
-            for l in &mut self.path[..=lvl] {
+            // A dirty level's ancestors are dirty already.
+            for l in self.path[..=lvl].iter_mut().rev() {
+                if l.dirty {
+                    break;
+                }
                 l.dirty = true;
             }
         }

@@ -1,0 +1,236 @@
+// The Map benchmark: octobatch::Map against octomap::OcTree on the corridor set, in one process.
+//
+// For each resolution: OcTree::insertPointCloud over every scan (OctoMap, serial) and
+// Map::insertPointCloud over the same scans on each thread count, end to end (medians of runs;
+// the Map's batching and applying shown apart), with a check that both trees are equal (.ot
+// bytes); memoryUsage() of both; then search and castRay on the finished maps and on geb079.bt
+// (random seeded queries, the same for both), as times and ratios to OctoMap.
+//
+//   bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3] [--scans N]
+//             [--queries 200000] [--graph corridor.graph] [--data DIR]
+#include <octobatch/octomap.hpp>
+
+#include <octomap/OcTree.h>
+#include <octomap/ScanGraph.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "corridor.hpp"
+
+namespace {
+
+double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? 0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+struct Scan {
+  octomap::Pointcloud cloud;
+  octomap::point3d origin;
+};
+
+std::string otBytes(const octomap::OcTree& t) {
+  std::ostringstream s(std::ios_base::out | std::ios_base::binary);
+  t.write(s);
+  return s.str();
+}
+
+/// Random queries inside a box around a tree (a tenth wider on each side).
+struct Queries {
+  std::vector<octomap::point3d> points, directions;
+  std::vector<double> ranges;
+  Queries(const octomap::OcTree& t, size_t n, unsigned seed) {
+    double x0, y0, z0, x1, y1, z1;
+    t.getMetricMin(x0, y0, z0);
+    t.getMetricMax(x1, y1, z1);
+    const double mx = 0.1 * (x1 - x0), my = 0.1 * (y1 - y0), mz = 0.1 * (z1 - z0);
+    std::mt19937_64 g(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    std::normal_distribution<double> nd;
+    for (size_t i = 0; i < n; ++i) {
+      points.emplace_back(float(x0 - mx + u(g) * (x1 - x0 + 2 * mx)), float(y0 - my + u(g) * (y1 - y0 + 2 * my)),
+                          float(z0 - mz + u(g) * (z1 - z0 + 2 * mz)));
+      directions.emplace_back(float(nd(g)), float(nd(g)), float(nd(g)));
+      ranges.push_back(u(g) < 0.5 ? -1.0 : 1.0 + 20.0 * u(g));
+    }
+  }
+};
+
+struct QueryTimes {
+  double octomap_search = 0, map_search = 0, octomap_ray = 0, map_ray = 0;
+  long mismatches = 0;
+};
+
+/// The fastest of `runs` timings of `f`.
+template <class F>
+double fastest(unsigned runs, F&& f) {
+  double best = 1e30;
+  for (unsigned r = 0; r < runs; ++r) {
+    const double t = now();
+    f();
+    best = std::min(best, now() - t);
+  }
+  return best;
+}
+
+QueryTimes timeQueries(const octomap::OcTree& tree, const octobatch::Map& map, const Queries& q) {
+  QueryTimes r;
+  long found_o = 0, found_m = 0;
+  const unsigned runs = 3;
+  r.octomap_search = fastest(runs, [&] {
+    found_o = 0;
+    for (const auto& p : q.points) found_o += tree.search(p) != nullptr;
+  });
+  r.map_search = fastest(runs, [&] {
+    found_m = 0;
+    for (const auto& p : q.points) found_m += bool(map.search(p));
+  });
+  r.mismatches += found_o != found_m;
+  std::vector<octomap::point3d> eo(q.points.size()), em(q.points.size());
+  long hit_o = 0, hit_m = 0;
+  r.octomap_ray = fastest(runs, [&] {
+    hit_o = 0;
+    for (size_t i = 0; i < q.points.size(); ++i)
+      hit_o += tree.castRay(q.points[i], q.directions[i], eo[i], false, q.ranges[i]);
+  });
+  r.map_ray = fastest(runs, [&] {
+    hit_m = 0;
+    for (size_t i = 0; i < q.points.size(); ++i)
+      hit_m += map.castRay(q.points[i], q.directions[i], em[i], false, q.ranges[i]);
+  });
+  r.mismatches += hit_o != hit_m;
+  for (size_t i = 0; i < eo.size(); ++i) r.mismatches += !(eo[i] == em[i]);
+  return r;
+}
+
+void printQueries(const char* what, const QueryTimes& q, size_t n) {
+  std::printf("  %-26s search: OctoMap %7.1f ns, Map %7.1f ns (%.2fx)   castRay: OctoMap %8.1f ns, Map %8.1f ns "
+              "(%.2fx)%s\n",
+              what, 1e9 * q.octomap_search / n, 1e9 * q.map_search / n, q.octomap_search / q.map_search,
+              1e9 * q.octomap_ray / n, 1e9 * q.map_ray / n, q.octomap_ray / q.map_ray,
+              q.mismatches ? "  MISMATCH" : "");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::map<std::string, std::string> opt = {{"resolutions", "0.05,0.1,0.2,0.6"},
+                                            {"threads", "1,2"},
+                                            {"repeats", "3"},
+                                            {"scans", "1000000"},
+                                            {"queries", "200000"},
+                                            {"graph", "corridor.graph"},
+                                            {"data", OCTOMAP_DATA_DIR}};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.rfind("--", 0) == 0 && i + 1 < argc && opt.count(a.substr(2))) {
+      opt[a.substr(2)] = argv[++i];
+    } else {
+      std::fprintf(stderr,
+                   "usage: bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3] [--scans N]\n"
+                   "  [--queries 200000] [--graph corridor.graph] [--data DIR]\n");
+      return 2;
+    }
+  }
+  try {
+    const std::string data = opt["data"];
+    auto graph = corridor::load(opt["graph"], data + "/geb079.bt", data + "/scan.dat.bz2");
+    std::vector<Scan> scans;
+    size_t points = 0;
+    const size_t max_scans = std::strtoul(opt["scans"].c_str(), nullptr, 10);
+    for (auto* node : *graph) {
+      if (scans.size() >= max_scans) break;
+      Scan s{*node->scan, node->pose.trans()};
+      s.cloud.transform(node->pose);
+      points += s.cloud.size();
+      scans.push_back(std::move(s));
+    }
+    const unsigned repeats = unsigned(std::max(1, std::atoi(opt["repeats"].c_str())));
+    const size_t nq = std::strtoul(opt["queries"].c_str(), nullptr, 10);
+    std::printf("octobatch %s Map benchmark: %u cores, corridor set %zu scans, %zu points, medians of %u runs\n",
+                octobatch::version(), std::thread::hardware_concurrency(), scans.size(), points, repeats);
+
+    for (const std::string& rs : split(opt["resolutions"])) {
+      const double res = std::atof(rs.c_str());
+      std::vector<double> to;
+      std::unique_ptr<octomap::OcTree> tree;
+      for (unsigned r = 0; r < repeats; ++r) {
+        tree.reset(new octomap::OcTree(res));
+        const double t = now();
+        for (const Scan& s : scans) tree->insertPointCloud(s.cloud, s.origin);
+        to.push_back(now() - t);
+      }
+      const double octomap_s = median(to);
+      const std::string expected = otBytes(*tree);
+      std::printf("\ncorridor %.2f m: OcTree::insertPointCloud %.3f s (%.2f scans/s), %zu nodes, memoryUsage %.1f MB\n",
+                  res, octomap_s, scans.size() / octomap_s, tree->size(), tree->memoryUsage() / 1e6);
+      std::unique_ptr<octobatch::Map> last;
+      for (const std::string& ts : split(opt["threads"])) {
+        const unsigned threads = unsigned(std::atoi(ts.c_str()));
+        std::vector<double> tm, ta, td, tb, tg;
+        for (unsigned r = 0; r < repeats; ++r) {
+          last.reset(new octobatch::Map(res, octobatch::Options().threads(threads)));
+          double apply = 0, dist = 0, cast = 0, merge = 0;
+          const double t = now();
+          for (const Scan& s : scans) {
+            last->insertPointCloud(s.cloud, s.origin);
+            apply += last->lastApplySeconds();
+            const octobatch::BatchStats b = last->lastBatchStats();
+            dist += b.distribute_seconds;
+            cast += b.batch_seconds;
+            merge += b.merge_seconds;
+          }
+          tm.push_back(now() - t);
+          ta.push_back(apply);
+          td.push_back(dist);
+          tb.push_back(cast);
+          tg.push_back(merge);
+        }
+        const double map_s = median(tm), apply_s = median(ta);
+        const bool equal = last->writeToBuffer().str() == expected;
+        std::printf("  Map::insertPointCloud %2u thread%s %.3f s (batch %.3f = prepare %.3f + cast %.3f + merge %.3f;"
+                    " apply %.3f): %6.2fx OctoMap%s\n",
+                    threads, threads == 1 ? " " : "s", map_s, map_s - apply_s, median(td), median(tb), median(tg),
+                    apply_s, octomap_s / map_s, equal ? "" : "  NOT EQUAL");
+      }
+      if (last)
+        std::printf("  memoryUsage: Map %.1f MB, OcTree %.1f MB (%.2fx)\n", last->memoryUsage() / 1e6,
+                    tree->memoryUsage() / 1e6, double(last->memoryUsage()) / tree->memoryUsage());
+      if (last && nq) printQueries("queries on this map", timeQueries(*tree, *last, Queries(*tree, nq, 7)), nq);
+    }
+    if (nq) {
+      octomap::OcTree geb(0.1);
+      if (!geb.readBinary(data + "/geb079.bt")) throw std::runtime_error("cannot read geb079.bt");
+      octobatch::Map map(0.1);
+      map.readBinary(data + "/geb079.bt");
+      std::printf("\n");
+      printQueries("queries on geb079.bt", timeQueries(geb, map, Queries(geb, nq, 11)), nq);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_map: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,1253 @@
+//! `ob_map`: the Rust-owned occupancy octree (`octobatch::Map`), with `ob_leaves` (a snapshot of
+//! leaves) and `ob_bytes` (a file in memory).
+//!
+//! Every function follows the module's conventions. Optional outputs are marked "may be NULL".
+//! File buffers come back as an `ob_bytes` handle that the caller frees with `ob_bytes_free`.
+
+use std::ffi::{c_char, c_double, c_uint, c_void, CStr};
+use std::path::PathBuf;
+
+use super::{arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, points, write};
+use crate::batch::{BatchStats, Method, Options};
+use crate::error::{Error, ErrorKind, Result};
+use crate::key::OcTreeKey;
+use crate::map::{Leaf, Map, NodeInfo, Occupancy, Probabilities};
+use crate::scan::{Pose, Scan};
+
+/// An occupancy octree with OctoMap's semantics and files. One thread at a time; different maps
+/// may be used from many threads at once.
+pub struct ob_map(pub(crate) Map);
+
+/// A snapshot of leaves (see `ob_map_leaves`). One thread at a time.
+pub struct ob_leaves(Vec<Leaf>);
+
+/// Bytes in memory, such as a `.bt` or `.ot` file (see `ob_map_write_binary_buffer`).
+pub struct ob_bytes(Vec<u8>);
+
+/// One changed key of change detection.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct ob_changed_key {
+    /// The leaf's key.
+    pub key: OcTreeKey,
+    /// True when the node was created (OctoMap's `true`), false when its occupancy flipped.
+    pub is_new: bool,
+}
+
+/// Called for each leaf by `ob_map_for_each_leaf`; return true to go on, false to stop. It must
+/// not unwind (throw) into the library.
+pub type ob_leaf_callback =
+    Option<unsafe extern "C" fn(leaf: *const Leaf, user: *mut c_void) -> bool>;
+
+fn options(o: *const ob_options) -> Result<Options> {
+    // SAFETY: the callers' contracts say `o` is NULL or valid.
+    let o = unsafe { o.as_ref() }
+        .copied()
+        .unwrap_or_else(|| super::ob_options_default());
+    let method = Method::ALL
+        .get(o.method as usize)
+        .copied()
+        .ok_or_else(|| Error::invalid(format!("unknown method code {}", o.method)))?;
+    Ok(Options {
+        threads: o.threads as usize,
+        method,
+        strict: o.strict,
+    })
+}
+
+/// Boxes `map` into `*out`.
+///
+/// # Safety
+/// `out` must be NULL or valid for writing a pointer.
+unsafe fn new_handle(map: Map, out: *mut *mut ob_map) -> Result<()> {
+    if out.is_null() {
+        return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+    }
+    out.write(Box::into_raw(Box::new(ob_map(map))));
+    Ok(())
+}
+
+/// # Safety
+/// `path` must be NULL or a NUL-terminated string.
+unsafe fn path(path: *const c_char) -> Result<PathBuf> {
+    if path.is_null() {
+        return Err(Error::new(ErrorKind::NullArgument, "path is NULL"));
+    }
+    let bytes = CStr::from_ptr(path).to_bytes();
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        Ok(PathBuf::from(std::ffi::OsStr::from_bytes(bytes)))
+    }
+    #[cfg(not(unix))]
+    {
+        Ok(PathBuf::from(String::from_utf8_lossy(bytes).into_owned()))
+    }
+}
+
+/// # Safety
+/// `data` must be NULL only when `n` is 0, otherwise valid for reads of `n` bytes.
+unsafe fn bytes<'a>(data: *const u8, n: usize) -> Result<&'a [u8]> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if data.is_null() {
+        return Err(Error::new(
+            ErrorKind::NullArgument,
+            format!("data is NULL with n = {n}"),
+        ));
+    }
+    Ok(std::slice::from_raw_parts(data, n))
+}
+
+/// # Safety
+/// `out` must be NULL or valid for writing a pointer.
+unsafe fn bytes_out(v: Vec<u8>, out: *mut *mut ob_bytes) -> Result<()> {
+    if out.is_null() {
+        return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+    }
+    out.write(Box::into_raw(Box::new(ob_bytes(v))));
+    Ok(())
+}
+
+/// # Safety
+/// `out` must be NULL or valid for writing a float.
+unsafe fn optional<T>(out: *mut T, value: T) {
+    if !out.is_null() {
+        out.write(value);
+    }
+}
+
+/// # Safety
+/// `out` must be NULL or valid for writing three doubles.
+unsafe fn write3(out: *mut f64, v: [f64; 3]) -> Result<()> {
+    if out.is_null() {
+        return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+    }
+    std::ptr::copy_nonoverlapping(v.as_ptr(), out, 3);
+    Ok(())
+}
+
+/// # Safety
+/// `min` and `max` must be NULL or point to keys.
+unsafe fn key_box(
+    min: *const OcTreeKey,
+    max: *const OcTreeKey,
+) -> Result<Option<(OcTreeKey, OcTreeKey)>> {
+    match (min.as_ref(), max.as_ref()) {
+        (None, None) => Ok(None),
+        (Some(a), Some(b)) => Ok(Some((*a, *b))),
+        _ => Err(Error::new(
+            ErrorKind::NullArgument,
+            "bbx_min and bbx_max must both be NULL or both be set",
+        )),
+    }
+}
+
+fn depth_arg(depth: c_uint) -> Result<u32> {
+    if depth > 16 {
+        return Err(Error::invalid(format!("depth {depth} is above 16")));
+    }
+    Ok(depth)
+}
+
+// --- lifetime ----------------------------------------------------------------------------------
+
+/// Creates an empty map with cells of `resolution` metres and OctoMap's default parameters in
+/// `*out` (free it with `ob_map_free`). `options` (may be NULL for the defaults) sets the
+/// threads of batching and applying and the batching method.
+///
+/// Fails with `OB_INVALID_ARGUMENT` for a resolution that is not finite and positive, an
+/// unknown method or too many threads.
+///
+/// # Safety
+/// `options` must be NULL or point to an `ob_options`; `out` NULL or valid for writing a pointer.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_new(
+    resolution: c_double,
+    options: *const ob_options,
+    out: *mut *mut ob_map,
+) -> ob_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        }
+        new_handle(Map::new(resolution, self::options(options)?)?, out)
+    })
+}
+
+/// Frees a map; NULL does nothing.
+///
+/// # Safety
+/// `map` must be NULL or a map from this library that was not freed yet.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_free(map: *mut ob_map) {
+    if !map.is_null() {
+        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(map))));
+    }
+}
+
+/// Writes the map's resolution to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_resolution(map: *const ob_map, out: *mut c_double) -> ob_status {
+    guard(|| write(out, arg(map, "map")?.0.resolution(), "out"))
+}
+
+/// Writes the number of threads the map works with to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_threads(map: *const ob_map, out: *mut usize) -> ob_status {
+    guard(|| write(out, arg(map, "map")?.0.threads(), "out"))
+}
+
+// --- parameters --------------------------------------------------------------------------------
+
+/// Copies the occupancy parameters in log-odds (as the tree uses them) to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_get_occupancy(
+    map: *const ob_map,
+    out: *mut Occupancy,
+) -> ob_status {
+    guard(|| write(out, arg(map, "map")?.0.occupancy(), "out"))
+}
+
+/// Sets the log-odds parameters directly (to copy them from an `octomap::OcTree` exactly).
+/// `OB_INVALID_ARGUMENT` for NaN.
+///
+/// # Safety
+/// `map` NULL or live; `occupancy` NULL or readable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_occupancy(
+    map: *mut ob_map,
+    occupancy: *const Occupancy,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        m.set_occupancy(*arg(occupancy, "occupancy")?)
+    })
+}
+
+/// Copies the parameters as probabilities, as last set, to `*out` (OctoMap's getters return
+/// `probability(log-odds)` instead; see `ob_map_get_occupancy`).
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_get_probabilities(
+    map: *const ob_map,
+    out: *mut Probabilities,
+) -> ob_status {
+    guard(|| write(out, arg(map, "map")?.0.probabilities(), "out"))
+}
+
+/// OctoMap's `setProbHit`: `OB_INVALID_ARGUMENT` unless in [0.5, 1).
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_prob_hit(map: *mut ob_map, probability: c_double) -> ob_status {
+    guard(|| arg_mut(map, "map")?.0.set_prob_hit(probability))
+}
+/// OctoMap's `setProbMiss`: `OB_INVALID_ARGUMENT` unless in (0, 0.5].
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_prob_miss(
+    map: *mut ob_map,
+    probability: c_double,
+) -> ob_status {
+    guard(|| arg_mut(map, "map")?.0.set_prob_miss(probability))
+}
+/// OctoMap's `setOccupancyThres`: `OB_INVALID_ARGUMENT` unless in (0, 1).
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_occupancy_thres(
+    map: *mut ob_map,
+    probability: c_double,
+) -> ob_status {
+    guard(|| arg_mut(map, "map")?.0.set_occupancy_thres(probability))
+}
+/// OctoMap's `setClampingThresMin`: `OB_INVALID_ARGUMENT` unless in (0, 1).
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_clamping_thres_min(
+    map: *mut ob_map,
+    probability: c_double,
+) -> ob_status {
+    guard(|| arg_mut(map, "map")?.0.set_clamping_thres_min(probability))
+}
+/// OctoMap's `setClampingThresMax`: `OB_INVALID_ARGUMENT` unless in (0, 1).
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_clamping_thres_max(
+    map: *mut ob_map,
+    probability: c_double,
+) -> ob_status {
+    guard(|| arg_mut(map, "map")?.0.set_clamping_thres_max(probability))
+}
+
+/// OctoMap's `isNodeOccupied` for a node of log-odds `log_odds`, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_is_node_occupied(
+    map: *const ob_map,
+    log_odds: f32,
+    out: *mut bool,
+) -> ob_status {
+    guard(|| write(out, arg(map, "map")?.0.is_occupied(log_odds), "out"))
+}
+
+/// OctoMap's `isNodeAtThreshold` for a node of log-odds `log_odds`, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_is_node_at_threshold(
+    map: *const ob_map,
+    log_odds: f32,
+    out: *mut bool,
+) -> ob_status {
+    guard(|| write(out, arg(map, "map")?.0.is_at_threshold(log_odds), "out"))
+}
+
+// --- updates -----------------------------------------------------------------------------------
+
+/// OctoMap's `updateNode(key, log_odds_update, lazy_eval)`. The cell's log-odds afterwards goes
+/// to `*log_odds` (may be NULL).
+///
+/// # Safety
+/// `map` NULL or live; `log_odds` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_update_node(
+    map: *mut ob_map,
+    key: OcTreeKey,
+    log_odds_update: f32,
+    lazy_eval: bool,
+    log_odds: *mut f32,
+) -> ob_status {
+    guard(|| {
+        let v = arg_mut(map, "map")?
+            .0
+            .update_node(key, log_odds_update, lazy_eval);
+        optional(log_odds, v);
+        Ok(())
+    })
+}
+
+/// OctoMap's `updateNode(key, occupied, lazy_eval)`: a hit (`prob_hit`) or a miss
+/// (`prob_miss`). The cell's log-odds afterwards goes to `*log_odds` (may be NULL).
+///
+/// # Safety
+/// `map` NULL or live; `log_odds` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_update_node_occupied(
+    map: *mut ob_map,
+    key: OcTreeKey,
+    occupied: bool,
+    lazy_eval: bool,
+    log_odds: *mut f32,
+) -> ob_status {
+    guard(|| {
+        let v = arg_mut(map, "map")?
+            .0
+            .update_node_occupied(key, occupied, lazy_eval);
+        optional(log_odds, v);
+        Ok(())
+    })
+}
+
+/// OctoMap's `updateNode(point, log_odds_update, lazy_eval)` for the point `xyz` (3 floats):
+/// `OB_OUT_OF_RANGE` (and no change) when it is outside the key range or not finite.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats; `log_odds` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_update_node_point(
+    map: *mut ob_map,
+    xyz: *const f32,
+    log_odds_update: f32,
+    lazy_eval: bool,
+    log_odds: *mut f32,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        let p = point(xyz, "xyz")?;
+        let v = m
+            .update_node_point(p, log_odds_update, lazy_eval)
+            .ok_or_else(|| Error::out_of_range(format!("point {p:?} is outside the key range")))?;
+        optional(log_odds, v);
+        Ok(())
+    })
+}
+
+/// OctoMap's `updateNode(point, occupied, lazy_eval)`; `OB_OUT_OF_RANGE` as
+/// `ob_map_update_node_point`.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats; `log_odds` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_update_node_point_occupied(
+    map: *mut ob_map,
+    xyz: *const f32,
+    occupied: bool,
+    lazy_eval: bool,
+    log_odds: *mut f32,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        let p = point(xyz, "xyz")?;
+        let key = m
+            .keys()
+            .point_to_key_checked(p)
+            .ok_or_else(|| Error::out_of_range(format!("point {p:?} is outside the key range")))?;
+        optional(log_odds, m.update_node_occupied(key, occupied, lazy_eval));
+        Ok(())
+    })
+}
+
+/// OctoMap's `insertPointCloud(scan, sensor_origin, maxrange, lazy_eval, discretize)`, and with
+/// `frame` (may be NULL) `insertPointCloud(scan, sensor_origin, frame_origin, ...)`: batches the
+/// `n` points at `xyz` (see `ob_updater_compute_update`) with the map's bounding-box limit and
+/// applies the batch, in parallel over subtrees. Errors as `ob_updater_compute_update`; on
+/// failure the map is unchanged.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` valid for `3 n` floats (NULL when `n` is 0); `origin` NULL or 3
+/// readable floats; `frame` NULL or readable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_insert_point_cloud(
+    map: *mut ob_map,
+    xyz: *const f32,
+    n: usize,
+    origin: *const f32,
+    frame: *const ob_pose,
+    maxrange: c_double,
+    lazy_eval: bool,
+    discretize: bool,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        let mut scan = Scan::new(points(xyz, n)?, point(origin, "origin")?);
+        if let Some(f) = frame.as_ref() {
+            scan = scan.with_frame(Pose {
+                translation: f.translation,
+                rotation: f.rotation,
+            });
+        }
+        m.insert_scan(&scan, maxrange, lazy_eval, discretize)
+    })
+}
+
+/// Applies a batch as `insertPointCloud` does (every free key a miss, then every occupied key a
+/// hit). The batch must come from an updater of the map's resolution.
+///
+/// # Safety
+/// `map` and `batch` NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_apply_batch(
+    map: *mut ob_map,
+    batch: *const ob_batch,
+    lazy_eval: bool,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        m.apply_batch(&arg(batch, "batch")?.0, lazy_eval);
+        Ok(())
+    })
+}
+
+/// OctoMap's loop over key lists: `updateNode(key, false, lazy_eval)` for each of the `n_free`
+/// keys at `free`, in order, then `updateNode(key, true, lazy_eval)` for each of the
+/// `n_occupied` keys at `occupied` (e.g. an `octomap::KeySet` copied into arrays). Lists
+/// without repeated keys and without keys in both are applied as a batch, in parallel; the
+/// result is the same. The pointers may be NULL when their count is 0.
+///
+/// # Safety
+/// `map` NULL or live; `free` and `occupied` valid for their counts.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_update_keys(
+    map: *mut ob_map,
+    free: *const OcTreeKey,
+    n_free: usize,
+    occupied: *const OcTreeKey,
+    n_occupied: usize,
+    lazy_eval: bool,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        let keys = |p: *const OcTreeKey, n: usize, what: &str| -> Result<&[OcTreeKey]> {
+            if n == 0 {
+                return Ok(&[]);
+            }
+            if p.is_null() {
+                return Err(Error::new(
+                    ErrorKind::NullArgument,
+                    format!("{what} is NULL with a count of {n}"),
+                ));
+            }
+            Ok(std::slice::from_raw_parts(p, n))
+        };
+        let (f, o) = (
+            keys(free, n_free, "free")?,
+            keys(occupied, n_occupied, "occupied")?,
+        );
+        m.update_keys(f, o, lazy_eval);
+        Ok(())
+    })
+}
+
+/// The statistics of the last `ob_map_insert_point_cloud`'s batch to `*stats`, the seconds its
+/// apply took to `*apply_seconds` and the subtrees it was split into (1: serial) to `*tasks`.
+///
+/// # Safety
+/// `map` NULL or live; the outputs NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_last_insert_stats(
+    map: *const ob_map,
+    stats: *mut BatchStats,
+    apply_seconds: *mut c_double,
+    tasks: *mut usize,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        if stats.is_null() || apply_seconds.is_null() || tasks.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "an output is NULL"));
+        }
+        stats.write(*m.last_batch().stats());
+        apply_seconds.write(m.last_apply().seconds);
+        tasks.write(m.last_apply().tasks);
+        Ok(())
+    })
+}
+
+/// OctoMap's `updateInnerOccupancy()`: every inner node to its largest child.
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_update_inner_occupancy(map: *mut ob_map) -> ob_status {
+    guard(|| {
+        arg_mut(map, "map")?.0.update_inner_occupancy();
+        Ok(())
+    })
+}
+/// OctoMap's `prune()`.
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_prune(map: *mut ob_map) -> ob_status {
+    guard(|| {
+        arg_mut(map, "map")?.0.prune();
+        Ok(())
+    })
+}
+/// OctoMap's `expand()`: every pruned node expanded down to depth 16.
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_expand(map: *mut ob_map) -> ob_status {
+    guard(|| {
+        arg_mut(map, "map")?.0.expand();
+        Ok(())
+    })
+}
+/// OctoMap's `toMaxLikelihood()`.
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_to_max_likelihood(map: *mut ob_map) -> ob_status {
+    guard(|| {
+        arg_mut(map, "map")?.0.to_max_likelihood();
+        Ok(())
+    })
+}
+/// OctoMap's `clear()`: deletes every node.
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_clear(map: *mut ob_map) -> ob_status {
+    guard(|| {
+        arg_mut(map, "map")?.0.clear();
+        Ok(())
+    })
+}
+/// OctoMap's `resetChangeDetection()`.
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_reset_change_detection(map: *mut ob_map) -> ob_status {
+    guard(|| {
+        arg_mut(map, "map")?.0.reset_change_detection();
+        Ok(())
+    })
+}
+
+// --- queries -----------------------------------------------------------------------------------
+
+/// OctoMap's `search(key, depth)` (`depth` 0 = 16): `*found` tells whether a node holds the key;
+/// if so its log-odds and depth go to `*node`. `OB_INVALID_ARGUMENT` for a depth above 16.
+///
+/// # Safety
+/// `map` NULL or live; `found` and `node` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_search(
+    map: *const ob_map,
+    key: OcTreeKey,
+    depth: c_uint,
+    found: *mut bool,
+    node: *mut NodeInfo,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        let depth = depth_arg(depth)?;
+        if found.is_null() || node.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "found or node is NULL"));
+        }
+        let r = m.search(key, depth);
+        found.write(r.is_some());
+        if let Some(n) = r {
+            node.write(n);
+        }
+        Ok(())
+    })
+}
+
+/// OctoMap's `search(point, depth)`: as `ob_map_search`; a point outside the key range (or not
+/// finite) is not found.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats; `found` and `node` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_search_point(
+    map: *const ob_map,
+    xyz: *const f32,
+    depth: c_uint,
+    found: *mut bool,
+    node: *mut NodeInfo,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        let p = point(xyz, "xyz")?;
+        let depth = depth_arg(depth)?;
+        if found.is_null() || node.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "found or node is NULL"));
+        }
+        let r = m.search_point(p, depth);
+        found.write(r.is_some());
+        if let Some(n) = r {
+            node.write(n);
+        }
+        Ok(())
+    })
+}
+
+/// OctoMap's `castRay(origin, direction, end, ignoreUnknownCells, maxRange)`: `*hit` is its
+/// return value; `*end_set` tells whether OctoMap sets `end`, and if so `end` (3 floats) gets
+/// it. A ray from outside the key range or with a zero direction is no hit, with no end.
+///
+/// # Safety
+/// `map` NULL or live; `origin` and `direction` NULL or 3 readable floats; `hit` and `end_set`
+/// NULL or writable; `end` NULL or 3 writable floats.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_cast_ray(
+    map: *const ob_map,
+    origin: *const f32,
+    direction: *const f32,
+    ignore_unknown: bool,
+    max_range: c_double,
+    hit: *mut bool,
+    end_set: *mut bool,
+    end: *mut f32,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        let (o, d) = (point(origin, "origin")?, point(direction, "direction")?);
+        if hit.is_null() || end_set.is_null() || end.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "an output is NULL"));
+        }
+        let r = m.cast_ray(o, d, ignore_unknown, max_range);
+        hit.write(r.hit);
+        end_set.write(r.end.is_some());
+        if let Some(e) = r.end {
+            std::ptr::copy_nonoverlapping(e.as_ptr(), end, 3);
+        }
+        Ok(())
+    })
+}
+
+/// OctoMap's `size()`: the number of nodes, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_size(map: *const ob_map, out: *mut usize) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        write(out, m.size(), "out")
+    })
+}
+/// OctoMap's `getNumLeafNodes()`, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_num_leaf_nodes(map: *const ob_map, out: *mut usize) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        write(out, m.num_leaf_nodes(), "out")
+    })
+}
+/// The bytes the map holds (node store and the map itself), to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_memory_usage(map: *const ob_map, out: *mut usize) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        write(out, m.memory_usage(), "out")
+    })
+}
+/// OctoMap's `volume()`, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_volume(map: *const ob_map, out: *mut c_double) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        write(out, m.volume(), "out")
+    })
+}
+/// OctoMap's `isChangeDetectionEnabled()`, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_change_detection_enabled(
+    map: *const ob_map,
+    out: *mut bool,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        write(out, m.change_detection_enabled(), "out")
+    })
+}
+/// OctoMap's `numChangesDetected()`, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_num_changes_detected(
+    map: *const ob_map,
+    out: *mut usize,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        write(out, m.num_changes_detected(), "out")
+    })
+}
+
+/// OctoMap's `getMetricMin(x, y, z)` to `out` (3 doubles).
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or 3 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_metric_min(map: *const ob_map, out: *mut c_double) -> ob_status {
+    guard(|| write3(out, arg(map, "map")?.0.metric_min()))
+}
+/// OctoMap's `getMetricMax(x, y, z)` to `out` (3 doubles).
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or 3 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_metric_max(map: *const ob_map, out: *mut c_double) -> ob_status {
+    guard(|| write3(out, arg(map, "map")?.0.metric_max()))
+}
+/// OctoMap's `getMetricSize(x, y, z)` to `out` (3 doubles).
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or 3 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_metric_size(map: *const ob_map, out: *mut c_double) -> ob_status {
+    guard(|| write3(out, arg(map, "map")?.0.metric_size()))
+}
+
+/// The key of the point `xyz` (OctoMap's `coordToKeyChecked`) to `*out`; `OB_OUT_OF_RANGE` when
+/// it is outside the key range or not finite.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_coord_to_key(
+    map: *const ob_map,
+    xyz: *const f32,
+    out: *mut OcTreeKey,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        let p = point(xyz, "xyz")?;
+        let k = m
+            .keys()
+            .point_to_key_checked(p)
+            .ok_or_else(|| Error::out_of_range(format!("point {p:?} is outside the key range")))?;
+        write(out, k, "out")
+    })
+}
+
+/// The centre of the node of key `key` at `depth` (OctoMap's `keyToCoord(key, depth)`, as
+/// doubles; `depth` 16 for a cell) to `out` (3 doubles). `OB_INVALID_ARGUMENT` above 16.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or 3 writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_key_to_coord(
+    map: *const ob_map,
+    key: OcTreeKey,
+    depth: c_uint,
+    out: *mut c_double,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        write3(out, m.key_to_coord(key, depth_arg(depth)?))
+    })
+}
+
+// --- bounding box ------------------------------------------------------------------------------
+
+/// OctoMap's `setBBXMin` (3 floats); `OB_OUT_OF_RANGE` (and no change) outside the key range.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_bbx_min(map: *mut ob_map, xyz: *const f32) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        m.set_bbx_min(point(xyz, "xyz")?)
+    })
+}
+
+/// OctoMap's `setBBXMax` (3 floats); `OB_OUT_OF_RANGE` (and no change) outside the key range.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_bbx_max(map: *mut ob_map, xyz: *const f32) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        m.set_bbx_max(point(xyz, "xyz")?)
+    })
+}
+
+/// OctoMap's `useBBXLimit`: limits `ob_map_insert_point_cloud` to the box.
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_use_bbx_limit(map: *mut ob_map, enable: bool) -> ob_status {
+    guard(|| {
+        arg_mut(map, "map")?.0.use_bbx_limit(enable);
+        Ok(())
+    })
+}
+
+/// The box's corners to `min` and `max` (3 floats each) and whether the limit is on
+/// (OctoMap's `bbxSet`) to `*enabled`.
+///
+/// # Safety
+/// `map` NULL or live; `min`, `max` NULL or 3 writable floats; `enabled` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_get_bbx(
+    map: *const ob_map,
+    min: *mut f32,
+    max: *mut f32,
+    enabled: *mut bool,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        if min.is_null() || max.is_null() || enabled.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "an output is NULL"));
+        }
+        std::ptr::copy_nonoverlapping(m.bbx_min().as_ptr(), min, 3);
+        std::ptr::copy_nonoverlapping(m.bbx_max().as_ptr(), max, 3);
+        enabled.write(m.bbx_set());
+        Ok(())
+    })
+}
+
+/// OctoMap's `inBBX(point)` to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_in_bbx(
+    map: *const ob_map,
+    xyz: *const f32,
+    out: *mut bool,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        write(out, m.in_bbx(point(xyz, "xyz")?), "out")
+    })
+}
+
+// --- change detection --------------------------------------------------------------------------
+
+/// OctoMap's `enableChangeDetection`.
+///
+/// # Safety
+/// `map` must be NULL or live.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_enable_change_detection(
+    map: *mut ob_map,
+    enable: bool,
+) -> ob_status {
+    guard(|| {
+        arg_mut(map, "map")?.0.enable_change_detection(enable);
+        Ok(())
+    })
+}
+
+/// The changed keys in Morton order: writes the first `min(capacity, total)` to `out` (may be
+/// NULL when `capacity` is 0) and the total to `*n`. Call with `capacity` 0 to learn the count.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or valid for `capacity` writes; `n` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_changed_keys(
+    map: *const ob_map,
+    out: *mut ob_changed_key,
+    capacity: usize,
+    n: *mut usize,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        if n.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "n is NULL"));
+        }
+        if out.is_null() && capacity > 0 {
+            return Err(Error::new(
+                ErrorKind::NullArgument,
+                "out is NULL with capacity > 0",
+            ));
+        }
+        let keys = m.changed_keys();
+        for (i, &(key, is_new)) in keys.iter().take(capacity).enumerate() {
+            out.add(i).write(ob_changed_key { key, is_new });
+        }
+        n.write(keys.len());
+        Ok(())
+    })
+}
+
+// --- leaves ------------------------------------------------------------------------------------
+
+/// Calls `callback(leaf, user)` for every leaf in OctoMap's order (depth first, children 0..7),
+/// down to `max_depth` (0 = 16), within the key box `bbx_min`..`bbx_max` (both NULL for none;
+/// OctoMap's `leaf_bbx_iterator`), until it returns false. `*completed` (may be NULL) tells
+/// whether every leaf was visited. `OB_INVALID_ARGUMENT` for a depth above 16.
+///
+/// # Safety
+/// `map` NULL or live and not changed by the callback; `bbx_min`/`bbx_max` NULL or readable;
+/// `callback` must not unwind; `completed` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_for_each_leaf(
+    map: *const ob_map,
+    max_depth: c_uint,
+    bbx_min: *const OcTreeKey,
+    bbx_max: *const OcTreeKey,
+    callback: ob_leaf_callback,
+    user: *mut c_void,
+    completed: *mut bool,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        let cb = callback.ok_or_else(|| Error::new(ErrorKind::NullArgument, "callback is NULL"))?;
+        let bbx = key_box(bbx_min, bbx_max)?;
+        let mut all = true;
+        for leaf in m.leaves_bounded(depth_arg(max_depth)?, bbx) {
+            if !cb(&leaf, user) {
+                all = false;
+                break;
+            }
+        }
+        optional(completed, all);
+        Ok(())
+    })
+}
+
+/// A snapshot of the leaves that `ob_map_for_each_leaf` would visit, in `*out` (free it with
+/// `ob_leaves_free`; it does not change with the map).
+///
+/// # Safety
+/// `map` NULL or live; `bbx_min`/`bbx_max` NULL or readable; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_leaves(
+    map: *const ob_map,
+    max_depth: c_uint,
+    bbx_min: *const OcTreeKey,
+    bbx_max: *const OcTreeKey,
+    out: *mut *mut ob_leaves,
+) -> ob_status {
+    guard(|| {
+        let m = &arg(map, "map")?.0;
+        let bbx = key_box(bbx_min, bbx_max)?;
+        if out.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        }
+        let v: Vec<Leaf> = m.leaves_bounded(depth_arg(max_depth)?, bbx).collect();
+        out.write(Box::into_raw(Box::new(ob_leaves(v))));
+        Ok(())
+    })
+}
+
+/// A view of the snapshot's leaves: `*data` (NULL when `*n` is 0) and `*n`, valid until
+/// `ob_leaves_free`.
+///
+/// # Safety
+/// `leaves` NULL or live; `data` and `n` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_leaves_view(
+    leaves: *const ob_leaves,
+    data: *mut *const Leaf,
+    n: *mut usize,
+) -> ob_status {
+    guard(|| {
+        let l = &arg(leaves, "leaves")?.0;
+        if data.is_null() || n.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "data or n is NULL"));
+        }
+        data.write(if l.is_empty() {
+            std::ptr::null()
+        } else {
+            l.as_ptr()
+        });
+        n.write(l.len());
+        Ok(())
+    })
+}
+
+/// Frees a leaf snapshot; NULL does nothing.
+///
+/// # Safety
+/// `leaves` must be NULL or a snapshot from `ob_map_leaves` that was not freed yet.
+#[no_mangle]
+pub unsafe extern "C" fn ob_leaves_free(leaves: *mut ob_leaves) {
+    if !leaves.is_null() {
+        let _ =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(leaves))));
+    }
+}
+
+// --- files -------------------------------------------------------------------------------------
+
+/// OctoMap's `writeBinary(filename)`: converts the map to maximum likelihood and prunes it (this
+/// changes the map, as in OctoMap), then writes the `.bt`. `OB_IO` when writing fails.
+///
+/// # Safety
+/// `map` NULL or live; `path` NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_write_binary(map: *mut ob_map, path: *const c_char) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        m.write_binary_file(self::path(path)?)
+    })
+}
+
+/// OctoMap's `writeBinaryConst(filename)`: the `.bt` of the map as it is.
+///
+/// # Safety
+/// `map` NULL or live; `path` NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_write_binary_const(
+    map: *const ob_map,
+    path: *const c_char,
+) -> ob_status {
+    guard(|| {
+        arg(map, "map")?
+            .0
+            .write_binary_const_file(self::path(path)?)
+    })
+}
+
+/// OctoMap's `write(filename)`: the `.ot` with every node's log-odds.
+///
+/// # Safety
+/// `map` NULL or live; `path` NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_write(map: *const ob_map, path: *const c_char) -> ob_status {
+    guard(|| arg(map, "map")?.0.write_file(self::path(path)?))
+}
+
+/// OctoMap's `readBinary(filename)`: replaces the map's nodes and resolution by the `.bt` file.
+/// `OB_IO` when it cannot be read, `OB_FORMAT` (with the byte offset in the message) when it is
+/// not a valid `.bt`; on failure the map is unchanged.
+///
+/// # Safety
+/// `map` NULL or live; `path` NULL or a NUL-terminated string.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_read_binary(map: *mut ob_map, path: *const c_char) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        m.read_binary_file(self::path(path)?)
+    })
+}
+
+/// OctoMap's `AbstractOcTree::read(filename)`: a new map from a `.ot` file (id `OcTree`) with
+/// OctoMap's default parameters and `options` (may be NULL), in `*out`. `OB_IO`, `OB_FORMAT`.
+///
+/// # Safety
+/// `path` NULL or a NUL-terminated string; `options` NULL or readable; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_read(
+    path: *const c_char,
+    options: *const ob_options,
+    out: *mut *mut ob_map,
+) -> ob_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        }
+        let m = Map::read_file(self::path(path)?, self::options(options)?)?;
+        new_handle(m, out)
+    })
+}
+
+/// As `ob_map_write_binary`, into a new `ob_bytes` in `*out` (free it with `ob_bytes_free`).
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_write_binary_buffer(
+    map: *mut ob_map,
+    out: *mut *mut ob_bytes,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        if out.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        }
+        m.to_max_likelihood();
+        m.prune();
+        bytes_out(m.binary_bytes(), out)
+    })
+}
+
+/// As `ob_map_write_binary_const`, into a new `ob_bytes` in `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_write_binary_const_buffer(
+    map: *const ob_map,
+    out: *mut *mut ob_bytes,
+) -> ob_status {
+    guard(|| bytes_out(arg(map, "map")?.0.binary_bytes(), out))
+}
+
+/// As `ob_map_write`, into a new `ob_bytes` in `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_write_buffer(
+    map: *const ob_map,
+    out: *mut *mut ob_bytes,
+) -> ob_status {
+    guard(|| bytes_out(arg(map, "map")?.0.full_bytes(), out))
+}
+
+/// As `ob_map_read_binary`, from the `n` bytes at `data` (NULL when `n` is 0).
+///
+/// # Safety
+/// `map` NULL or live; `data` valid for `n` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_read_binary_buffer(
+    map: *mut ob_map,
+    data: *const u8,
+    n: usize,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        m.read_binary(bytes(data, n)?)
+    })
+}
+
+/// As `ob_map_read`, from the `n` bytes at `data` (NULL when `n` is 0).
+///
+/// # Safety
+/// `data` valid for `n` bytes; `options` NULL or readable; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_read_buffer(
+    data: *const u8,
+    n: usize,
+    options: *const ob_options,
+    out: *mut *mut ob_map,
+) -> ob_status {
+    guard(|| {
+        if out.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        }
+        let m = Map::read(bytes(data, n)?, self::options(options)?)?;
+        new_handle(m, out)
+    })
+}
+
+/// A view of the bytes: `*data` (NULL when `*n` is 0) and `*n`, valid until `ob_bytes_free`.
+///
+/// # Safety
+/// `bytes` NULL or live; `data` and `n` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_bytes_view(
+    bytes: *const ob_bytes,
+    data: *mut *const u8,
+    n: *mut usize,
+) -> ob_status {
+    guard(|| {
+        let b = &arg(bytes, "bytes")?.0;
+        if data.is_null() || n.is_null() {
+            return Err(Error::new(ErrorKind::NullArgument, "data or n is NULL"));
+        }
+        data.write(if b.is_empty() {
+            std::ptr::null()
+        } else {
+            b.as_ptr()
+        });
+        n.write(b.len());
+        Ok(())
+    })
+}
+
+/// Frees bytes from this library; NULL does nothing.
+///
+/// # Safety
+/// `bytes` must be NULL or bytes from this library that were not freed yet.
+#[no_mangle]
+pub unsafe extern "C" fn ob_bytes_free(bytes: *mut ob_bytes) {
+    if !bytes.is_null() {
+        let _ =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(bytes))));
+    }
+}

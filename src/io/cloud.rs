@@ -1,0 +1,66 @@
+//! Any point cloud file: PCD (`.pcd`) or a text point cloud (`x y z` lines, plain or bzip2).
+
+use std::path::Path;
+
+use super::pcd::parse_pcd;
+use super::text::points_from_bytes;
+use crate::error::{Error, ErrorKind, Result};
+use crate::key::Point3;
+use crate::scan::Pose;
+
+/// The file formats [`read_cloud`] tells apart.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CloudFormat {
+    /// PCL's PCD.
+    Pcd,
+    /// `x y z` lines, plain or bzip2-compressed.
+    Text,
+}
+
+/// A point cloud read from a file, with the pose of its frame when the file gives one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cloud {
+    /// The points, in the cloud's frame.
+    pub points: Vec<Point3>,
+    /// The pose of the frame in the world (a PCD `VIEWPOINT` other than the identity); the
+    /// sensor sits at the frame's origin. `None`: the points are in the world frame and the
+    /// sensor at its origin.
+    pub frame: Option<Pose>,
+    /// The file's format.
+    pub format: CloudFormat,
+}
+
+/// True when `data` is PCD: a `.pcd` name, or a header that starts like one.
+fn looks_like_pcd(path: &Path, data: &[u8]) -> bool {
+    let by_name = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("pcd"));
+    by_name || data.starts_with(b"# .PCD") || data.starts_with(b"VERSION")
+}
+
+/// Reads a point cloud file: PCD, or text (`x y z` lines, plain or bzip2-compressed).
+pub fn read_cloud(path: impl AsRef<Path>) -> Result<Cloud> {
+    let path = path.as_ref();
+    let data = std::fs::read(path).map_err(|e| {
+        Error::new(
+            ErrorKind::Io,
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    let named = |e: Error| Error::new(e.kind(), format!("{}: {}", path.display(), e.message()));
+    if looks_like_pcd(path, &data) {
+        let pcd = parse_pcd(&data).map_err(named)?;
+        let frame = (pcd.viewpoint != Pose::IDENTITY).then_some(pcd.viewpoint);
+        Ok(Cloud {
+            points: pcd.points,
+            frame,
+            format: CloudFormat::Pcd,
+        })
+    } else {
+        Ok(Cloud {
+            points: points_from_bytes(&data).map_err(named)?,
+            frame: None,
+            format: CloudFormat::Text,
+        })
+    }
+}
