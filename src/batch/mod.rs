@@ -264,7 +264,11 @@ impl Updater {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n,
         };
-        let pool = if threads > 1 {
+        // Every parallel step runs on this pool, also with one thread, so that none escapes to
+        // rayon's global pool; only the serial path (serial, or auto on one thread) needs none.
+        let serial =
+            options.method == Method::Serial || (options.method == Method::Auto && threads == 1);
+        let pool = if !serial {
             Some(
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
@@ -345,7 +349,7 @@ impl Updater {
             scan,
             params.discretize,
             self.options.strict,
-            self.pool.is_some(),
+            self.threads > 1,
             buffer,
             endpoints,
             &mut stats,
@@ -397,7 +401,7 @@ impl Updater {
         stats.batch_seconds = batched.elapsed().as_secs_f64();
 
         let merged = Instant::now();
-        let parallel = pool.is_some();
+        let parallel = threads > 1;
         let mut duplicates = 0;
         in_pool(&mut || {
             duplicates = merge::merge(
