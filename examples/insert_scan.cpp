@@ -8,6 +8,8 @@
 
 #include <octomap/OcTree.h>
 
+#include "text_scan.hpp"
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -18,22 +20,6 @@
 #include <string>
 
 namespace {
-
-/// Reads "x y z" lines (plain text, or bzip2-compressed when the name ends in .bz2).
-octomap::Pointcloud readScan(const std::string& path) {
-  octomap::Pointcloud cloud;
-  const bool bz2 = path.size() > 4 && path.compare(path.size() - 4, 4, ".bz2") == 0;
-  const std::string command = "bzip2 -dc '" + path + "'";
-  FILE* f = bz2 ? popen(command.c_str(), "r") : std::fopen(path.c_str(), "r");
-  if (!f) throw std::runtime_error("cannot open " + path);
-  char line[512];
-  while (std::fgets(line, sizeof line, f)) {
-    float x, y, z;
-    if (std::sscanf(line, "%f %f %f", &x, &y, &z) == 3) cloud.push_back(x, y, z);
-  }
-  if (bz2) pclose(f); else std::fclose(f);
-  return cloud;
-}
 
 /// Seconds taken by `body`.
 template <class Body>
@@ -64,7 +50,7 @@ int main(int argc, char** argv) {
   const std::string output = argc > 3 ? argv[3] : "scan.bt";
   const unsigned threads = argc > 4 ? static_cast<unsigned>(std::atoi(argv[4])) : 0;
   try {
-    const octomap::Pointcloud cloud = readScan(path);
+    const octomap::Pointcloud cloud = text_scan::read(path);
     const octomap::point3d origin(0, 0, 0);
     std::cout << "scan: " << path << ", " << cloud.size() << " points, resolution " << resolution
               << " m\n";

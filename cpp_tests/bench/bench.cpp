@@ -325,7 +325,7 @@ int main(int argc, char** argv) {
         auto graph = corridor::load(opt["graph"], data + "/geb079.bt", data + "/scan.dat.bz2");
         datasets.push_back(fromGraph("corridor", *graph, max_scans));
       } else if (name == "scan") {
-        datasets.push_back(Dataset{"scan", {Scan{corridor::readTextScan(data + "/scan.dat.bz2"), octomap::point3d(0, 0, 0)}}});
+        datasets.push_back(Dataset{"scan", {Scan{text_scan::read(data + "/scan.dat.bz2"), octomap::point3d(0, 0, 0)}}});
       } else if (name == "spherical") {
         octomap::ScanGraph graph;
         if (!graph.readBinary(data + "/spherical_scan.graph")) throw std::runtime_error("cannot read spherical_scan.graph");

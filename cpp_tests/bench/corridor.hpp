@@ -12,6 +12,8 @@
 #include <octomap/Pointcloud.h>
 #include <octomap/ScanGraph.h>
 
+#include "../../examples/text_scan.hpp"
+
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
@@ -23,27 +25,11 @@ namespace corridor {
 constexpr int kScans = 66;
 inline octomap::point3d sensorOrigin(int i) { return octomap::point3d(-4.0f + 0.45f * i, 0.0f, 1.0f); }
 
-/// Reads "x y z" lines from a text file, or from a .bz2 file through bzip2.
-inline octomap::Pointcloud readTextScan(const std::string& path) {
-  octomap::Pointcloud cloud;
-  const bool bz2 = path.size() > 4 && path.compare(path.size() - 4, 4, ".bz2") == 0;
-  const std::string command = "bzip2 -dc '" + path + "'";
-  FILE* f = bz2 ? popen(command.c_str(), "r") : std::fopen(path.c_str(), "r");
-  if (!f) throw std::runtime_error("cannot open " + path);
-  char line[512];
-  while (std::fgets(line, sizeof line, f)) {
-    float x, y, z;
-    if (std::sscanf(line, "%f %f %f", &x, &y, &z) == 3) cloud.push_back(x, y, z);
-  }
-  if (bz2) pclose(f); else std::fclose(f);
-  return cloud;
-}
-
 /// Builds the corridor ScanGraph from geb079.bt and scan.dat(.bz2).
 inline void generate(const std::string& map_path, const std::string& scan_path, octomap::ScanGraph& graph) {
   octomap::OcTree map(0.1);
   if (!map.readBinary(map_path)) throw std::runtime_error("cannot read " + map_path);
-  const octomap::Pointcloud pattern = readTextScan(scan_path);
+  const octomap::Pointcloud pattern = text_scan::read(scan_path);
   for (int i = 0; i < kScans; ++i) {
     const octomap::point3d origin = sensorOrigin(i);
     auto* scan = new octomap::Pointcloud();
