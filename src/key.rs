@@ -111,6 +111,11 @@ impl KeyMath {
         self.resolution
     }
 
+    /// `1 / resolution`, the factor of every coordinate-to-key conversion.
+    pub(crate) fn resolution_factor(&self) -> f64 {
+        self.resolution_factor
+    }
+
     /// `floor(coordinate / resolution)` as OctoMap computes it, before the offset.
     #[inline]
     fn scaled(&self, coordinate: f64) -> f64 {

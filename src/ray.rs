@@ -35,8 +35,27 @@ impl CellVisitor for Vec<OcTreeKey> {
     }
 }
 
+/// Steps a ray may take beyond the key distance (L1) between its end cells.
+///
+/// Every step moves one axis one cell towards the end, so a ray takes at most that distance in
+/// steps, plus at most one overshoot per axis where rounding puts the end point on a cell border.
+/// A degenerate ray, whose `f32` length rounds to 0 or overflows (ends `1e-30` apart across a
+/// cell border, say), has NaN or infinite direction components and never reaches its end:
+/// OctoMap's loop then runs until it overruns its `KeyRay`. Such a ray stops after this budget.
+const STEP_SLACK: u32 = 8;
+
+/// The most steps the walk from `a` to `b` takes: their L1 key distance plus [`STEP_SLACK`].
+#[inline]
+pub(crate) fn step_budget(a: OcTreeKey, b: OcTreeKey) -> u32 {
+    (0..3)
+        .map(|i| (a.k[i] as i32 - b.k[i] as i32).unsigned_abs())
+        .sum::<u32>()
+        + STEP_SLACK
+}
+
 /// Walks the cells between `origin` (key `key_origin`) and `end` (key `key_end`) and hands each
-/// to `visit`, in OctoMap's order. The keys must be the checked keys of the two points.
+/// to `visit`, in OctoMap's order. The keys must be the checked keys of the two points. A
+/// degenerate ray stops after [`step_budget`] steps.
 #[inline(always)]
 pub(crate) fn walk_ray(
     keys: &KeyMath,
@@ -87,7 +106,7 @@ pub(crate) fn walk_ray(
     let [mut k0, mut k1, mut k2] = key_origin.k;
     let [e0, e1, e2] = key_end.k;
     let mut dim = argmin(t0, t1, t2);
-    loop {
+    for _ in 0..step_budget(key_origin, key_end) {
         match dim {
             0 => {
                 k0 = k0.wrapping_add(s0);
@@ -187,5 +206,61 @@ mod tests {
         assert!(compute_ray_keys(&km, [0.0; 3], [1e6, 0.0, 0.0], &mut out).is_err());
         assert!(out.is_empty());
         assert!(compute_ray_keys(&km, [f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], &mut out).is_err());
+    }
+
+    #[test]
+    fn degenerate_rays_end() {
+        // An f32 length that rounds to 0 (NaN and infinite direction) or overflows (infinite).
+        let km = KeyMath::new(0.1).unwrap();
+        let tiny = ray(0.1, [0.0; 3], [-1e-30, -1e-30, 0.0]);
+        let budget = step_budget(
+            km.point_to_key([0.0; 3]),
+            km.point_to_key([-1e-30, -1e-30, 0.0]),
+        );
+        assert!(!tiny.is_empty() && tiny.len() as u32 <= 1 + budget);
+        let km = KeyMath::new(1e34).unwrap();
+        let huge = ray(1e34, [0.0; 3], [-3e38, 3e38, 1.0]);
+        let budget = step_budget(
+            km.point_to_key([0.0; 3]),
+            km.point_to_key([-3e38, 3e38, 1.0]),
+        );
+        assert!(huge.len() as u32 <= 1 + budget);
+    }
+
+    #[test]
+    fn rays_stay_within_their_key_distance() {
+        // Random rays, many of them ending on or next to cell borders.
+        let mut x: u64 = 99;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((x >> 33) as f64 / (1u64 << 31) as f64) as f32
+        };
+        for res in [0.05, 0.1, 0.3, 1.0] {
+            let km = KeyMath::new(res).unwrap();
+            let mut out = Vec::new();
+            for _ in 0..100_000 {
+                let snap = |v: f32, r: f32| {
+                    if r < 0.5 {
+                        (v / res as f32).round() * res as f32
+                    } else {
+                        v
+                    }
+                };
+                let a = [next() * 4.0 - 2.0, next() * 4.0 - 2.0, next() - 0.5];
+                let b = [
+                    snap(next() * 40.0 - 20.0, next()),
+                    snap(next() * 40.0 - 20.0, next()),
+                    snap(next() * 10.0 - 5.0, next()),
+                ];
+                compute_ray_keys(&km, a, b, &mut out).unwrap();
+                let (ka, kb) = (km.point_to_key(a), km.point_to_key(b));
+                // The origin's cell, then at most one step per unit of key distance and one
+                // overshoot per axis.
+                let distance = step_budget(ka, kb) - STEP_SLACK;
+                assert!(out.len() as u32 <= 1 + distance + 3, "{a:?} {b:?}");
+            }
+        }
     }
 }

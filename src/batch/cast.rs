@@ -4,6 +4,7 @@
 //! the semantics: the free cells of the ray, the occupied end cell, the `maxrange` cut and the
 //! bounding-box limit with its reverse walk that stops at the box border.
 
+use super::grid::KeyBox;
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::ray::{norm, sub, walk_ray, CellVisitor};
 use crate::scan::is_finite;
@@ -70,7 +71,8 @@ pub(crate) enum Outcome {
     Nothing,
 }
 
-/// The per-scan constants of casting: key math, the world-frame origin and its key, the limits.
+/// The per-scan constants of casting: key math, the world-frame origin and its key, the limits,
+/// and the key box of the scan when its rays are cast in packets into a grid.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Caster {
     pub keys: KeyMath,
@@ -78,6 +80,7 @@ pub(crate) struct Caster {
     pub key_origin: OcTreeKey,
     pub maxrange: f64,
     pub limit: Option<BoxLimit>,
+    pub key_box: Option<KeyBox>,
 }
 
 impl Caster {

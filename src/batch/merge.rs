@@ -1,7 +1,8 @@
 //! The exact, lock-free merge of the threads' sets into one sorted batch.
 //!
-//! Every thread's sets are read only. The occupied sets (small) are united first. The free
-//! bricks of all threads are then sorted by Morton code and cut into chunks at brick boundaries;
+//! The occupied sets (small) are united first. Where the rays were cast into grids, the threads'
+//! grids are united into the first one and its bricks taken out. The free bricks of all threads
+//! (and of the grid) are then sorted by Morton code and cut into chunks at brick boundaries;
 //! each chunk unites the masks of equal bricks, removes the occupied cells and writes its keys
 //! into its own buffer, and the buffers are copied into place, so that chunks run in parallel and
 //! the result is the same Morton-ordered set for every thread count.
@@ -9,6 +10,7 @@
 use rayon::prelude::*;
 
 use super::bricks::{brick_origin, count, for_each_key, subtract, BrickSet, Mask};
+use super::grid::DenseGrid;
 use super::part::Part;
 use crate::key::OcTreeKey;
 
@@ -17,7 +19,10 @@ use crate::key::OcTreeKey;
 pub(super) struct MergeScratch {
     occupied: BrickSet,
     order: Vec<(u64, u32)>,
-    /// Free bricks of all parts: Morton code of the brick, part, position in the part.
+    /// The bricks of the united grids, with their cells.
+    grid: Vec<(u64, Mask)>,
+    /// Free bricks of all parts: Morton code of the brick, part (or `parts.len()` for the grid),
+    /// position in the part's free set (or in `grid`).
     entries: Vec<(u64, u32, u32)>,
     bounds: Vec<usize>,
     /// Each chunk's keys, in Morton order.
@@ -28,15 +33,20 @@ pub(super) struct MergeScratch {
 const PARALLEL_BRICKS: usize = 4096;
 
 /// Merges `parts` into `free` and `occupied`; returns the keys found by more than one part.
-/// `parallel` allows the merge to use the current rayon pool.
+/// `grids` tells that the parts' grids hold free cells; `parallel` allows the merge to use the
+/// current rayon pool.
 pub(super) fn merge(
-    parts: &[Part],
+    parts: &mut [Part],
+    grids: bool,
     parallel: bool,
     m: &mut MergeScratch,
     free: &mut Vec<OcTreeKey>,
     occupied: &mut Vec<OcTreeKey>,
 ) -> u64 {
     if let [part] = parts {
+        if grids {
+            part.grid.fold_into(&mut part.free);
+        }
         part.occupied.sorted_keys_into(None, &mut m.order, occupied);
         part.free
             .sorted_keys_into(Some(&part.occupied), &mut m.order, free);
@@ -46,7 +56,7 @@ pub(super) fn merge(
     m.occupied.clear();
     let mut duplicates = 0u64;
     let mut found = 0usize;
-    for part in parts {
+    for part in parts.iter() {
         for (&brick, mask) in part.occupied.bricks().iter().zip(part.occupied.masks()) {
             m.occupied.or_mask(brick, mask);
             found += count(mask);
@@ -55,7 +65,21 @@ pub(super) fn merge(
     duplicates += (found - m.occupied.len()) as u64;
     m.occupied.sorted_keys_into(None, &mut m.order, occupied);
 
+    m.grid.clear();
+    if grids {
+        let (first, rest) = parts.split_first_mut().expect("several parts");
+        let others: Vec<&DenseGrid> = rest.iter().map(|part| &part.grid).collect();
+        duplicates += first.grid.absorb(&others, parallel);
+        first.grid.bricks_into(parallel, &mut m.grid);
+    }
+    let parts = &*parts;
     m.entries.clear();
+    m.entries.extend(
+        m.grid
+            .iter()
+            .enumerate()
+            .map(|(pos, (b, _))| (brick_origin(*b).morton(), parts.len() as u32, pos as u32)),
+    );
     for (p, part) in parts.iter().enumerate() {
         m.entries.extend(
             part.free
@@ -74,7 +98,7 @@ pub(super) fn merge(
 
     // Chunk boundaries at brick boundaries.
     let chunks = if parallel {
-        4 * rayon::current_num_threads()
+        16 * rayon::current_num_threads()
     } else {
         1
     };
@@ -99,10 +123,11 @@ pub(super) fn merge(
     }
     let entries = &m.entries;
     let occ = &m.occupied;
+    let grid = &m.grid;
     let run_chunk = |(&(a, b), out): (&(usize, usize), &mut Vec<OcTreeKey>)| {
         out.clear();
         let mut dup = 0u64;
-        for_each_brick(parts, &entries[a..b], occ, |brick, mask, d| {
+        for_each_brick(parts, grid, &entries[a..b], occ, |brick, mask, d| {
             dup += d;
             for_each_key(brick, mask, |k| out.push(k));
         });
@@ -142,21 +167,30 @@ pub(super) fn merge(
 }
 
 /// Hands every distinct brick of the sorted `entries` to `visit`, with the union of its masks
-/// over all parts minus the occupied cells, and the number of its keys found by several parts.
+/// over all parts (and the grid) minus the occupied cells, and the number of its keys found by
+/// several parts.
 fn for_each_brick(
     parts: &[Part],
+    grid: &[(u64, Mask)],
     entries: &[(u64, u32, u32)],
     occupied: &BrickSet,
     mut visit: impl FnMut(u64, &Mask, u64),
 ) {
+    let source = |&(_, p, pos): &(u64, u32, u32)| match parts.get(p as usize) {
+        Some(part) => (
+            part.free.bricks()[pos as usize],
+            &part.free.masks()[pos as usize],
+        ),
+        None => (grid[pos as usize].0, &grid[pos as usize].1),
+    };
     let mut i = 0;
     while i < entries.len() {
         let code = entries[i].0;
-        let brick = parts[entries[i].1 as usize].free.bricks()[entries[i].2 as usize];
+        let brick = source(&entries[i]).0;
         let mut seen: Mask = [0; 8];
         let mut twice: Mask = [0; 8];
         while i < entries.len() && entries[i].0 == code {
-            let mask = &parts[entries[i].1 as usize].free.masks()[entries[i].2 as usize];
+            let mask = source(&entries[i]).1;
             for w in 0..8 {
                 twice[w] |= seen[w] & mask[w];
                 seen[w] |= mask[w];

@@ -8,7 +8,10 @@
 mod bricks;
 mod cast;
 mod distribute;
+mod grid;
 mod merge;
+#[cfg(target_arch = "x86_64")]
+mod packet;
 mod part;
 mod prepare;
 mod shared;
@@ -23,6 +26,7 @@ use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::Scan;
 use cast::{BoxLimit, Caster};
 use distribute::Split;
+use grid::KeyBox;
 use rayon::prelude::*;
 
 /// How the rays of a scan are distributed over threads and batched.
@@ -225,6 +229,14 @@ struct Scratch {
     distributed: bool,
 }
 
+/// Whether this CPU casts rays in packets (x86-64 with AVX2).
+fn packets_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
+}
+
 /// Computes OctoMap-exact key batches for one resolution.
 ///
 /// One `Updater` is used by one thread at a time; it owns a rayon pool of its
@@ -331,7 +343,7 @@ impl Updater {
         batch: &mut Batch,
     ) -> Result<()> {
         let start = Instant::now();
-        let caster = self.caster(scan, params)?;
+        let mut caster = self.caster(scan, params)?;
         let mut stats = BatchStats {
             points: scan.points.len() as u64,
             ..BatchStats::default()
@@ -373,6 +385,13 @@ impl Updater {
             Some(pool) => pool.install(f),
             None => f(),
         };
+        if method != Method::Shared && caster.limit.is_none() && packets_available() {
+            let keys = &self.keys;
+            in_pool(&mut || {
+                caster.key_box =
+                    KeyBox::of_scan(keys, caster.origin, caster.maxrange, points, parts)
+            });
+        }
         in_pool(&mut || match method {
             Method::KdMidpoint => {
                 distribute::kd_tree(&caster, points, threads, Split::Midpoint, distribution)
@@ -406,6 +425,7 @@ impl Updater {
         in_pool(&mut || {
             duplicates = merge::merge(
                 parts,
+                caster.key_box.is_some(),
                 parallel,
                 merge_scratch,
                 &mut batch.free,
@@ -480,6 +500,7 @@ impl Updater {
             key_origin,
             maxrange: params.maxrange,
             limit,
+            key_box: None,
         })
     }
 

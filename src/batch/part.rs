@@ -7,6 +7,9 @@ use rayon::prelude::*;
 
 use super::bricks::{BrickSet, BrickWriter};
 use super::cast::{Caster, KeySink, Outcome};
+use super::grid::DenseGrid;
+#[cfg(target_arch = "x86_64")]
+use super::packet::{Packets, LANES};
 use crate::key::{OcTreeKey, Point3};
 
 /// Counts of one thread's casting.
@@ -52,6 +55,9 @@ pub(super) struct Part {
     pub free: BrickSet,
     pub occupied: BrickSet,
     pub ray: Vec<OcTreeKey>,
+    /// The free cells of the rays cast in packets, when the scan's key box has a grid; the
+    /// merge takes them from there.
+    pub grid: DenseGrid,
     pub counts: Counts,
     pub seconds: f64,
 }
@@ -83,32 +89,63 @@ impl KeySink for PartSink<'_> {
 }
 
 impl Part {
-    /// Empties the sets and counts.
-    pub fn clear(&mut self) {
+    /// Empties the sets and counts, and readies the grid for the scan of `caster`.
+    pub fn start(&mut self, caster: &Caster) {
         self.free.clear();
         self.occupied.clear();
         self.counts = Counts::default();
         self.seconds = 0.0;
+        if let Some(key_box) = caster.key_box {
+            self.grid.reset(key_box);
+        }
     }
 
-    /// Clears the part, then casts `points` into its sets.
+    /// Casts `points` into the emptied part's sets.
     pub fn batch(&mut self, caster: &Caster, points: impl Iterator<Item = Point3>) {
-        self.clear();
+        self.start(caster);
         self.add(caster, points);
     }
 
-    /// Casts `points` into the part's sets, adding to what they hold.
-    pub fn add(&mut self, caster: &Caster, points: impl Iterator<Item = Point3>) {
+    /// Casts `points` into the part's sets, adding to what they hold: plain rays in packets
+    /// where the CPU has them, every other point one at a time.
+    pub fn add(&mut self, caster: &Caster, mut points: impl Iterator<Item = Point3>) {
         let start = Instant::now();
+        let grid = &mut self.grid;
         let mut sink = PartSink {
             free: BrickWriter::new(&mut self.free),
             occupied: BrickWriter::new(&mut self.occupied),
             traversed: 0,
         };
         let mut counts = Counts::default();
-        for p in points {
-            counts.record(caster.cast(p, &mut self.ray, &mut sink));
+        let ray = &mut self.ray;
+        let mut scalar = |p: Point3, sink: &mut PartSink, counts: &mut Counts| {
+            counts.record(caster.cast(p, ray, sink));
+        };
+        #[cfg(target_arch = "x86_64")]
+        if let Some(packets) = Packets::new(caster, grid) {
+            let mut packet = [[0.0; 3]; LANES];
+            let mut filled = 0;
+            for p in points.by_ref() {
+                packet[filled] = p;
+                filled += 1;
+                if filled == LANES {
+                    filled = 0;
+                    let cast = packets.cast(&packet, grid, &mut sink.occupied);
+                    sink.traversed += cast.cells;
+                    counts.rays += cast.rays as u64;
+                    for (lane, &p) in packet.iter().enumerate() {
+                        if cast.left & (1 << lane) != 0 {
+                            scalar(p, &mut sink, &mut counts);
+                        }
+                    }
+                }
+            }
+            packet[..filled]
+                .iter()
+                .for_each(|&p| scalar(p, &mut sink, &mut counts));
         }
+        // Every point without packets (none is left after them).
+        points.for_each(|p| scalar(p, &mut sink, &mut counts));
         counts.traversed = sink.traversed;
         self.counts.add(&counts);
         self.seconds += start.elapsed().as_secs_f64();
@@ -121,12 +158,87 @@ const RUN: usize = 1024;
 /// Casts `points` into `parts` on the current rayon pool: short contiguous runs of the scan, each
 /// taken by whichever thread is free (work stealing) and cast into that thread's own part.
 pub(super) fn batch_stealing(caster: &Caster, points: &[Point3], parts: &mut [Part]) {
-    parts.iter_mut().for_each(Part::clear);
+    parts.par_iter_mut().for_each(|part| part.start(caster));
     // Each worker only ever locks its own part, so the locks are never contended.
-    let parts: Vec<Mutex<&mut Part>> = parts.iter_mut().map(Mutex::new).collect();
+    let locked: Vec<Mutex<&mut Part>> = parts.iter_mut().map(Mutex::new).collect();
     points.par_chunks(RUN).for_each(|run| {
-        let t = rayon::current_thread_index().unwrap_or(0) % parts.len();
-        let mut part = parts[t].lock().expect("part lock");
+        let t = rayon::current_thread_index().unwrap_or(0) % locked.len();
+        let mut part = locked[t].lock().expect("part lock");
         part.add(caster, run.iter().copied());
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::grid::KeyBox;
+    use crate::key::KeyMath;
+
+    /// The sorted free and occupied keys and the counts of `points` cast into one part.
+    fn cast(caster: &Caster, points: &[Point3]) -> (Vec<OcTreeKey>, Vec<OcTreeKey>, Counts) {
+        let mut part = Part::default();
+        part.batch(caster, points.iter().copied());
+        if caster.key_box.is_some() {
+            part.grid.fold_into(&mut part.free);
+        }
+        let (mut order, mut free, mut occupied) = (Vec::new(), Vec::new(), Vec::new());
+        part.free.sorted_keys_into(None, &mut order, &mut free);
+        part.occupied
+            .sorted_keys_into(None, &mut order, &mut occupied);
+        (free, occupied, part.counts)
+    }
+
+    #[test]
+    fn packets_cast_what_the_scalar_walk_casts() {
+        let mut x: u64 = 7;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut grids = 0;
+        for (res, origin) in [
+            (0.05, [0.3, -0.2, 1.0]),
+            (0.1, [0.0, 0.0, 0.0]),
+            (0.37, [-2.22, 1.11, 0.37]),
+            (1.0, [-32767.5, 32767.0, 3.0]),
+        ] {
+            let keys = KeyMath::new(res).unwrap();
+            let scale = (res * 60.0) as f32;
+            let mut points = Vec::new();
+            for i in 0..4000 {
+                let mut p = [0, 1, 2].map(|a| origin[a] + (next() * 2.0 - 1.0) * scale);
+                match i % 16 {
+                    // On cell borders, in the origin's cell, a hair from the origin, not finite,
+                    // out of range.
+                    0..=3 => p = p.map(|c| (c / res as f32).round() * res as f32),
+                    4 => p = [origin[0] + 1e-3 * next(), origin[1], origin[2]],
+                    5 => p = [origin[0] - 1e-30, origin[1] - 1e-30, origin[2]],
+                    6 => p[1] = [f32::NAN, f32::INFINITY, 1e9][(next() * 3.0) as usize % 3],
+                    _ => {}
+                }
+                points.push(p);
+            }
+            for maxrange in [-1.0, scale as f64 * 0.7] {
+                let mut caster = Caster {
+                    keys,
+                    origin,
+                    key_origin: keys.point_to_key_checked(origin).unwrap(),
+                    maxrange,
+                    limit: None,
+                    key_box: None,
+                };
+                let scalar = cast(&caster, &points);
+                caster.key_box = KeyBox::of_scan(&keys, origin, maxrange, &points, 1);
+                grids += caster.key_box.is_some() as u32;
+                assert_eq!(
+                    cast(&caster, &points),
+                    scalar,
+                    "res {res} maxrange {maxrange}"
+                );
+            }
+        }
+        assert_eq!(grids, 8);
+    }
 }

@@ -33,7 +33,7 @@ impl KeySink for RayKeys {
 /// Casts `points` on the current rayon pool into `part`'s sets, shared behind two locks.
 pub(super) fn batch(caster: &Caster, points: &[Point3], part: &mut Part) {
     let start = Instant::now();
-    part.clear();
+    part.start(caster);
     let free = Mutex::new(std::mem::take(&mut part.free));
     let occupied = Mutex::new(std::mem::take(&mut part.occupied));
     let counts = points

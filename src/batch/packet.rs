@@ -1,0 +1,310 @@
+//! Casting four rays at once: the walk of [`crate::ray::walk_ray`] in the four `f64` lanes of
+//! AVX2, for four consecutive points of a scan.
+//!
+//! Each lane computes its ray's setup and walks its ray with the very operations of the scalar
+//! walk (the `f32` direction and length, the `f64` divisions for `tMax` and `tDelta`, the same
+//! `f64` additions, comparisons, ties and stop rules), so every lane visits exactly the cells
+//! OctoMap's `computeRayKeys` visits. The branch on the axis to step, which the scalar walk
+//! mispredicts about every other cell, becomes masks; a cell is its bit in the scan's
+//! [`DenseGrid`], so a step is one addition of the axis' stride, the end test one comparison and
+//! marking the cell one bit-or. A packet walks until its longest
+//! ray ends; consecutive points of a scan lie side by side, so their rays are about equally long
+//! (on the corridor scans the lanes do useful work 90 % of the time).
+//!
+//! Only plain rays are walked here: finite end points inside the key range, within `maxrange` and
+//! inside the grid (with a margin), with a direction whose `f32` length is finite and positive,
+//! and no bounding-box limit. The caller casts every other point through
+//! [`super::cast::Caster::cast`].
+
+use std::arch::x86_64::*;
+
+use super::bricks::BrickWriter;
+use super::cast::Caster;
+use super::grid::{DenseGrid, MARGIN};
+use crate::key::{Point3, TREE_MAX_VAL};
+
+/// Points per packet.
+pub(super) const LANES: usize = 4;
+
+/// The per-scan constants of packets.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Packets {
+    /// `(voxel border - origin)` per axis for a negative and a positive step, as the scalar
+    /// walk computes it.
+    border: [[f64; 2]; 3],
+    resolution: f64,
+    resolution_factor: f64,
+    origin: Point3,
+    /// The grid bit of the origin's cell, the grid's strides, first key and size.
+    cell_origin: u64,
+    strides: [i64; 3],
+    box_min: [i32; 3],
+    box_size: [u32; 3],
+    maxrange: f64,
+}
+
+/// What [`Packets::cast`] did with four points.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Cast {
+    /// Bit `l` set: point `l` was not plain, and the caller must cast it.
+    pub left: u32,
+    /// Rays cast (plain points).
+    pub rays: u32,
+    /// Free cells handed out, with duplicates.
+    pub cells: u64,
+}
+
+impl Packets {
+    /// Packets for the rays of `caster` into `grid`, or `None` when this CPU has no AVX2, when
+    /// the scan needs the bounding-box walk or when its key box has no grid.
+    pub fn new(caster: &Caster, grid: &DenseGrid) -> Option<Self> {
+        let key_box = caster.key_box?;
+        if caster.limit.is_some() || !std::is_x86_feature_detected!("avx2") {
+            return None;
+        }
+        debug_assert_eq!(*grid.key_box(), key_box);
+        let resolution = caster.keys.resolution();
+        let border = std::array::from_fn(|i| {
+            let centre = caster.keys.key_to_coord(caster.key_origin.k[i]);
+            [-1.0, 1.0].map(|step: f64| {
+                (centre + (step * resolution * 0.5) as f32 as f64) - caster.origin[i] as f64
+            })
+        });
+        Some(Self {
+            border,
+            resolution,
+            resolution_factor: caster.keys.resolution_factor(),
+            origin: caster.origin,
+            cell_origin: key_box.index(caster.key_origin),
+            strides: key_box.strides(),
+            box_min: key_box.min,
+            box_size: key_box.size,
+            maxrange: caster.maxrange,
+        })
+    }
+
+    /// Casts the plain rays among the four points `p`: their free cells go to `free`, their end
+    /// cells to `occupied`. The other points are left to the caller.
+    pub fn cast(
+        &self,
+        p: &[Point3; LANES],
+        free: &mut DenseGrid,
+        occupied: &mut BrickWriter<'_>,
+    ) -> Cast {
+        // SAFETY: `new` made sure that this CPU has AVX2.
+        unsafe { self.cast_avx2(p, free, occupied) }
+    }
+
+    #[target_feature(enable = "avx2")]
+    unsafe fn cast_avx2(
+        &self,
+        p: &[Point3; LANES],
+        free: &mut DenseGrid,
+        occupied: &mut BrickWriter<'_>,
+    ) -> Cast {
+        let axis = |i: usize| _mm_set_ps(p[3][i], p[2][i], p[1][i], p[0][i]);
+        let point = [axis(0), axis(1), axis(2)];
+
+        // The end keys (OctoMap's coordToKeyChecked): floor(coordinate / resolution) within
+        // [-32768, 32768); NaN and infinities fail the range test.
+        let factor = _mm256_set1_pd(self.resolution_factor);
+        let (low, high) = (
+            _mm256_set1_pd(-TREE_MAX_VAL as f64),
+            _mm256_set1_pd(TREE_MAX_VAL as f64),
+        );
+        let mut plain = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+        let mut end = _mm256_setzero_si256();
+        let mut end_keys = [[0i32; LANES]; 3];
+        for (i, &c) in point.iter().enumerate() {
+            let scaled = _mm256_floor_pd(_mm256_mul_pd(_mm256_cvtps_pd(c), factor));
+            let inside = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GE_OQ>(scaled, low),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(scaled, high),
+            );
+            plain = _mm256_and_pd(plain, inside);
+            // Outside the range the conversion gives garbage, which the mask discards.
+            let key = _mm_add_epi32(_mm256_cvttpd_epi32(scaled), _mm_set1_epi32(TREE_MAX_VAL));
+            _mm_storeu_si128(end_keys[i].as_mut_ptr().cast(), key);
+            let offset = _mm_sub_epi32(key, _mm_set1_epi32(self.box_min[i]));
+            // A ray reaches a cell beyond its end cell, so the end cell must lie that far
+            // inside the grid.
+            let in_grid = _mm_and_si128(
+                _mm_cmpgt_epi32(offset, _mm_set1_epi32(MARGIN - 1)),
+                _mm_cmplt_epi32(offset, _mm_set1_epi32(self.box_size[i] as i32 - MARGIN)),
+            );
+            plain = _mm256_and_pd(plain, _mm256_castsi256_pd(_mm256_cvtepi32_epi64(in_grid)));
+            let bit = _mm256_mul_epi32(
+                _mm256_cvtepi32_epi64(offset),
+                _mm256_set1_epi64x(self.strides[i]),
+            );
+            end = _mm256_add_epi64(end, bit);
+        }
+
+        // Direction and length as octomath: f32 differences, an f32 sum of squares, an f64 root.
+        let origin = self.origin;
+        let mut direction = [0, 1, 2].map(|i| _mm_sub_ps(point[i], _mm_set1_ps(origin[i])));
+        let squares = _mm_add_ps(
+            _mm_add_ps(
+                _mm_mul_ps(direction[0], direction[0]),
+                _mm_mul_ps(direction[1], direction[1]),
+            ),
+            _mm_mul_ps(direction[2], direction[2]),
+        );
+        let norm = _mm256_sqrt_pd(_mm256_cvtps_pd(squares));
+        if self.maxrange >= 0.0 {
+            let within = _mm256_cmp_pd::<_CMP_LE_OQ>(norm, _mm256_set1_pd(self.maxrange));
+            plain = _mm256_and_pd(plain, within);
+        }
+        let plain_bits = _mm256_movemask_pd(plain) as u32;
+        let length = _mm256_cvtpd_ps(norm);
+        let normal = _mm_and_ps(
+            _mm_cmp_ps::<_CMP_GT_OQ>(length, _mm_setzero_ps()),
+            _mm_cmp_ps::<_CMP_LT_OQ>(length, _mm_set1_ps(f32::INFINITY)),
+        );
+        let walkable = plain_bits & _mm_movemask_ps(normal) as u32;
+        let at_origin = _mm256_cmpeq_epi64(end, _mm256_set1_epi64x(self.cell_origin as i64));
+        let mut active = walkable & !(_mm256_movemask_pd(_mm256_castsi256_pd(at_origin)) as u32);
+
+        // tMax and tDelta per axis; f64::MAX on an axis without a step.
+        let mut t = [_mm256_setzero_pd(); 3];
+        let mut delta = [_mm256_setzero_pd(); 3];
+        let mut step = [_mm256_setzero_si256(); 3];
+        let resolution = _mm256_set1_pd(self.resolution);
+        let none = _mm256_set1_pd(f64::MAX);
+        let sign = _mm256_set1_pd(-0.0);
+        for i in 0..3 {
+            direction[i] = _mm_div_ps(direction[i], length);
+            let d = _mm256_cvtps_pd(direction[i]);
+            let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(d, _mm256_setzero_pd());
+            let negative = _mm256_cmp_pd::<_CMP_LT_OQ>(d, _mm256_setzero_pd());
+            let moves = _mm256_or_pd(positive, negative);
+            let border = _mm256_blendv_pd(
+                _mm256_set1_pd(self.border[i][0]),
+                _mm256_set1_pd(self.border[i][1]),
+                positive,
+            );
+            t[i] = _mm256_blendv_pd(none, _mm256_div_pd(border, d), moves);
+            let magnitude = _mm256_andnot_pd(sign, d);
+            delta[i] = _mm256_blendv_pd(none, _mm256_div_pd(resolution, magnitude), moves);
+            step[i] = _mm256_or_si256(
+                _mm256_and_si256(
+                    _mm256_castpd_si256(positive),
+                    _mm256_set1_epi64x(self.strides[i]),
+                ),
+                _mm256_and_si256(
+                    _mm256_castpd_si256(negative),
+                    _mm256_set1_epi64x(-self.strides[i]),
+                ),
+            );
+        }
+
+        // The end cells of the plain rays are occupied.
+        let mut ends = walkable;
+        while ends != 0 {
+            let lane = ends.trailing_zeros() as usize;
+            let [x, y, z] = end_keys.map(|keys| keys[lane] as u16);
+            occupied.insert(x, y, z);
+            ends &= ends - 1;
+        }
+        let mut cells = active.count_ones() as u64;
+        if active != 0 {
+            free.set(self.cell_origin);
+        }
+
+        // The walk: every lane steps along its axis of the smallest tMax until its ray ends.
+        let [mut t0, mut t1, mut t2] = t;
+        let [d0, d1, d2] = delta;
+        let [s0, s1, s2] = step;
+        let length = _mm256_cvtps_pd(length);
+        let mut key = _mm256_set1_epi64x(self.cell_origin as i64);
+        let (mut m0, mut m1, mut m2) = axis_masks(t0, t1, t2);
+        let mut keys = [0u64; LANES];
+        while active != 0 {
+            t0 = _mm256_add_pd(t0, _mm256_and_pd(d0, m0));
+            t1 = _mm256_add_pd(t1, _mm256_and_pd(d1, m1));
+            t2 = _mm256_add_pd(t2, _mm256_and_pd(d2, m2));
+            let moved = _mm256_or_si256(
+                _mm256_or_si256(
+                    _mm256_and_si256(s0, _mm256_castpd_si256(m0)),
+                    _mm256_and_si256(s1, _mm256_castpd_si256(m1)),
+                ),
+                _mm256_and_si256(s2, _mm256_castpd_si256(m2)),
+            );
+            key = _mm256_add_epi64(key, moved);
+            let at_end = _mm256_castsi256_pd(_mm256_cmpeq_epi64(key, end));
+            (m0, m1, m2) = axis_masks(t0, t1, t2);
+            let t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
+            let beyond = _mm256_cmp_pd::<_CMP_GT_OQ>(t_min, length);
+            active &= !(_mm256_movemask_pd(_mm256_or_pd(at_end, beyond)) as u32);
+            _mm256_storeu_si256(keys.as_mut_ptr().cast(), key);
+            for (lane, &k) in keys.iter().enumerate() {
+                if active & (1 << lane) != 0 {
+                    free.set(k);
+                }
+            }
+            cells += active.count_ones() as u64;
+        }
+        Cast {
+            left: !walkable & 0xF,
+            rays: walkable.count_ones(),
+            cells,
+        }
+    }
+}
+
+/// [`super::grid`]'s bounds of the coordinates of `origin` and `points` of magnitude below
+/// `reach`, four points (three vectors of four coordinates) at a time.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn bounds(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
+    let flat = points.as_flattened();
+    let infinity = _mm_set1_ps(f32::INFINITY);
+    let limit = _mm_set1_ps(reach);
+    let sign = _mm_set1_ps(-0.0);
+    let mut lo = [infinity; 3];
+    let mut hi = [_mm_set1_ps(f32::NEG_INFINITY); 3];
+    let mut chunks = flat.chunks_exact(12);
+    for chunk in chunks.by_ref() {
+        for (j, (lo, hi)) in lo.iter_mut().zip(&mut hi).enumerate() {
+            let v = _mm_loadu_ps(chunk[4 * j..].as_ptr());
+            // NaN, infinities and far coordinates fail the test and leave the bounds alone.
+            let near = _mm_cmp_ps::<_CMP_LT_OQ>(_mm_andnot_ps(sign, v), limit);
+            *lo = _mm_min_ps(*lo, _mm_blendv_ps(*lo, v, near));
+            *hi = _mm_max_ps(*hi, _mm_blendv_ps(*hi, v, near));
+        }
+    }
+    let (mut low, mut high) = (origin, origin);
+    let lanes = |v: [__m128; 3], f: fn(f32, f32) -> f32, out: &mut Point3| {
+        let mut c = [0.0f32; 12];
+        for (j, v) in v.iter().enumerate() {
+            _mm_storeu_ps(c[4 * j..].as_mut_ptr(), *v);
+        }
+        // Vector j holds coordinates 4 j .. 4 j + 4 of the chunk: axis (4 j + l) % 3.
+        for (k, &value) in c.iter().enumerate() {
+            out[k % 3] = f(out[k % 3], value);
+        }
+    };
+    lanes(lo, f32::min, &mut low);
+    lanes(hi, f32::max, &mut high);
+    for (k, &value) in chunks.remainder().iter().enumerate() {
+        if value.abs() < reach {
+            low[k % 3] = low[k % 3].min(value);
+            high[k % 3] = high[k % 3].max(value);
+        }
+    }
+    [low, high]
+}
+
+/// The masks of the axis each lane steps along next: the smallest tMax, ties to the later axis,
+/// as the scalar walk's `argmin`.
+#[inline]
+#[target_feature(enable = "avx2")]
+unsafe fn axis_masks(t0: __m256d, t1: __m256d, t2: __m256d) -> (__m256d, __m256d, __m256d) {
+    let lt01 = _mm256_cmp_pd::<_CMP_LT_OQ>(t0, t1);
+    let lt02 = _mm256_cmp_pd::<_CMP_LT_OQ>(t0, t2);
+    let lt12 = _mm256_cmp_pd::<_CMP_LT_OQ>(t1, t2);
+    let m0 = _mm256_and_pd(lt01, lt02);
+    let m1 = _mm256_andnot_pd(lt01, lt12);
+    let all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+    let m2 = _mm256_andnot_pd(_mm256_or_pd(m0, m1), all);
+    (m0, m1, m2)
+}
