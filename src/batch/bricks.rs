@@ -57,7 +57,7 @@ const INNER: [[u16; 3]; 512] = {
 
 /// Packs the brick coordinates of `key` (its keys shifted right by 3) into one `u64`.
 #[inline]
-fn brick_of(key: OcTreeKey) -> u64 {
+pub(super) fn brick_of(key: OcTreeKey) -> u64 {
     ((key.k[0] as u64 >> 3) << 26) | ((key.k[1] as u64 >> 3) << 13) | (key.k[2] as u64 >> 3)
 }
 

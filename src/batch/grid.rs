@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use super::bricks::{BrickSet, Mask};
+use super::bricks::{brick_of, BrickSet, Mask};
 use crate::key::{KeyMath, OcTreeKey, Point3, TREE_MAX_VAL};
 
 /// Cells of margin around the end points' key box (one would do).
@@ -237,11 +237,8 @@ impl DenseGrid {
             for (bx, mask) in masks.iter_mut().enumerate() {
                 if *mask != [0; 8] {
                     let brick = [bx, by, slab].map(|b| b as i32);
-                    let first = |i: usize| (self.key_box.min[i] + 8 * brick[i]) as u16 as u64;
-                    visit(
-                        ((first(0) >> 3) << 26) | ((first(1) >> 3) << 13) | (first(2) >> 3),
-                        mask,
-                    );
+                    let first = |i: usize| (self.key_box.min[i] + 8 * brick[i]) as u16;
+                    visit(brick_of(OcTreeKey::new(first(0), first(1), first(2))), mask);
                     *mask = [0; 8];
                 }
             }
