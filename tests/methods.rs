@@ -104,6 +104,51 @@ fn real_scan_batches_equal_serial() {
 }
 
 #[test]
+fn cross_thread_duplicates_are_the_keys_of_several_threads() {
+    use std::collections::{HashMap, HashSet};
+    let Some(points) = real_scan() else {
+        eprintln!("skipped: scan.dat.bz2 not found (install liboctomap-dev)");
+        return;
+    };
+    let origin = [0.0; 3];
+    for (resolution, threads) in [(0.1, 3), (0.2, 2), (0.05, 5)] {
+        let options = Options {
+            threads,
+            method: Method::KdBalanced,
+            strict: false,
+        };
+        let mut updater = Updater::new(resolution, options).unwrap();
+        let batch = updater
+            .compute_update(&Scan::new(&points, origin), &UpdateParams::default())
+            .unwrap();
+        let distribution = updater.distribution().unwrap();
+        // How many threads traversed each free key and ended in each occupied key.
+        let (mut free, mut occupied) = (HashMap::new(), HashMap::new());
+        let mut ray = Vec::new();
+        for t in 0..threads {
+            let (mut f, mut o) = (HashSet::new(), HashSet::new());
+            for &i in distribution.rays_of(t) {
+                let end = points[i as usize];
+                if octobatch::compute_ray_keys(updater.keys(), origin, end, &mut ray).is_ok() {
+                    f.extend(ray.iter().copied());
+                    o.insert(updater.keys().point_to_key(end));
+                }
+            }
+            f.into_iter().for_each(|k| *free.entry(k).or_insert(0) += 1);
+            o.into_iter()
+                .for_each(|k| *occupied.entry(k).or_insert(0) += 1);
+        }
+        let several = |m: &HashMap<_, u32>| m.values().filter(|&&n| n > 1).count() as u64;
+        assert_eq!(
+            batch.stats().cross_thread_duplicates,
+            several(&free) + several(&occupied),
+            "resolution {resolution}, {threads} threads"
+        );
+        assert!(batch.stats().cross_thread_duplicates > 0);
+    }
+}
+
+#[test]
 fn degenerate_scans_equal_serial() {
     let one = [[1.0f32, 2.0, 0.5]];
     check_all(

@@ -97,7 +97,8 @@ typedef struct ob_batch_stats {
   uint64_t free_keys;
   // Distinct occupied keys in the batch.
   uint64_t occupied_keys;
-  // Keys found by more than one thread (0 for one thread).
+  // Keys found by more than one thread: free keys traversed by several threads plus occupied
+  // keys that ended rays of several threads (0 for one thread).
   uint64_t cross_thread_duplicates;
   // Threads that worked on the batch.
   uint32_t threads;

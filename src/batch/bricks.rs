@@ -18,28 +18,7 @@ const MIN_SLOTS: usize = 1 << 8;
 /// Marks "no brick" in a [`BrickWriter`]: no 16-bit key lies within 8 of it.
 const NO_KEY: [u32; 3] = [1 << 20; 3];
 
-/// The Morton index (x bit `i` to bit `3i`, y to `3i + 1`, z to `3i + 2`) of each cell index
-/// `x + 8 y + 64 z` of a brick.
-const MORTON_OF: [u16; 512] = {
-    let mut table = [0u16; 512];
-    let mut cell = 0;
-    while cell < 512 {
-        let (x, y, z) = (cell & 7, (cell >> 3) & 7, cell >> 6);
-        let mut m = 0;
-        let mut b = 0;
-        while b < 3 {
-            m |= (((x >> b) & 1) << (3 * b))
-                | (((y >> b) & 1) << (3 * b + 1))
-                | (((z >> b) & 1) << (3 * b + 2));
-            b += 1;
-        }
-        table[cell] = m as u16;
-        cell += 1;
-    }
-    table
-};
-
-/// The offsets `[x, y, z]` inside a brick of each of its 512 bits (the inverse of `bit_of`).
+/// The offsets `[x, y, z]` inside a brick of each of its 512 Morton indices (see [`to_morton`]).
 const INNER: [[u16; 3]; 512] = {
     let mut table = [[0u16; 3]; 512];
     let mut bit = 0;
@@ -349,20 +328,46 @@ pub(super) fn count(mask: &Mask) -> usize {
     mask.iter().map(|w| w.count_ones() as usize).sum()
 }
 
+/// The cells of `mask` rearranged from bit `x + 8 y + 64 z` to the bit of their Morton index
+/// (x bit `i` to bit `3i`, y to `3i + 1`, z to `3i + 2`).
+///
+/// That moves bits of the cell index: x bit 1 (index bit 1) trades places with y bit 0 (index
+/// bit 3), x bit 2 (index bit 2) with z bit 0 (index bit 6, the lowest bit of the word) and
+/// y bit 2 (index bit 5) with z bit 1 (index bit 7). Each trade is one delta swap: within words,
+/// or between pairs of words.
+#[inline]
+pub(super) fn to_morton(mask: &Mask) -> Mask {
+    let mut m = *mask;
+    for word in &mut m {
+        // Index bits 1 and 3: the bits with bit 1 set and bit 3 clear move up by 6.
+        let t = (*word ^ (*word >> 6)) & 0x00CC_00CC_00CC_00CC;
+        *word ^= t | (t << 6);
+    }
+    // Index bits 2 and 6: bits with bit 2 set in even words trade with bits with bit 2 clear
+    // in the odd word after; index bits 5 and 7: upper halves of words 0, 1, 4, 5 with lower
+    // halves of words 2, 3, 6, 7.
+    for (low, high, shift, keep) in [
+        (0, 1, 4, 0x0F0F_0F0F_0F0F_0F0F),
+        (2, 3, 4, 0x0F0F_0F0F_0F0F_0F0F),
+        (4, 5, 4, 0x0F0F_0F0F_0F0F_0F0F),
+        (6, 7, 4, 0x0F0F_0F0F_0F0F_0F0F),
+        (0, 2, 32, 0xFFFF_FFFF),
+        (1, 3, 32, 0xFFFF_FFFF),
+        (4, 6, 32, 0xFFFF_FFFF),
+        (5, 7, 32, 0xFFFF_FFFF),
+    ] {
+        let t = ((m[low] >> shift) ^ m[high]) & keep;
+        m[high] ^= t;
+        m[low] ^= t << shift;
+    }
+    m
+}
+
 /// Hands the keys of the cells `mask` of the brick `brick` to `emit`, in Morton order.
 #[inline]
 pub(super) fn for_each_key(brick: u64, mask: &Mask, mut emit: impl FnMut(OcTreeKey)) {
     let base = brick_origin(brick);
-    let mut morton: Mask = [0; 8];
-    for (w, &word) in mask.iter().enumerate() {
-        let mut bits = word;
-        while bits != 0 {
-            let m = MORTON_OF[(w << 6) | bits.trailing_zeros() as usize] as usize;
-            morton[m >> 6] |= 1u64 << (m & 63);
-            bits &= bits - 1;
-        }
-    }
-    for (w, &word) in morton.iter().enumerate() {
+    for (w, &word) in to_morton(mask).iter().enumerate() {
         let mut bits = word;
         while bits != 0 {
             let [x, y, z] = INNER[(w << 6) | bits.trailing_zeros() as usize];
@@ -382,8 +387,13 @@ mod tests {
             for y in 0..8u16 {
                 for z in 0..8u16 {
                     let k = OcTreeKey::new(800 + x, 16 + y, 65528 + z);
-                    let m = MORTON_OF[cell_of(k)] as usize;
-                    assert_eq!(m as u64, k.morton() & 511);
+                    let cell = cell_of(k);
+                    let mut mask: Mask = [0; 8];
+                    mask[cell >> 6] = 1 << (cell & 63);
+                    let morton = to_morton(&mask);
+                    let m = (k.morton() & 511) as usize;
+                    assert_eq!(count(&morton), 1);
+                    assert_eq!(morton[m >> 6], 1 << (m & 63), "cell {x} {y} {z}");
                     assert_eq!(INNER[m], [x, y, z]);
                     assert_eq!(brick_origin(brick_of(k)).morton(), k.morton() & !511);
                 }

@@ -6,11 +6,13 @@
 //! scan (the packets check each end point against the box, so that the box could be any box).
 //! Where that box is small enough, a cell is one bit at `x + nx (y + ny z)`: a ray steps by
 //! a fixed stride per axis, and marking a cell is one bit-or, with no lookup at all. After
-//! casting, the grid is folded into the part's [`BrickSet`], brick by brick.
+//! casting, the merge takes the union of the threads' grids out brick by brick.
+
+use std::ops::Range;
 
 use rayon::prelude::*;
 
-use super::bricks::{brick_of, BrickSet, Mask};
+use super::bricks::{brick_of, Mask};
 use crate::key::{KeyMath, OcTreeKey, Point3, TREE_MAX_VAL};
 
 /// Cells of margin around the end points' key box (one would do).
@@ -82,13 +84,26 @@ impl KeyBox {
             size[i] = (end - min[i]) as u32;
             bits *= size[i] as u64;
         }
-        (bits <= limit).then_some(KeyBox { min, size })
+        // A box of more than 65536 keys along an axis would hold some keys twice.
+        let unique = size.iter().all(|&s| s <= 1 << 16);
+        (bits <= limit && unique).then_some(KeyBox { min, size })
     }
 
     /// The bit of each axis' unit step: `[1, nx, nx ny]`.
     pub fn strides(&self) -> [i64; 3] {
         let [nx, ny, _] = self.size.map(|s| s as i64);
         [1, nx, nx * ny]
+    }
+
+    /// The bit of the key `(x, y, z)`, or `None` outside the box. Keys wrap as `u16` keys do,
+    /// so that a box reaching below key 0 or above 65535 holds the keys there.
+    #[inline(always)]
+    pub fn wrapped_index(&self, x: u16, y: u16, z: u16) -> Option<u64> {
+        let offset = |i: usize, k: u16| k.wrapping_sub(self.min[i] as u16) as u32;
+        let [dx, dy, dz] = [offset(0, x), offset(1, y), offset(2, z)];
+        let [nx, ny, nz] = self.size;
+        (dx < nx && dy < ny && dz < nz)
+            .then(|| dx as u64 + nx as u64 * (dy as u64 + ny as u64 * dz as u64))
     }
 
     /// The bit of `key`, which must lie in the box.
@@ -125,6 +140,16 @@ fn bounds(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
     [lo, hi]
 }
 
+/// Bit `b` set where byte `b` of `word` is not zero.
+#[inline(always)]
+fn nonzero_bytes(word: u64) -> u32 {
+    let mut t = word | (word >> 4);
+    t |= t >> 2;
+    t |= t >> 1;
+    // Bit 0 of each byte, gathered into the top byte.
+    ((t & 0x0101_0101_0101_0101).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
+}
+
 /// The bit grid of one [`KeyBox`].
 #[derive(Clone, Debug, Default)]
 pub(super) struct DenseGrid {
@@ -145,6 +170,18 @@ impl DenseGrid {
         &self.key_box
     }
 
+    /// Marks the cell of the key `(x, y, z)` where it lies in the box; tells whether it does.
+    #[inline(always)]
+    pub fn mark(&mut self, x: u16, y: u16, z: u16) -> bool {
+        match self.key_box.wrapped_index(x, y, z) {
+            Some(index) => {
+                self.set(index);
+                true
+            }
+            None => false,
+        }
+    }
+
     /// Marks the cell at bit `index` (see [`KeyBox::index`]); an index beyond the grid, which no
     /// ray of the box reaches, is ignored.
     #[inline(always)]
@@ -154,101 +191,93 @@ impl DenseGrid {
         }
     }
 
-    /// Adds the marked cells to `set`, brick by brick.
-    pub fn fold_into(&self, set: &mut BrickSet) {
-        for slab in 0..self.key_box.size[2] as usize / 8 {
-            self.for_each_brick(slab, |brick, mask| set.or_mask(brick, mask));
-        }
+    /// The rows of bricks of the box (bricks of equal y and z), numbered by z, then y, for
+    /// [`DenseGrid::union_rows`].
+    pub fn brick_rows(&self) -> usize {
+        (self.key_box.size[1] as usize / 8) * (self.key_box.size[2] as usize / 8)
     }
 
-    /// The non-empty bricks of the grid (packed as [`BrickSet`] packs them) with their cells,
-    /// appended to `out`; slabs of bricks in parallel on the current rayon pool when `parallel`.
-    pub fn bricks_into(&self, parallel: bool, out: &mut Vec<(u64, Mask)>) {
-        let slabs = self.key_box.size[2] as usize / 8;
-        if parallel {
-            let found: Vec<Vec<(u64, Mask)>> = (0..slabs)
-                .into_par_iter()
-                .map(|slab| {
-                    let mut bricks = Vec::new();
-                    self.for_each_brick(slab, |brick, mask| bricks.push((brick, *mask)));
-                    bricks
-                })
-                .collect();
-            found.into_iter().for_each(|bricks| out.extend(bricks));
-        } else {
-            for slab in 0..slabs {
-                self.for_each_brick(slab, |brick, mask| out.push((brick, *mask)));
-            }
-        }
-    }
-
-    /// Adds the cells of `others` (grids of the same box) to this grid, word ranges in parallel
-    /// when `parallel`; returns the cells marked in more than one grid.
-    pub fn absorb(&mut self, others: &[&DenseGrid], parallel: bool) -> u64 {
-        const RANGE: usize = 1 << 12;
-        let union = |(r, words): (usize, &mut [u64])| {
-            let mut twice = 0;
-            for (w, word) in words.iter_mut().enumerate() {
-                let (mut seen, mut again) = (*word, 0);
-                for other in others {
-                    let o = other.words[r * RANGE + w];
-                    again |= seen & o;
-                    seen |= o;
-                }
-                *word = seen;
-                twice += again.count_ones() as u64;
-            }
-            twice
-        };
-        if parallel {
-            self.words
-                .par_chunks_mut(RANGE)
-                .enumerate()
-                .map(union)
-                .sum()
-        } else {
-            self.words.chunks_mut(RANGE).enumerate().map(union).sum()
-        }
-    }
-
-    /// Hands each non-empty brick of the slab of bricks `slab` (bricks `8 slab .. 8 slab + 8`
-    /// along z) to `visit`, packed as [`BrickSet`] packs bricks, with its cells.
-    fn for_each_brick(&self, slab: usize, mut visit: impl FnMut(u64, &Mask)) {
-        let [nx, ny, _] = self.key_box.size.map(|s| s as usize);
-        // Row `(y, z)` is the `nx / 64` words from `(z ny + y) nx / 64`; byte `b` of its word `w`
-        // holds the cells of brick `8 w + b` in that row, which are word `z % 8`, byte `y % 8`
-        // of the brick's mask.
-        let row_words = nx / 64;
-        let mut masks: Vec<Mask> = vec![[0; 8]; nx / 8];
-        for by in 0..ny / 8 {
+    /// Appends each non-empty brick of the rows of bricks `rows` (see [`DenseGrid::brick_rows`])
+    /// of the union of `grids`, grids of one box, to `out`: packed as
+    /// [`super::bricks::BrickSet`] packs bricks, with its cells. `scratch` holds the masks of
+    /// the rows of one slab of bricks at a time, so that the grids are read in long runs.
+    /// Returns the cells marked in more than one grid.
+    pub fn union_rows(
+        grids: &[&DenseGrid],
+        rows: Range<usize>,
+        scratch: &mut Vec<Mask>,
+        out: &mut Vec<(u64, Mask)>,
+    ) -> u64 {
+        let key_box = grids[0].key_box;
+        let [nx, ny, _] = key_box.size.map(|s| s as usize);
+        let (bricks_x, bricks_y, row_words) = (nx / 8, ny / 8, nx / 64);
+        let mut twice = 0;
+        let mut row = rows.start;
+        while row < rows.end {
+            // Rows `by0..by1` of slab `slab`; brick `(bx, by)` at `(by - by0) bricks_x + bx`.
+            let (slab, by0) = (row / bricks_y, row % bricks_y);
+            let by1 = bricks_y.min(by0 + rows.end - row);
+            scratch.clear();
+            scratch.resize((by1 - by0) * bricks_x, [0; 8]);
             for z in 0..8 {
-                for y in 0..8 {
-                    let row = ((8 * slab + z) * ny + 8 * by + y) * row_words;
-                    for (w, &word) in self.words[row..row + row_words].iter().enumerate() {
-                        if word == 0 {
+                for y in 8 * by0..8 * by1 {
+                    // Row `(y, z)` of cells is the `nx / 64` words from `(z ny + y) nx / 64`;
+                    // byte `b` of its word `w` holds the cells of brick `8 w + b` in that row,
+                    // which are word `z % 8`, byte `y % 8` of the brick's mask.
+                    let at = ((8 * slab + z) * ny + y) * row_words;
+                    let masks = &mut scratch[(y / 8 - by0) * bricks_x..][..bricks_x];
+                    for w in 0..row_words {
+                        let (mut seen, mut again) = (0u64, 0u64);
+                        for grid in grids {
+                            let word = grid.words[at + w];
+                            again |= seen & word;
+                            seen |= word;
+                        }
+                        if seen == 0 {
                             continue;
                         }
-                        for (b, mask) in masks[8 * w..8 * w + 8].iter_mut().enumerate() {
-                            mask[z] |= ((word >> (8 * b)) & 0xFF) << (8 * y);
+                        // (Without POPCNT in the baseline target, counting is worth skipping.)
+                        if again != 0 {
+                            twice += again.count_ones() as u64;
+                        }
+                        let mut bytes = nonzero_bytes(seen);
+                        while bytes != 0 {
+                            let b = bytes.trailing_zeros() as usize;
+                            bytes &= bytes - 1;
+                            masks[8 * w + b][z] |= ((seen >> (8 * b)) & 0xFF) << (8 * (y % 8));
                         }
                     }
                 }
             }
-            for (bx, mask) in masks.iter_mut().enumerate() {
+            for (i, mask) in scratch.iter().enumerate() {
                 if *mask != [0; 8] {
-                    let brick = [bx, by, slab].map(|b| b as i32);
-                    let first = |i: usize| (self.key_box.min[i] + 8 * brick[i]) as u16;
-                    visit(brick_of(OcTreeKey::new(first(0), first(1), first(2))), mask);
-                    *mask = [0; 8];
+                    let (bx, by) = (i % bricks_x, by0 + i / bricks_x);
+                    let first = |axis: usize, b: usize| (key_box.min[axis] + 8 * b as i32) as u16;
+                    let key = OcTreeKey::new(first(0, bx), first(1, by), first(2, slab));
+                    out.push((brick_of(key), *mask));
                 }
             }
+            row += by1 - by0;
         }
+        twice
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::batch::bricks::BrickSet;
+
+    /// The cells of `grid`, as a brick set.
+    fn fold(grid: &DenseGrid) -> BrickSet {
+        let mut set = BrickSet::new();
+        let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
+        DenseGrid::union_rows(&[grid], 0..grid.brick_rows(), &mut scratch, &mut bricks);
+        bricks
+            .iter()
+            .for_each(|(brick, mask)| set.or_mask(*brick, mask));
+        set
+    }
 
     /// `points`, padded with copies of `origin` to a scan large enough for a grid.
     fn scan(points: &[Point3], origin: Point3) -> Vec<Point3> {
@@ -277,8 +306,7 @@ mod tests {
             grid.set(b.index(k));
             expected.insert(k);
         }
-        let mut set = BrickSet::new();
-        grid.fold_into(&mut set);
+        let set = fold(&grid);
         let (mut order, mut a, mut e) = (Vec::new(), Vec::new(), Vec::new());
         set.sorted_keys_into(None, &mut order, &mut a);
         expected.sorted_keys_into(None, &mut order, &mut e);
@@ -293,13 +321,72 @@ mod tests {
         let b = KeyBox::of_scan(&km, origin, -1.0, &points, 1).unwrap();
         let mut grid = DenseGrid::default();
         grid.reset(b);
-        let mut set = BrickSet::new();
         // One step below key 0 and one above 65535 wrap, as the scalar walk's keys do.
         let s = b.strides();
         let below = (b.index(OcTreeKey::new(0, 65535, 32768)) as i64 - s[0]) as u64;
         grid.set(below);
-        grid.fold_into(&mut set);
-        assert!(set.contains(OcTreeKey::new(65535, 65535, 32768)));
+        assert!(fold(&grid).contains(OcTreeKey::new(65535, 65535, 32768)));
+    }
+
+    #[test]
+    fn grids_unite_in_any_split_of_rows() {
+        let km = KeyMath::new(0.1).unwrap();
+        let points = scan(&[[3.0, -2.0, 1.5], [-2.5, 2.0, -1.0]], [0.0; 3]);
+        let b = KeyBox::of_scan(&km, [0.0; 3], -1.0, &points, 2).unwrap();
+        let (mut one, mut two) = (DenseGrid::default(), DenseGrid::default());
+        one.reset(b);
+        two.reset(b);
+        let mut x: u64 = 99;
+        let (mut in_one, mut in_two) = (BrickSet::new(), BrickSet::new());
+        let mut all = BrickSet::new();
+        for i in 0..5000 {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let k = [0, 1, 2]
+                .map(|a| (b.min[a] + ((x >> (16 * a + 8)) as u32 % b.size[a]) as i32) as u16);
+            let key = OcTreeKey::new(k[0], k[1], k[2]);
+            if i % 3 != 0 {
+                assert!(one.mark(k[0], k[1], k[2]));
+                in_one.insert(key);
+            }
+            if i % 3 != 1 {
+                assert!(two.mark(k[0], k[1], k[2]));
+                in_two.insert(key);
+            }
+            all.insert(key);
+        }
+        let both = in_one
+            .bricks()
+            .iter()
+            .zip(in_one.masks())
+            .map(|(&brick, mask)| {
+                let other = in_two.mask_of(brick);
+                (0..8)
+                    .map(|w| (mask[w] & other[w]).count_ones())
+                    .sum::<u32>()
+            })
+            .sum::<u32>();
+        let rows = one.brick_rows();
+        let mut scratch = Vec::new();
+        for pieces in [1, 2, 5, rows] {
+            let (mut bricks, mut twice) = (Vec::new(), 0);
+            for p in 0..pieces {
+                let range = rows * p / pieces..rows * (p + 1) / pieces;
+                twice += DenseGrid::union_rows(&[&one, &two], range, &mut scratch, &mut bricks);
+            }
+            assert_eq!(twice, both as u64, "{pieces} pieces");
+            let mut set = BrickSet::new();
+            bricks
+                .iter()
+                .for_each(|(brick, mask)| set.or_mask(*brick, mask));
+            assert_eq!(set.len(), all.len());
+            assert_eq!(set.bricks().len(), bricks.len(), "each brick once");
+            let (mut order, mut got, mut expected) = (Vec::new(), Vec::new(), Vec::new());
+            set.sorted_keys_into(None, &mut order, &mut got);
+            all.sorted_keys_into(None, &mut order, &mut expected);
+            assert_eq!(got, expected);
+        }
     }
 
     #[test]

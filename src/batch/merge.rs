@@ -1,11 +1,14 @@
 //! The exact, lock-free merge of the threads' sets into one sorted batch.
 //!
-//! The occupied sets (small) are united first. Where the rays were cast into grids, the threads'
-//! grids are united into the first one and its bricks taken out. The free bricks of all threads
-//! (and of the grid) are then sorted by Morton code and cut into chunks at brick boundaries;
-//! each chunk unites the masks of equal bricks, removes the occupied cells and writes its keys
-//! into its own buffer, and the buffers are copied into place, so that chunks run in parallel and
-//! the result is the same Morton-ordered set for every thread count.
+//! The occupied sets (small) are united first, beside the free cells of the threads' grids
+//! (where rays were cast into grids), which are united and taken out row of bricks by row of
+//! bricks. The free bricks of all threads and of the grids are then sorted by Morton code and
+//! cut into chunks at brick boundaries. A first pass over the chunks counts each chunk's keys
+//! (the union of the masks of equal bricks, less the occupied cells), so that the second pass
+//! writes every chunk's keys straight into its place in the batch. Chunks run in parallel and the
+//! result is the same Morton-ordered set for every thread count.
+
+use std::mem::MaybeUninit;
 
 use rayon::prelude::*;
 
@@ -14,74 +17,117 @@ use super::grid::DenseGrid;
 use super::part::Part;
 use crate::key::OcTreeKey;
 
+/// A free brick to merge: the Morton code of its first key, its source (a part, or `parts.len()`
+/// plus a range of grid rows) and its position there.
+type Entry = (u64, u32, u32);
+
 /// Scratch space of the merge, kept between scans.
 #[derive(Debug, Default)]
 pub(super) struct MergeScratch {
     occupied: BrickSet,
+    /// The occupied cells found by more than one part.
+    occupied_twice: BrickSet,
     order: Vec<(u64, u32)>,
-    /// The bricks of the united grids, with their cells.
-    grid: Vec<(u64, Mask)>,
-    /// Free bricks of all parts: Morton code of the brick, part (or `parts.len()` for the grid),
-    /// position in the part's free set (or in `grid`).
-    entries: Vec<(u64, u32, u32)>,
+    /// The bricks of the united grids, with their cells, per range of rows of bricks.
+    rows: Vec<Vec<(u64, Mask)>>,
+    /// Free bricks of all parts and grid rows.
+    entries: Vec<Entry>,
+    /// Entries where chunks start, and the end.
     bounds: Vec<usize>,
-    /// Each chunk's keys, in Morton order.
-    chunks: Vec<Vec<OcTreeKey>>,
+    /// Keys per chunk.
+    counts: Vec<usize>,
 }
 
 /// Below this many free bricks the merge runs on one thread.
-const PARALLEL_BRICKS: usize = 4096;
+const PARALLEL_BRICKS: usize = 256;
 
-/// Merges `parts` into `free` and `occupied`; returns the keys found by more than one part.
+/// Below this many free bricks they are sorted on one thread.
+const PARALLEL_SORT: usize = 1 << 16;
+
+/// Bricks per chunk, at least, where the merge runs in parallel.
+const CHUNK_BRICKS: usize = 32;
+
+/// Merges `parts` into `free` and `occupied`; returns the keys found by more than one part (free
+/// cells found free by several parts, and occupied cells found occupied by several parts).
 /// `grids` tells that the parts' grids hold free cells; `parallel` allows the merge to use the
 /// current rayon pool.
 pub(super) fn merge(
-    parts: &mut [Part],
+    parts: &[Part],
     grids: bool,
     parallel: bool,
     m: &mut MergeScratch,
     free: &mut Vec<OcTreeKey>,
     occupied: &mut Vec<OcTreeKey>,
 ) -> u64 {
-    if let [part] = parts {
-        if grids {
-            part.grid.fold_into(&mut part.free);
+    let MergeScratch {
+        occupied: united,
+        occupied_twice,
+        order,
+        rows,
+        entries,
+        bounds,
+        counts,
+    } = m;
+    let grids: Vec<&DenseGrid> = match grids {
+        true => parts.iter().map(|part| &part.grid).collect(),
+        false => Vec::new(),
+    };
+    let mut unite_occupied = || -> u64 {
+        if let [part] = parts {
+            part.occupied.sorted_keys_into(None, order, occupied);
+            return 0;
         }
-        part.occupied.sorted_keys_into(None, &mut m.order, occupied);
-        part.free
-            .sorted_keys_into(Some(&part.occupied), &mut m.order, free);
-        return 0;
-    }
-
-    m.occupied.clear();
-    let mut duplicates = 0u64;
-    let mut found = 0usize;
-    for part in parts.iter() {
-        for (&brick, mask) in part.occupied.bricks().iter().zip(part.occupied.masks()) {
-            m.occupied.or_mask(brick, mask);
-            found += count(mask);
+        united.clear();
+        occupied_twice.clear();
+        for part in parts {
+            for (&brick, mask) in part.occupied.bricks().iter().zip(part.occupied.masks()) {
+                let mut again = united.mask_of(brick);
+                again.iter_mut().zip(mask).for_each(|(a, m)| *a &= m);
+                if again != [0; 8] {
+                    occupied_twice.or_mask(brick, &again);
+                }
+                united.or_mask(brick, mask);
+            }
         }
+        united.sorted_keys_into(None, order, occupied);
+        occupied_twice.len() as u64
+    };
+    // Ranges of rows of bricks of the grids, several per thread.
+    let grid_rows = grids.first().map_or(0, |grid| grid.brick_rows());
+    let ranges = match parallel {
+        true => (8 * rayon::current_num_threads()).min(grid_rows),
+        false => grid_rows.min(1),
+    };
+    if rows.len() < ranges {
+        rows.resize_with(ranges, Vec::new);
     }
-    duplicates += (found - m.occupied.len()) as u64;
-    m.occupied.sorted_keys_into(None, &mut m.order, occupied);
+    let rows = &mut rows[..ranges];
+    let unite_rows = |scratch: &mut Vec<Mask>, (r, out): (usize, &mut Vec<(u64, Mask)>)| {
+        out.clear();
+        let range = grid_rows * r / ranges..grid_rows * (r + 1) / ranges;
+        DenseGrid::union_rows(&grids, range, scratch, out)
+    };
+    let mut duplicates = if parallel {
+        let (occupied, grid) = rayon::join(unite_occupied, || {
+            let rows = rows.par_iter_mut().enumerate();
+            rows.map_init(Vec::new, unite_rows).sum::<u64>()
+        });
+        occupied + grid
+    } else {
+        let mut scratch = Vec::new();
+        let rows = rows.iter_mut().enumerate();
+        unite_occupied() + rows.map(|r| unite_rows(&mut scratch, r)).sum::<u64>()
+    };
+    let occupied = if parts.len() == 1 {
+        &parts[0].occupied
+    } else {
+        &*united
+    };
+    let sources = Sources { parts, rows };
 
-    m.grid.clear();
-    if grids {
-        let (first, rest) = parts.split_first_mut().expect("several parts");
-        let others: Vec<&DenseGrid> = rest.iter().map(|part| &part.grid).collect();
-        duplicates += first.grid.absorb(&others, parallel);
-        first.grid.bricks_into(parallel, &mut m.grid);
-    }
-    let parts = &*parts;
-    m.entries.clear();
-    m.entries.extend(
-        m.grid
-            .iter()
-            .enumerate()
-            .map(|(pos, (b, _))| (brick_origin(*b).morton(), parts.len() as u32, pos as u32)),
-    );
+    entries.clear();
     for (p, part) in parts.iter().enumerate() {
-        m.entries.extend(
+        entries.extend(
             part.free
                 .bricks()
                 .iter()
@@ -89,115 +135,135 @@ pub(super) fn merge(
                 .map(|(pos, &b)| (brick_origin(b).morton(), p as u32, pos as u32)),
         );
     }
-    let parallel = parallel && m.entries.len() >= PARALLEL_BRICKS;
-    if parallel {
-        m.entries.par_sort_unstable_by_key(|e| e.0);
+    for (row, bricks) in sources.rows.iter().enumerate() {
+        let source = (parts.len() + row) as u32;
+        entries.extend(
+            bricks
+                .iter()
+                .enumerate()
+                .map(|(pos, (b, _))| (brick_origin(*b).morton(), source, pos as u32)),
+        );
+    }
+    let parallel = parallel && entries.len() >= PARALLEL_BRICKS;
+    if parallel && entries.len() >= PARALLEL_SORT {
+        entries.par_sort_unstable_by_key(|e| e.0);
     } else {
-        m.entries.sort_unstable_by_key(|e| e.0);
+        entries.sort_unstable_by_key(|e| e.0);
     }
 
     // Chunk boundaries at brick boundaries.
-    let chunks = if parallel {
-        16 * rayon::current_num_threads()
-    } else {
-        1
+    let chunks = match parallel {
+        true => (16 * rayon::current_num_threads()).min(entries.len() / CHUNK_BRICKS),
+        false => 1,
     };
-    m.bounds.clear();
-    m.bounds.push(0);
+    bounds.clear();
+    bounds.push(0);
     for c in 1..chunks {
-        let mut b = m.entries.len() * c / chunks;
-        while b > 0 && b < m.entries.len() && m.entries[b].0 == m.entries[b - 1].0 {
+        let mut b = entries.len() * c / chunks;
+        while b > 0 && b < entries.len() && entries[b].0 == entries[b - 1].0 {
             b += 1;
         }
-        if b > *m.bounds.last().unwrap_or(&0) && b < m.entries.len() {
-            m.bounds.push(b);
+        if b > *bounds.last().unwrap_or(&0) && b < entries.len() {
+            bounds.push(b);
         }
     }
-    m.bounds.push(m.entries.len());
+    bounds.push(entries.len());
+    let ranges: Vec<&[Entry]> = bounds.windows(2).map(|w| &entries[w[0]..w[1]]).collect();
 
-    // Each chunk writes its keys into its own buffer in one pass; the buffers are then copied
-    // into place.
-    let ranges: Vec<(usize, usize)> = m.bounds.windows(2).map(|w| (w[0], w[1])).collect();
-    if m.chunks.len() < ranges.len() {
-        m.chunks.resize_with(ranges.len(), Vec::new);
-    }
-    let entries = &m.entries;
-    let occ = &m.occupied;
-    let grid = &m.grid;
-    let run_chunk = |(&(a, b), out): (&(usize, usize), &mut Vec<OcTreeKey>)| {
-        out.clear();
-        let mut dup = 0u64;
-        for_each_brick(parts, grid, &entries[a..b], occ, |brick, mask, d| {
-            dup += d;
-            for_each_key(brick, mask, |k| out.push(k));
+    // First pass: each chunk's keys and cross-part duplicates.
+    let count_chunk = |chunk: &&[Entry]| {
+        let (mut keys, mut twice) = (0, 0);
+        sources.for_each_brick(chunk, occupied, |_, mask, d| {
+            keys += count(mask);
+            twice += d;
         });
-        dup
+        (keys, twice)
     };
-    let chunks = &mut m.chunks[..ranges.len()];
-    duplicates += if parallel {
-        ranges
-            .par_iter()
-            .zip(chunks.par_iter_mut())
-            .map(run_chunk)
-            .sum::<u64>()
-    } else {
-        ranges
-            .iter()
-            .zip(chunks.iter_mut())
-            .map(run_chunk)
-            .sum::<u64>()
+    let counted: Vec<(usize, u64)> = match parallel {
+        true => ranges.par_iter().map(count_chunk).collect(),
+        false => ranges.iter().map(count_chunk).collect(),
     };
+    counts.clear();
+    counts.extend(counted.iter().map(|c| c.0));
+    duplicates += counted.iter().map(|c| c.1).sum::<u64>();
 
+    // Second pass: each chunk writes its keys into its own part of `free`.
+    let total: usize = counts.iter().sum();
     free.clear();
-    free.resize(chunks.iter().map(Vec::len).sum(), OcTreeKey::default());
-    let mut slices = Vec::with_capacity(chunks.len());
-    let mut rest = free.as_mut_slice();
-    for chunk in chunks.iter() {
-        let (head, tail) = rest.split_at_mut(chunk.len());
+    free.reserve(total);
+    let mut slices = Vec::with_capacity(counts.len());
+    let mut rest = &mut free.spare_capacity_mut()[..total];
+    for &n in counts.iter() {
+        let (head, tail) = rest.split_at_mut(n);
         slices.push(head);
         rest = tail;
     }
-    let copy = |(out, chunk): (&mut &mut [OcTreeKey], &Vec<OcTreeKey>)| out.copy_from_slice(chunk);
-    if parallel {
-        slices.par_iter_mut().zip(chunks.par_iter()).for_each(copy);
-    } else {
-        slices.iter_mut().zip(chunks.iter()).for_each(copy);
+    let write_chunk = |(chunk, out): (&&[Entry], &mut &mut [MaybeUninit<OcTreeKey>])| {
+        let mut slots = out.iter_mut();
+        sources.for_each_brick(chunk, occupied, |brick, mask, _| {
+            for_each_key(brick, mask, |key| {
+                slots.next().expect("a counted key").write(key);
+            })
+        });
+        assert!(slots.next().is_none(), "every counted key written");
+    };
+    match parallel {
+        true => ranges
+            .par_iter()
+            .zip(slices.par_iter_mut())
+            .for_each(write_chunk),
+        false => ranges.iter().zip(slices.iter_mut()).for_each(write_chunk),
     }
+    // SAFETY: the slices cover the first `total` elements of `free`'s spare capacity, and every
+    // element of every slice was written (checked by the assertions above, before this line).
+    unsafe { free.set_len(total) };
     duplicates
 }
 
-/// Hands every distinct brick of the sorted `entries` to `visit`, with the union of its masks
-/// over all parts (and the grid) minus the occupied cells, and the number of its keys found by
-/// several parts.
-fn for_each_brick(
-    parts: &[Part],
-    grid: &[(u64, Mask)],
-    entries: &[(u64, u32, u32)],
-    occupied: &BrickSet,
-    mut visit: impl FnMut(u64, &Mask, u64),
-) {
-    let source = |&(_, p, pos): &(u64, u32, u32)| match parts.get(p as usize) {
-        Some(part) => (
-            part.free.bricks()[pos as usize],
-            &part.free.masks()[pos as usize],
-        ),
-        None => (grid[pos as usize].0, &grid[pos as usize].1),
-    };
-    let mut i = 0;
-    while i < entries.len() {
-        let code = entries[i].0;
-        let brick = source(&entries[i]).0;
-        let mut seen: Mask = [0; 8];
-        let mut twice: Mask = [0; 8];
-        while i < entries.len() && entries[i].0 == code {
-            let mask = source(&entries[i]).1;
-            for w in 0..8 {
-                twice[w] |= seen[w] & mask[w];
-                seen[w] |= mask[w];
+/// Where the merge's entries point: the parts' free sets and the grids' rows of bricks.
+struct Sources<'a> {
+    parts: &'a [Part],
+    rows: &'a [Vec<(u64, Mask)>],
+}
+
+impl Sources<'_> {
+    /// The packed brick and the cells of an entry.
+    fn brick(&self, &(_, source, pos): &Entry) -> (u64, &Mask) {
+        let pos = pos as usize;
+        match self.parts.get(source as usize) {
+            Some(part) => (part.free.bricks()[pos], &part.free.masks()[pos]),
+            None => {
+                let (brick, mask) = &self.rows[source as usize - self.parts.len()][pos];
+                (*brick, mask)
             }
-            i += 1;
         }
-        subtract(&mut seen, &occupied.mask_of(brick));
-        visit(brick, &seen, count(&twice) as u64);
+    }
+
+    /// Hands every distinct brick of the sorted `entries` to `visit`, with the union of its
+    /// masks minus the occupied cells, and the number of its keys found by several sources.
+    fn for_each_brick(
+        &self,
+        entries: &[Entry],
+        occupied: &BrickSet,
+        mut visit: impl FnMut(u64, &Mask, u64),
+    ) {
+        let mut i = 0;
+        while i < entries.len() {
+            let code = entries[i].0;
+            let (brick, first) = self.brick(&entries[i]);
+            let mut seen = *first;
+            let mut twice: Mask = [0; 8];
+            i += 1;
+            while i < entries.len() && entries[i].0 == code {
+                let mask = self.brick(&entries[i]).1;
+                for w in 0..8 {
+                    twice[w] |= seen[w] & mask[w];
+                    seen[w] |= mask[w];
+                }
+                i += 1;
+            }
+            subtract(&mut seen, &occupied.mask_of(brick));
+            visit(brick, &seen, count(&twice) as u64);
+        }
     }
 }

@@ -155,7 +155,8 @@ pub struct BatchStats {
     pub free_keys: u64,
     /// Distinct occupied keys in the batch.
     pub occupied_keys: u64,
-    /// Keys found by more than one thread (0 for one thread).
+    /// Keys found by more than one thread: free keys traversed by several threads plus occupied
+    /// keys that ended rays of several threads (0 for one thread).
     pub cross_thread_duplicates: u64,
     /// Threads that worked on the batch.
     pub threads: u32,
@@ -356,19 +357,8 @@ impl Updater {
             distribution,
             distributed,
         } = &mut self.scratch;
-        let points = prepare::points(
-            &self.keys,
-            scan,
-            params.discretize,
-            self.options.strict,
-            self.threads > 1,
-            buffer,
-            endpoints,
-            &mut stats,
-        )?;
-
-        let threads = self.threads;
-        let method = match self.options.method {
+        let (keys, options, threads) = (&self.keys, &self.options, self.threads);
+        let method = match options.method {
             Method::Auto if threads == 1 => Method::Serial,
             m => m,
         };
@@ -379,50 +369,53 @@ impl Updater {
         if all_parts.len() < parts {
             all_parts.resize_with(parts, Default::default);
         }
-        *distributed = matches!(method, Method::KdMidpoint | Method::KdBalanced);
-        let pool = &self.pool;
-        let in_pool = |f: &mut (dyn FnMut() + Send)| match pool {
-            Some(pool) => pool.install(f),
-            None => f(),
-        };
-        if method != Method::Shared && caster.limit.is_none() && packets_available() {
-            let keys = &self.keys;
-            in_pool(&mut || {
-                caster.key_box =
-                    KeyBox::of_scan(keys, caster.origin, caster.maxrange, points, parts)
-            });
-        }
-        in_pool(&mut || match method {
-            Method::KdMidpoint => {
-                distribute::kd_tree(&caster, points, threads, Split::Midpoint, distribution)
-            }
-            Method::KdBalanced => {
-                distribute::kd_tree(&caster, points, threads, Split::Balanced, distribution)
-            }
-            Method::Serial | Method::Shared | Method::Auto => {}
-        });
-        stats.distribute_seconds = start.elapsed().as_secs_f64();
-
-        let batched = Instant::now();
         let parts = &mut all_parts[..parts];
-        let distribution = &*distribution;
-        match method {
-            Method::Serial => parts[0].batch(&caster, points.iter().copied()),
-            Method::Shared => in_pool(&mut || shared::batch(&caster, points, &mut parts[0])),
-            Method::Auto => in_pool(&mut || part::batch_stealing(&caster, points, parts)),
-            Method::KdMidpoint | Method::KdBalanced => in_pool(&mut || {
-                parts.par_iter_mut().enumerate().for_each(|(t, part)| {
-                    let rays = distribution.rays_of(t).iter();
-                    part.batch(&caster, rays.map(|&i| points[i as usize]))
-                })
-            }),
-        }
-        stats.batch_seconds = batched.elapsed().as_secs_f64();
-
-        let merged = Instant::now();
-        let parallel = threads > 1;
+        *distributed = matches!(method, Method::KdMidpoint | Method::KdBalanced);
+        let parallel = self.pool.is_some() && threads > 1;
         let mut duplicates = 0;
-        in_pool(&mut || {
+        // Every phase runs in one visit to the pool: waking its threads once per scan.
+        let mut phases = || -> Result<()> {
+            let points = prepare::points(
+                keys,
+                scan,
+                params.discretize,
+                options.strict,
+                parallel,
+                buffer,
+                endpoints,
+                &mut stats,
+            )?;
+            if method != Method::Shared && caster.limit.is_none() && packets_available() {
+                caster.key_box =
+                    KeyBox::of_scan(keys, caster.origin, caster.maxrange, points, parts.len());
+            }
+            match method {
+                Method::KdMidpoint => {
+                    distribute::kd_tree(&caster, points, threads, Split::Midpoint, distribution)
+                }
+                Method::KdBalanced => {
+                    distribute::kd_tree(&caster, points, threads, Split::Balanced, distribution)
+                }
+                Method::Serial | Method::Shared | Method::Auto => {}
+            }
+            stats.distribute_seconds = start.elapsed().as_secs_f64();
+
+            let batched = Instant::now();
+            match method {
+                Method::Serial => parts[0].batch(&caster, points.iter().copied()),
+                Method::Shared => shared::batch(&caster, points, &mut parts[0]),
+                Method::Auto => part::batch_stealing(&caster, points, parts),
+                Method::KdMidpoint | Method::KdBalanced => {
+                    let distribution = &*distribution;
+                    parts.par_iter_mut().enumerate().for_each(|(t, part)| {
+                        let rays = distribution.rays_of(t).iter();
+                        part.batch(&caster, rays.map(|&i| points[i as usize]))
+                    })
+                }
+            }
+            stats.batch_seconds = batched.elapsed().as_secs_f64();
+
+            let merged = Instant::now();
             duplicates = merge::merge(
                 parts,
                 caster.key_box.is_some(),
@@ -430,9 +423,15 @@ impl Updater {
                 merge_scratch,
                 &mut batch.free,
                 &mut batch.occupied,
-            )
-        });
-        stats.merge_seconds = merged.elapsed().as_secs_f64();
+            );
+            stats.merge_seconds = merged.elapsed().as_secs_f64();
+            Ok(())
+        };
+        match &self.pool {
+            Some(pool) => pool.install(phases)?,
+            None => phases()?,
+        }
+        let distribution = &*distribution;
 
         batch.threads.clear();
         for (t, part) in parts.iter().enumerate() {

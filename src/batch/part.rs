@@ -1,6 +1,6 @@
 //! One thread's share of a batch: its own free and occupied sets, filled without locks.
 
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -55,15 +55,17 @@ pub(super) struct Part {
     pub free: BrickSet,
     pub occupied: BrickSet,
     pub ray: Vec<OcTreeKey>,
-    /// The free cells of the rays cast in packets, when the scan's key box has a grid; the
-    /// merge takes them from there.
+    /// The free cells inside the scan's key box, when it has a grid; the merge takes them from
+    /// there. `free` then holds only the cells outside the box.
     pub grid: DenseGrid,
     pub counts: Counts,
     pub seconds: f64,
 }
 
-/// Inserts the keys of a cast into a part's own sets.
+/// Inserts the keys of a cast into a part's own sets: free cells inside the scan's grid (where
+/// it has one) into the grid, the others into the free brick set.
 struct PartSink<'a> {
+    grid: Option<&'a mut DenseGrid>,
     free: BrickWriter<'a>,
     occupied: BrickWriter<'a>,
     traversed: u64,
@@ -79,6 +81,11 @@ impl KeySink for PartSink<'_> {
     #[inline(always)]
     fn free_xyz(&mut self, x: u16, y: u16, z: u16) {
         self.traversed += 1;
+        if let Some(grid) = &mut self.grid {
+            if grid.mark(x, y, z) {
+                return;
+            }
+        }
         self.free.insert(x, y, z);
     }
 
@@ -110,8 +117,8 @@ impl Part {
     /// where the CPU has them, every other point one at a time.
     pub fn add(&mut self, caster: &Caster, mut points: impl Iterator<Item = Point3>) {
         let start = Instant::now();
-        let grid = &mut self.grid;
         let mut sink = PartSink {
+            grid: caster.key_box.map(|_| &mut self.grid),
             free: BrickWriter::new(&mut self.free),
             occupied: BrickWriter::new(&mut self.occupied),
             traversed: 0,
@@ -122,7 +129,11 @@ impl Part {
             counts.record(caster.cast(p, ray, sink));
         };
         #[cfg(target_arch = "x86_64")]
-        if let Some(packets) = Packets::new(caster, grid) {
+        if let Some(packets) = sink
+            .grid
+            .as_deref()
+            .and_then(|grid| Packets::new(caster, grid))
+        {
             let mut packet = [[0.0; 3]; LANES];
             let mut filled = 0;
             for p in points.by_ref() {
@@ -130,6 +141,10 @@ impl Part {
                 filled += 1;
                 if filled == LANES {
                     filled = 0;
+                    let grid = sink
+                        .grid
+                        .as_deref_mut()
+                        .expect("packets cast into the grid");
                     let cast = packets.cast(&packet, grid, &mut sink.occupied);
                     sink.traversed += cast.cells;
                     counts.rays += cast.rays as u64;
@@ -153,19 +168,21 @@ impl Part {
 }
 
 /// Points per run that `auto` hands to a thread at a time.
-const RUN: usize = 1024;
+const RUN: usize = 256;
 
 /// Casts `points` into `parts` on the current rayon pool: short contiguous runs of the scan, each
-/// taken by whichever thread is free (work stealing) and cast into that thread's own part.
+/// claimed by whichever thread is free (a shared counter), and cast into that thread's own part.
 pub(super) fn batch_stealing(caster: &Caster, points: &[Point3], parts: &mut [Part]) {
-    parts.par_iter_mut().for_each(|part| part.start(caster));
-    // Each worker only ever locks its own part, so the locks are never contended.
-    let locked: Vec<Mutex<&mut Part>> = parts.iter_mut().map(Mutex::new).collect();
-    points.par_chunks(RUN).for_each(|run| {
-        let t = rayon::current_thread_index().unwrap_or(0) % locked.len();
-        let mut part = locked[t].lock().expect("part lock");
-        part.add(caster, run.iter().copied());
-    });
+    let next = AtomicUsize::new(0);
+    let runs = points.chunks(RUN);
+    let claimed = || {
+        std::iter::from_fn(|| runs.clone().nth(next.fetch_add(1, Ordering::Relaxed)))
+            .flatten()
+            .copied()
+    };
+    parts
+        .par_iter_mut()
+        .for_each(|part| part.batch(caster, claimed()));
 }
 
 #[cfg(test)]
@@ -178,11 +195,17 @@ mod tests {
     fn cast(caster: &Caster, points: &[Point3]) -> (Vec<OcTreeKey>, Vec<OcTreeKey>, Counts) {
         let mut part = Part::default();
         part.batch(caster, points.iter().copied());
+        let mut free_set = part.free.clone();
         if caster.key_box.is_some() {
-            part.grid.fold_into(&mut part.free);
+            let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
+            let rows = 0..part.grid.brick_rows();
+            DenseGrid::union_rows(&[&part.grid], rows, &mut scratch, &mut bricks);
+            bricks
+                .iter()
+                .for_each(|(b, mask)| free_set.or_mask(*b, mask));
         }
         let (mut order, mut free, mut occupied) = (Vec::new(), Vec::new(), Vec::new());
-        part.free.sorted_keys_into(None, &mut order, &mut free);
+        free_set.sorted_keys_into(None, &mut order, &mut free);
         part.occupied
             .sorted_keys_into(None, &mut order, &mut occupied);
         (free, occupied, part.counts)
