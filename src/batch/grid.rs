@@ -140,14 +140,22 @@ fn bounds(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
     [lo, hi]
 }
 
-/// Bit `b` set where byte `b` of `word` is not zero.
+/// Transposes the 8 x 8 bytes of `rows`: byte `b` of word `y` goes to byte `y` of word `b`.
 #[inline(always)]
-fn nonzero_bytes(word: u64) -> u32 {
-    let mut t = word | (word >> 4);
-    t |= t >> 2;
-    t |= t >> 1;
-    // Bit 0 of each byte, gathered into the top byte.
-    ((t & 0x0101_0101_0101_0101).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
+fn transpose_bytes(rows: &mut [u64; 8]) {
+    // Swap the off-diagonal blocks of 4 x 4, then of 2 x 2 within them, then single bytes.
+    for (half, mask) in [
+        (4, 0xFFFF_FFFFu64),
+        (2, 0x0000_FFFF_0000_FFFF),
+        (1, 0x00FF_00FF_00FF_00FF),
+    ] {
+        for y in (0..8).filter(|y| y & half == 0) {
+            let shift = 8 * half as u32;
+            let t = ((rows[y] >> shift) ^ rows[y + half]) & mask;
+            rows[y + half] ^= t;
+            rows[y] ^= t << shift;
+        }
+    }
 }
 
 /// The bit grid of one [`KeyBox`].
@@ -200,9 +208,37 @@ impl DenseGrid {
     /// Appends each non-empty brick of the rows of bricks `rows` (see [`DenseGrid::brick_rows`])
     /// of the union of `grids`, grids of one box, to `out`: packed as
     /// [`super::bricks::BrickSet`] packs bricks, with its cells. `scratch` holds the masks of
-    /// the rows of one slab of bricks at a time, so that the grids are read in long runs.
+    /// one row of bricks at a time.
     /// Returns the cells marked in more than one grid.
     pub fn union_rows(
+        grids: &[&DenseGrid],
+        rows: Range<usize>,
+        scratch: &mut Vec<Mask>,
+        out: &mut Vec<(u64, Mask)>,
+    ) -> u64 {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt") {
+            // SAFETY: this CPU has AVX2 and POPCNT.
+            return unsafe { Self::union_rows_avx2(grids, rows, scratch, out) };
+        }
+        Self::union_rows_with(grids, rows, scratch, out)
+    }
+
+    /// [`DenseGrid::union_rows`] compiled for AVX2 and POPCNT.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt")]
+    unsafe fn union_rows_avx2(
+        grids: &[&DenseGrid],
+        rows: Range<usize>,
+        scratch: &mut Vec<Mask>,
+        out: &mut Vec<(u64, Mask)>,
+    ) -> u64 {
+        Self::union_rows_with(grids, rows, scratch, out)
+    }
+
+    /// The body of [`DenseGrid::union_rows`], for the instruction sets it is compiled for.
+    #[inline(always)]
+    fn union_rows_with(
         grids: &[&DenseGrid],
         rows: Range<usize>,
         scratch: &mut Vec<Mask>,
@@ -212,52 +248,45 @@ impl DenseGrid {
         let [nx, ny, _] = key_box.size.map(|s| s as usize);
         let (bricks_x, bricks_y, row_words) = (nx / 8, ny / 8, nx / 64);
         let mut twice = 0;
-        let mut row = rows.start;
-        while row < rows.end {
-            // Rows `by0..by1` of slab `slab`; brick `(bx, by)` at `(by - by0) bricks_x + bx`.
-            let (slab, by0) = (row / bricks_y, row % bricks_y);
-            let by1 = bricks_y.min(by0 + rows.end - row);
+        for row in rows {
+            let (slab, by) = (row / bricks_y, row % bricks_y);
             scratch.clear();
-            scratch.resize((by1 - by0) * bricks_x, [0; 8]);
+            scratch.resize(bricks_x, [0; 8]);
             for z in 0..8 {
-                for y in 8 * by0..8 * by1 {
-                    // Row `(y, z)` of cells is the `nx / 64` words from `(z ny + y) nx / 64`;
-                    // byte `b` of its word `w` holds the cells of brick `8 w + b` in that row,
-                    // which are word `z % 8`, byte `y % 8` of the brick's mask.
-                    let at = ((8 * slab + z) * ny + y) * row_words;
-                    let masks = &mut scratch[(y / 8 - by0) * bricks_x..][..bricks_x];
-                    for w in 0..row_words {
-                        let (mut seen, mut again) = (0u64, 0u64);
-                        for grid in grids {
-                            let word = grid.words[at + w];
-                            again |= seen & word;
-                            seen |= word;
+                // Row `(y, z)` of cells is the `nx / 64` words from `(z ny + y) nx / 64`; byte
+                // `b` of its word `w` holds the cells of brick `8 w + b` in that row, which are
+                // byte `y % 8` of word `z % 8` of the brick's mask: the words `w` of the eight
+                // rows of the brick row, transposed as 8 x 8 bytes, are word `z` of the masks of
+                // bricks `8 w .. 8 w + 8`.
+                let first = ((8 * slab + z) * ny + 8 * by) * row_words;
+                for w in 0..row_words {
+                    let (mut rows, mut again) = ([0u64; 8], [0u64; 8]);
+                    for grid in grids {
+                        for (y, (r, a)) in rows.iter_mut().zip(&mut again).enumerate() {
+                            let word = grid.words[first + y * row_words + w];
+                            *a |= *r & word;
+                            *r |= word;
                         }
-                        if seen == 0 {
-                            continue;
-                        }
-                        // (Without POPCNT in the baseline target, counting is worth skipping.)
-                        if again != 0 {
-                            twice += again.count_ones() as u64;
-                        }
-                        let mut bytes = nonzero_bytes(seen);
-                        while bytes != 0 {
-                            let b = bytes.trailing_zeros() as usize;
-                            bytes &= bytes - 1;
-                            masks[8 * w + b][z] |= ((seen >> (8 * b)) & 0xFF) << (8 * (y % 8));
-                        }
+                    }
+                    if rows == [0; 8] {
+                        continue;
+                    }
+                    if again != [0; 8] {
+                        twice += again.iter().map(|a| a.count_ones() as u64).sum::<u64>();
+                    }
+                    transpose_bytes(&mut rows);
+                    for (mask, word) in scratch[8 * w..8 * w + 8].iter_mut().zip(rows) {
+                        mask[z] = word;
                     }
                 }
             }
-            for (i, mask) in scratch.iter().enumerate() {
+            for (bx, mask) in scratch.iter().enumerate() {
                 if *mask != [0; 8] {
-                    let (bx, by) = (i % bricks_x, by0 + i / bricks_x);
                     let first = |axis: usize, b: usize| (key_box.min[axis] + 8 * b as i32) as u16;
                     let key = OcTreeKey::new(first(0, bx), first(1, by), first(2, slab));
                     out.push((brick_of(key), *mask));
                 }
             }
-            row += by1 - by0;
         }
         twice
     }
@@ -332,48 +361,46 @@ mod tests {
     fn grids_unite_in_any_split_of_rows() {
         let km = KeyMath::new(0.1).unwrap();
         let points = scan(&[[3.0, -2.0, 1.5], [-2.5, 2.0, -1.0]], [0.0; 3]);
-        let b = KeyBox::of_scan(&km, [0.0; 3], -1.0, &points, 2).unwrap();
-        let (mut one, mut two) = (DenseGrid::default(), DenseGrid::default());
-        one.reset(b);
-        two.reset(b);
+        let b = KeyBox::of_scan(&km, [0.0; 3], -1.0, &points, 3).unwrap();
+        let mut grids: [DenseGrid; 3] = Default::default();
+        grids.iter_mut().for_each(|g| g.reset(b));
         let mut x: u64 = 99;
-        let (mut in_one, mut in_two) = (BrickSet::new(), BrickSet::new());
-        let mut all = BrickSet::new();
-        for i in 0..5000 {
+        // How many grids hold each key.
+        let mut holders = std::collections::HashMap::new();
+        for i in 0..6000 {
             x = x
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             let k = [0, 1, 2]
                 .map(|a| (b.min[a] + ((x >> (16 * a + 8)) as u32 % b.size[a]) as i32) as u16);
             let key = OcTreeKey::new(k[0], k[1], k[2]);
-            if i % 3 != 0 {
-                assert!(one.mark(k[0], k[1], k[2]));
-                in_one.insert(key);
+            let mut held = 0;
+            // Key i goes to grids 0, 1, 2, {0, 1}, {1, 2} and {0, 2} in turn, a fifth to all.
+            for (g, grid) in grids.iter_mut().enumerate() {
+                if [1, 2, 4, 3, 6, 5][i % 6] & (1 << g) != 0 || x % 5 == 0 {
+                    assert!(grid.mark(k[0], k[1], k[2]));
+                    held |= 1 << g;
+                }
             }
-            if i % 3 != 1 {
-                assert!(two.mark(k[0], k[1], k[2]));
-                in_two.insert(key);
-            }
-            all.insert(key);
+            *holders.entry(key).or_insert(0) |= held;
         }
-        let both = in_one
-            .bricks()
-            .iter()
-            .zip(in_one.masks())
-            .map(|(&brick, mask)| {
-                let other = in_two.mask_of(brick);
-                (0..8)
-                    .map(|w| (mask[w] & other[w]).count_ones())
-                    .sum::<u32>()
-            })
-            .sum::<u32>();
+        let both = holders
+            .values()
+            .filter(|h: &&u32| h.count_ones() > 1)
+            .count();
+        let mut all = BrickSet::new();
+        holders.keys().for_each(|&k| {
+            all.insert(k);
+        });
+        let [one, two, three] = &grids;
         let rows = one.brick_rows();
         let mut scratch = Vec::new();
         for pieces in [1, 2, 5, rows] {
             let (mut bricks, mut twice) = (Vec::new(), 0);
             for p in 0..pieces {
                 let range = rows * p / pieces..rows * (p + 1) / pieces;
-                twice += DenseGrid::union_rows(&[&one, &two], range, &mut scratch, &mut bricks);
+                twice +=
+                    DenseGrid::union_rows(&[one, two, three], range, &mut scratch, &mut bricks);
             }
             assert_eq!(twice, both as u64, "{pieces} pieces");
             let mut set = BrickSet::new();
@@ -386,6 +413,26 @@ mod tests {
             set.sorted_keys_into(None, &mut order, &mut got);
             all.sorted_keys_into(None, &mut order, &mut expected);
             assert_eq!(got, expected);
+        }
+    }
+
+    #[test]
+    fn bytes_transpose() {
+        let mut x: u64 = 5;
+        for _ in 0..100 {
+            let rows: [u64; 8] = std::array::from_fn(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                x
+            });
+            let mut t = rows;
+            transpose_bytes(&mut t);
+            for (y, row) in rows.iter().enumerate() {
+                for (b, column) in t.iter().enumerate() {
+                    assert_eq!((row >> (8 * b)) & 0xFF, (column >> (8 * y)) & 0xFF);
+                }
+            }
         }
     }
 
