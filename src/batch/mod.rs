@@ -41,9 +41,10 @@ pub enum Method {
     /// The paper's spherical k-d ray distribution with workload-balanced splits.
     KdBalanced,
     /// The project's own fastest exact method: serial on one thread; otherwise the scan is cut
-    /// into short contiguous runs (neighbouring directions, as scanners emit them) that the
-    /// threads take by work stealing, each into its own brick sets, then the parallel merge. It
-    /// needs no trigonometry and no workload estimate, and balances itself.
+    /// into short contiguous runs (neighbouring directions, as scanners emit them) that each
+    /// thread claims from a shared counter whenever it is free, casting them into its own grid
+    /// and brick sets, then the parallel merge. It needs no trigonometry and no workload
+    /// estimate, and balances itself.
     #[default]
     Auto,
 }
@@ -404,7 +405,7 @@ impl Updater {
             match method {
                 Method::Serial => parts[0].batch(&caster, points.iter().copied()),
                 Method::Shared => shared::batch(&caster, points, &mut parts[0]),
-                Method::Auto => part::batch_stealing(&caster, points, parts),
+                Method::Auto => part::batch_claiming(&caster, points, parts),
                 Method::KdMidpoint | Method::KdBalanced => {
                     let distribution = &*distribution;
                     parts.par_iter_mut().enumerate().for_each(|(t, part)| {

@@ -172,7 +172,7 @@ const RUN: usize = 256;
 
 /// Casts `points` into `parts` on the current rayon pool: short contiguous runs of the scan, each
 /// claimed by whichever thread is free (a shared counter), and cast into that thread's own part.
-pub(super) fn batch_stealing(caster: &Caster, points: &[Point3], parts: &mut [Part]) {
+pub(super) fn batch_claiming(caster: &Caster, points: &[Point3], parts: &mut [Part]) {
     let next = AtomicUsize::new(0);
     let runs = points.chunks(RUN);
     let claimed = || {
