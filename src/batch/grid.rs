@@ -297,6 +297,13 @@ mod tests {
     use super::*;
     use crate::batch::bricks::BrickSet;
 
+    /// The keys of `set`, in Morton order.
+    fn keys(set: &BrickSet) -> Vec<OcTreeKey> {
+        let (mut order, mut keys) = (Vec::new(), Vec::new());
+        set.sorted_keys_into(None, &mut order, &mut keys);
+        keys
+    }
+
     /// The cells of `grid`, as a brick set.
     fn fold(grid: &DenseGrid) -> BrickSet {
         let mut set = BrickSet::new();
@@ -335,11 +342,7 @@ mod tests {
             grid.set(b.index(k));
             expected.insert(k);
         }
-        let set = fold(&grid);
-        let (mut order, mut a, mut e) = (Vec::new(), Vec::new(), Vec::new());
-        set.sorted_keys_into(None, &mut order, &mut a);
-        expected.sorted_keys_into(None, &mut order, &mut e);
-        assert_eq!(a, e);
+        assert_eq!(keys(&fold(&grid)), keys(&expected));
     }
 
     #[test]
@@ -409,10 +412,7 @@ mod tests {
                 .for_each(|(brick, mask)| set.or_mask(*brick, mask));
             assert_eq!(set.len(), all.len());
             assert_eq!(set.bricks().len(), bricks.len(), "each brick once");
-            let (mut order, mut got, mut expected) = (Vec::new(), Vec::new(), Vec::new());
-            set.sorted_keys_into(None, &mut order, &mut got);
-            all.sorted_keys_into(None, &mut order, &mut expected);
-            assert_eq!(got, expected);
+            assert_eq!(keys(&set), keys(&all));
         }
     }
 
