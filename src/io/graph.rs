@@ -95,8 +95,10 @@ impl ScanGraph {
         for i in 0..n {
             let count = r.u32(&format!("point count of node {i}"))?;
             let mut points = Vec::with_capacity(r.capacity_for(count as u64, POINT_BYTES));
+            // One message for all the node's points, not one formatted per point.
+            let what = format!("point of node {i}");
             for _ in 0..count {
-                points.push(read_vector::<3>(&mut r, &format!("point of node {i}"))?);
+                points.push(read_vector::<3>(&mut r, &what)?);
             }
             let pose = read_pose(&mut r, &format!("pose of node {i}"))?;
             let id = r.u32(&format!("id of node {i}"))?;
