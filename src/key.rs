@@ -75,11 +75,8 @@ fn floor(x: f64) -> f64 {
     // Beyond 2^52 every double is an integer; NaN and infinities fail the test and pass through.
     if x.abs() < 4_503_599_627_370_496.0 {
         let t = x as i64 as f64;
-        if t > x {
-            t - 1.0
-        } else {
-            t
-        }
+        // A select rather than a branch: the sign of coordinates is not predictable.
+        t - f64::from(u8::from(t > x))
     } else {
         x
     }

@@ -85,6 +85,7 @@ impl Map {
     }
 
     /// OctoMap's `search(point, depth)`: `None` also when the point is outside the key range.
+    #[inline]
     pub fn search_point(&self, p: Point3, depth: u32) -> Option<NodeInfo> {
         self.search(self.keys.point_to_key_checked(p)?, depth)
     }
