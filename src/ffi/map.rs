@@ -144,6 +144,25 @@ unsafe fn key_box(
     }
 }
 
+/// Runs `op` on the map behind `map` (`OB_NULL_ARGUMENT` for NULL).
+///
+/// # Safety
+/// `map` must be NULL or live.
+unsafe fn on_map(map: *mut ob_map, op: impl FnOnce(&mut Map)) -> ob_status {
+    guard(|| {
+        op(&mut arg_mut(map, "map")?.0);
+        Ok(())
+    })
+}
+
+/// Writes what `get` reads of the map behind `map` to `*out` (`OB_NULL_ARGUMENT` for NULLs).
+///
+/// # Safety
+/// `map` must be NULL or live, `out` NULL or writable.
+unsafe fn from_map<T>(map: *const ob_map, out: *mut T, get: impl FnOnce(&Map) -> T) -> ob_status {
+    guard(|| write(out, get(&arg(map, "map")?.0), "out"))
+}
+
 fn depth_arg(depth: c_uint) -> Result<u32> {
     if depth > 16 {
         return Err(Error::invalid(format!("depth {depth} is above 16")));
@@ -543,65 +562,52 @@ pub unsafe extern "C" fn ob_map_last_insert_stats(
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_update_inner_occupancy(map: *mut ob_map) -> ob_status {
-    guard(|| {
-        arg_mut(map, "map")?.0.update_inner_occupancy();
-        Ok(())
-    })
+    on_map(map, Map::update_inner_occupancy)
 }
+
 /// OctoMap's `prune()`.
 ///
 /// # Safety
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_prune(map: *mut ob_map) -> ob_status {
-    guard(|| {
-        arg_mut(map, "map")?.0.prune();
-        Ok(())
-    })
+    on_map(map, Map::prune)
 }
+
 /// OctoMap's `expand()`: every pruned node expanded down to depth 16.
 ///
 /// # Safety
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_expand(map: *mut ob_map) -> ob_status {
-    guard(|| {
-        arg_mut(map, "map")?.0.expand();
-        Ok(())
-    })
+    on_map(map, Map::expand)
 }
+
 /// OctoMap's `toMaxLikelihood()`.
 ///
 /// # Safety
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_to_max_likelihood(map: *mut ob_map) -> ob_status {
-    guard(|| {
-        arg_mut(map, "map")?.0.to_max_likelihood();
-        Ok(())
-    })
+    on_map(map, Map::to_max_likelihood)
 }
+
 /// OctoMap's `clear()`: deletes every node.
 ///
 /// # Safety
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_clear(map: *mut ob_map) -> ob_status {
-    guard(|| {
-        arg_mut(map, "map")?.0.clear();
-        Ok(())
-    })
+    on_map(map, Map::clear)
 }
+
 /// OctoMap's `resetChangeDetection()`.
 ///
 /// # Safety
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_reset_change_detection(map: *mut ob_map) -> ob_status {
-    guard(|| {
-        arg_mut(map, "map")?.0.reset_change_detection();
-        Ok(())
-    })
+    on_map(map, Map::reset_change_detection)
 }
 
 // --- queries -----------------------------------------------------------------------------------
@@ -703,44 +709,36 @@ pub unsafe extern "C" fn ob_map_cast_ray(
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_size(map: *const ob_map, out: *mut usize) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        write(out, m.size(), "out")
-    })
+    from_map(map, out, Map::size)
 }
+
 /// OctoMap's `getNumLeafNodes()`, to `*out`.
 ///
 /// # Safety
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_num_leaf_nodes(map: *const ob_map, out: *mut usize) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        write(out, m.num_leaf_nodes(), "out")
-    })
+    from_map(map, out, Map::num_leaf_nodes)
 }
+
 /// The bytes the map holds (node store and the map itself), to `*out`.
 ///
 /// # Safety
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_memory_usage(map: *const ob_map, out: *mut usize) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        write(out, m.memory_usage(), "out")
-    })
+    from_map(map, out, Map::memory_usage)
 }
+
 /// OctoMap's `volume()`, to `*out`.
 ///
 /// # Safety
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_volume(map: *const ob_map, out: *mut c_double) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        write(out, m.volume(), "out")
-    })
+    from_map(map, out, Map::volume)
 }
+
 /// OctoMap's `isChangeDetectionEnabled()`, to `*out`.
 ///
 /// # Safety
@@ -750,11 +748,9 @@ pub unsafe extern "C" fn ob_map_change_detection_enabled(
     map: *const ob_map,
     out: *mut bool,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        write(out, m.change_detection_enabled(), "out")
-    })
+    from_map(map, out, Map::change_detection_enabled)
 }
+
 /// OctoMap's `numChangesDetected()`, to `*out`.
 ///
 /// # Safety
@@ -764,10 +760,7 @@ pub unsafe extern "C" fn ob_map_num_changes_detected(
     map: *const ob_map,
     out: *mut usize,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        write(out, m.num_changes_detected(), "out")
-    })
+    from_map(map, out, Map::num_changes_detected)
 }
 
 /// OctoMap's `getMetricMin(x, y, z)` to `out` (3 doubles).
