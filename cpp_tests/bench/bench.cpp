@@ -9,6 +9,7 @@
 //                        [--threads 1,2,4,8,16,32] [--repeats 3] [--scans N]
 //                        [--breakdown 0.6] [--csv bench.csv] [--graph corridor.graph]
 //                        [--methods serial,shared,kd_midpoint,kd_balanced,auto] [--no-insert]
+#include "bench_util.hpp"
 #include "corridor.hpp"
 
 #include <octobatch/octomap.hpp>
@@ -34,25 +35,9 @@ using Clock = std::chrono::steady_clock;
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n == 0 ? 0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
-}
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
-/// One scan in the world frame and its sensor origin.
-struct Scan {
-  octomap::Pointcloud cloud;
-  octomap::point3d origin;
-};
+using bench::median;
+using bench::Scan;
+using bench::split;
 
 /// A named list of world-frame scans.
 struct Dataset {

@@ -24,6 +24,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_util.hpp"
 #include "corridor.hpp"
 
 namespace {
@@ -32,24 +33,9 @@ double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n == 0 ? 0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
-}
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
-struct Scan {
-  octomap::Pointcloud cloud;
-  octomap::point3d origin;
-};
+using bench::median;
+using bench::Scan;
+using bench::split;
 
 std::string otBytes(const octomap::OcTree& t) {
   std::ostringstream s(std::ios_base::out | std::ios_base::binary);
