@@ -1,4 +1,5 @@
-//! A dense bit grid over the key box of one scan, for the free cells of the rays cast in packets.
+//! A dense bit grid over the key box of one scan, for the free cells inside it (of the rays cast
+//! in packets, and of the others).
 //!
 //! All cells of a ray lie in the key box spanned by its two end cells, give or take one cell of
 //! overshoot per axis where the end point sits on a cell border (see [`crate::ray::step_budget`]),
@@ -21,7 +22,7 @@ pub(super) const MARGIN: i32 = 2;
 /// The most bits one grid may have (16 MiB).
 const MAX_BITS: u64 = 1 << 27;
 
-/// Bits a grid may have per point of the scan, so that clearing and folding it stay small next
+/// Bits a grid may have per point of the scan, so that clearing and uniting it stay small next
 /// to casting.
 const BITS_PER_POINT: u64 = 2048;
 

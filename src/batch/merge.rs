@@ -38,7 +38,7 @@ pub(super) struct MergeScratch {
     counts: Vec<usize>,
 }
 
-/// Below this many free bricks the merge runs on one thread.
+/// Below this many free bricks, the keys are counted and written on one thread.
 const PARALLEL_BRICKS: usize = 256;
 
 /// Below this many free bricks they are sorted on one thread.
