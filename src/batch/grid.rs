@@ -107,14 +107,6 @@ impl KeyBox {
             .then(|| dx as u64 + nx as u64 * (dy as u64 + ny as u64 * dz as u64))
     }
 
-    /// The bit of `key`, which must lie in the box.
-    pub fn index(&self, key: OcTreeKey) -> u64 {
-        let s = self.strides();
-        (0..3)
-            .map(|i| (key.k[i] as i64 - self.min[i] as i64) * s[i])
-            .sum::<i64>() as u64
-    }
-
     fn bits(&self) -> usize {
         self.size.iter().map(|&s| s as usize).product()
     }
@@ -340,7 +332,7 @@ mod tests {
         let mut expected = BrickSet::new();
         for p in &points[..2] {
             let k = km.point_to_key(*p);
-            grid.set(b.index(k));
+            assert!(grid.mark(k.k[0], k.k[1], k.k[2]));
             expected.insert(k);
         }
         assert_eq!(keys(&fold(&grid)), keys(&expected));
@@ -356,7 +348,7 @@ mod tests {
         grid.reset(b);
         // One step below key 0 and one above 65535 wrap, as the scalar walk's keys do.
         let s = b.strides();
-        let below = (b.index(OcTreeKey::new(0, 65535, 32768)) as i64 - s[0]) as u64;
+        let below = b.wrapped_index(0, 65535, 32768).unwrap() - s[0] as u64;
         grid.set(below);
         assert!(fold(&grid).contains(OcTreeKey::new(65535, 65535, 32768)));
     }

@@ -34,8 +34,8 @@ pub(super) struct MergeScratch {
     entries: Vec<Entry>,
     /// Entries where chunks start, and the end.
     bounds: Vec<usize>,
-    /// Keys per chunk.
-    counts: Vec<usize>,
+    /// Keys and cross-part duplicates per chunk.
+    counts: Vec<(usize, u64)>,
 }
 
 /// Below this many free bricks, the keys are counted and written on one thread.
@@ -179,21 +179,22 @@ pub(super) fn merge(
         });
         (keys, twice)
     };
-    let counted: Vec<(usize, u64)> = match parallel {
-        true => ranges.par_iter().map(count_chunk).collect(),
-        false => ranges.iter().map(count_chunk).collect(),
-    };
-    counts.clear();
-    counts.extend(counted.iter().map(|c| c.0));
-    duplicates += counted.iter().map(|c| c.1).sum::<u64>();
+    match parallel {
+        true => ranges.par_iter().map(count_chunk).collect_into_vec(counts),
+        false => {
+            counts.clear();
+            counts.extend(ranges.iter().map(count_chunk));
+        }
+    }
+    duplicates += counts.iter().map(|c| c.1).sum::<u64>();
 
     // Second pass: each chunk writes its keys into its own part of `free`.
-    let total: usize = counts.iter().sum();
+    let total: usize = counts.iter().map(|c| c.0).sum();
     free.clear();
     free.reserve(total);
     let mut slices = Vec::with_capacity(counts.len());
     let mut rest = &mut free.spare_capacity_mut()[..total];
-    for &n in counts.iter() {
+    for &(n, _) in counts.iter() {
         let (head, tail) = rest.split_at_mut(n);
         slices.push(head);
         rest = tail;

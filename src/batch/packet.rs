@@ -75,7 +75,12 @@ impl Packets {
             resolution,
             resolution_factor: caster.keys.resolution_factor(),
             origin: caster.origin,
-            cell_origin: key_box.index(caster.key_origin),
+            cell_origin: {
+                let [x, y, z] = caster.key_origin.k;
+                key_box
+                    .wrapped_index(x, y, z)
+                    .expect("the key box holds the origin")
+            },
             strides: key_box.strides(),
             box_min: key_box.min,
             box_size: key_box.size,
