@@ -4,14 +4,14 @@
 //! All cells of a ray lie in the key box spanned by its two end cells, give or take one cell of
 //! overshoot per axis where the end point sits on a cell border (see [`crate::ray::step_budget`]),
 //! so the box of a scan's origin and end points, with a margin, holds every free cell of the
-//! scan (the packets check each end point against the box, so that the box could be any box).
+//! scan. The packets check each end point against the box, so that the box could be any box:
+//! it is taken from a sample of the end points, and the rare ray that ends outside is cast one
+//! cell at a time, its cells inside the box into the grid and the others into a brick set.
 //! Where that box is small enough, a cell is one bit at `x + nx (y + ny z)`: a ray steps by
 //! a fixed stride per axis, and marking a cell is one bit-or, with no lookup at all. After
 //! casting, the merge takes the union of the threads' grids out brick by brick.
 
 use std::ops::Range;
-
-use rayon::prelude::*;
 
 use super::bricks::{brick_of, Mask};
 use crate::key::{KeyMath, OcTreeKey, Point3, TREE_MAX_VAL};
@@ -21,6 +21,16 @@ pub(super) const MARGIN: i32 = 2;
 
 /// The most bits one grid may have (16 MiB).
 const MAX_BITS: u64 = 1 << 27;
+
+/// Scans of this many points or more are boxed from a sample (see [`KeyBox::of_scan`]).
+const SAMPLE_FROM: usize = 4096;
+
+/// Consecutive points in one run of the sample: whole cache lines, fewer pages.
+const SAMPLE_BLOCK: usize = 16;
+
+/// Every how many runs the sample takes one: a prime, so that the sample does not keep to some
+/// rows or rings of an organised cloud whose rows are a power of two or ten long.
+const SAMPLE_STRIDE: usize = 31;
 
 /// Bits a grid may have per point of the scan, so that clearing and uniting it stay small next
 /// to casting.
@@ -37,8 +47,13 @@ pub(super) struct KeyBox {
 
 impl KeyBox {
     /// The box for the rays from `origin` to the finite `points` (within `maxrange`, when it is
-    /// not negative), or `None` when its grid would be larger than `parts` grids may be. With
-    /// several parts, the points are scanned in parallel on the current rayon pool.
+    /// not negative), or `None` when its grid would be larger than `parts` grids may be.
+    ///
+    /// A scan of [`SAMPLE_FROM`] points or more is boxed from a sample of them, one run of
+    /// [`SAMPLE_BLOCK`] points in [`SAMPLE_STRIDE`]: reading every point here, where they are
+    /// not yet in the cache, cost a thirtieth of the cast, which reads them anyway. The few rays
+    /// that end outside the box (about 0.04 % on the corridor scans) are cast one at a time,
+    /// with the same keys.
     pub fn of_scan(
         keys: &KeyMath,
         origin: Point3,
@@ -48,22 +63,21 @@ impl KeyBox {
     ) -> Option<KeyBox> {
         // Points beyond the key range cast no packet rays; leave them out.
         let reach = ((TREE_MAX_VAL + 1) as f64 * keys.resolution()) as f32;
-        let [lo, hi] = if parts > 1 {
-            points
-                .par_chunks(1 << 14)
-                .map(|chunk| bounds(origin, chunk, reach))
-                .reduce(
-                    || [origin; 2],
-                    |[l0, h0], [l1, h1]| {
-                        let pick = |a: Point3, b: Point3, f: fn(f32, f32) -> f32| {
-                            [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]
-                        };
-                        [pick(l0, l1, f32::min), pick(h0, h1, f32::max)]
-                    },
-                )
+        let (block, stride) = if points.len() >= SAMPLE_FROM {
+            (SAMPLE_BLOCK, SAMPLE_STRIDE)
         } else {
-            bounds(origin, points, reach)
+            (points.len().max(1), 1)
         };
+        let [lo, hi] = points
+            .chunks(block)
+            .step_by(stride)
+            .fold([origin; 2], |[l0, h0], block| {
+                let [l1, h1] = bounds(origin, block, reach);
+                let pick = |a: Point3, b: Point3, f: fn(f32, f32) -> f32| {
+                    [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]
+                };
+                [pick(l0, l1, f32::min), pick(h0, h1, f32::max)]
+            });
         let limit = (MAX_BITS / parts.max(1) as u64).min(BITS_PER_POINT * points.len() as u64);
         let mut min = [0; 3];
         let mut size = [0; 3];

@@ -230,7 +230,8 @@ mod tests {
             let keys = KeyMath::new(res).unwrap();
             let scale = (res * 60.0) as f32;
             let mut points = Vec::new();
-            for i in 0..4000 {
+            // Enough points for the key box to come from a sample, which misses the far points.
+            for i in 0..5000 {
                 let mut p = [0, 1, 2].map(|a| origin[a] + (next() * 2.0 - 1.0) * scale);
                 match i % 16 {
                     // On cell borders, in the origin's cell, a hair from the origin, not finite,
@@ -240,6 +241,10 @@ mod tests {
                     5 => p = [origin[0] - 1e-30, origin[1] - 1e-30, origin[2]],
                     6 => p[1] = [f32::NAN, f32::INFINITY, 1e9][(next() * 3.0) as usize % 3],
                     _ => {}
+                }
+                if i % 1000 == 700 {
+                    p = [0, 1, 2].map(|a| origin[a] + (next() * 2.0 - 1.0) * 3.0 * scale);
+                    p[i / 1000 % 3] = origin[i / 1000 % 3] + 2.5 * scale;
                 }
                 points.push(p);
             }
@@ -255,6 +260,14 @@ mod tests {
                 let scalar = cast(&caster, &points);
                 caster.key_box = KeyBox::of_scan(&keys, origin, maxrange, &points, 1);
                 grids += caster.key_box.is_some() as u32;
+                if let (Some(key_box), true) = (caster.key_box, maxrange < 0.0) {
+                    let far = points.iter().skip(700).step_by(1000);
+                    let outside = far.filter(|&&p| {
+                        let [x, y, z] = keys.point_to_key(p).k;
+                        key_box.wrapped_index(x, y, z).is_none()
+                    });
+                    assert_eq!(outside.count(), 5, "res {res}: far points outside the box");
+                }
                 assert_eq!(
                     cast(&caster, &points),
                     scalar,
