@@ -107,71 +107,84 @@ class Bench {
     return nullptr;
   }
 
+  /// Measures OctoMap and every method and thread count on `d` at `res`. The repeats take turns
+  /// (one run of each measurement, then the next round), so that a burst of load on the machine
+  /// falls on one run of several measurements rather than on every run of one.
   void run(const Dataset& d, double res, const std::vector<Method>& methods, const std::vector<unsigned>& threads) {
-    const size_t n = d.scans.size();
+    std::vector<Measurement> all;
     // OctoMap, serial.
-    add(d, res, "batch", "octomap", 1, repeat([&] {
-          octomap::OcTree tree(res);
-          Phases p;
-          for (const Scan& s : d.scans) {
-            octomap::KeySet free_cells, occupied_cells;
-            const auto t = Clock::now();
-            tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
-            p.batch += since(t);
-          }
-          p.total = p.batch;
-          return p;
-        }), n);
+    all.push_back({"batch", "octomap", 1, [&] {
+                     octomap::OcTree tree(res);
+                     Phases p;
+                     for (const Scan& s : d.scans) {
+                       octomap::KeySet free_cells, occupied_cells;
+                       const auto t = Clock::now();
+                       tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
+                       p.batch += since(t);
+                     }
+                     p.total = p.batch;
+                     return p;
+                   }});
     if (insert)
-      add(d, res, "insert", "octomap", 1, repeat([&] {
-            octomap::OcTree tree(res);
-            Phases p;
-            for (const Scan& s : d.scans) {
-              octomap::KeySet free_cells, occupied_cells;
-              auto t = Clock::now();
-              tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
-              p.batch += since(t);
-              t = Clock::now();
-              for (const auto& k : free_cells) tree.updateNode(k, false);
-              for (const auto& k : occupied_cells) tree.updateNode(k, true);
-              p.update += since(t);
-            }
-            p.total = p.batch + p.update;
-            return p;
-          }), n);
+      all.push_back({"insert", "octomap", 1, [&] {
+                       octomap::OcTree tree(res);
+                       Phases p;
+                       for (const Scan& s : d.scans) {
+                         octomap::KeySet free_cells, occupied_cells;
+                         auto t = Clock::now();
+                         tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
+                         p.batch += since(t);
+                         t = Clock::now();
+                         for (const auto& k : free_cells) tree.updateNode(k, false);
+                         for (const auto& k : occupied_cells) tree.updateNode(k, true);
+                         p.update += since(t);
+                       }
+                       p.total = p.batch + p.update;
+                       return p;
+                     }});
+    // One updater per method and thread count, kept for all rounds.
+    std::vector<std::unique_ptr<octobatch::Updater>> updaters;
+    std::vector<std::unique_ptr<octobatch::Batch>> batches;
     for (const Method& m : methods) {
       for (unsigned t : threads) {
-        octobatch::Updater updater(res, octobatch::Options().threads(t).method(m.method));
-        octobatch::Batch batch;
-        add(d, res, "batch", m.name, t, repeat([&] {
-              Phases p;
-              for (const Scan& s : d.scans) {
-                const auto start = Clock::now();
-                updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
-                p.total += since(start);
-                const octobatch::BatchStats st = batch.stats();
-                p.distribute += st.distribute_seconds;
-              }
-              p.batch = p.total - p.distribute;
-              return p;
-            }), n);
+        updaters.push_back(std::make_unique<octobatch::Updater>(res, octobatch::Options().threads(t).method(m.method)));
+        batches.push_back(std::make_unique<octobatch::Batch>());
+        octobatch::Updater& updater = *updaters.back();
+        octobatch::Batch& batch = *batches.back();
+        all.push_back({"batch", m.name, t, [&d, &updater, &batch] {
+                         Phases p;
+                         for (const Scan& s : d.scans) {
+                           const auto start = Clock::now();
+                           updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
+                           p.total += since(start);
+                           const octobatch::BatchStats st = batch.stats();
+                           p.distribute += st.distribute_seconds;
+                         }
+                         p.batch = p.total - p.distribute;
+                         return p;
+                       }});
         if (!insert) continue;
-        add(d, res, "insert", m.name, t, repeat([&] {
-              octomap::OcTree tree(res);
-              Phases p;
-              for (const Scan& s : d.scans) {
-                const auto start = Clock::now();
-                updater.insertPointCloud(tree, s.cloud, s.origin);
-                p.total += since(start);
-                const octobatch::BatchStats st = updater.lastBatch().stats();
-                p.distribute += st.distribute_seconds;
-                p.batch += st.batch_seconds + st.merge_seconds;
-              }
-              p.update = p.total - p.distribute - p.batch;
-              return p;
-            }), n);
+        all.push_back({"insert", m.name, t, [&d, &updater, res] {
+                         octomap::OcTree tree(res);
+                         Phases p;
+                         for (const Scan& s : d.scans) {
+                           const auto start = Clock::now();
+                           updater.insertPointCloud(tree, s.cloud, s.origin);
+                           p.total += since(start);
+                           const octobatch::BatchStats st = updater.lastBatch().stats();
+                           p.distribute += st.distribute_seconds;
+                           p.batch += st.batch_seconds + st.merge_seconds;
+                         }
+                         p.update = p.total - p.distribute - p.batch;
+                         return p;
+                       }});
       }
     }
+    std::vector<std::vector<Phases>> runs(all.size());
+    for (unsigned r = 0; r < repeats; ++r)
+      for (size_t i = 0; i < all.size(); ++i) runs[i].push_back(all[i].body());
+    for (size_t i = 0; i < all.size(); ++i)
+      rows.push_back(Row{d.name, all[i].kind, all[i].method, res, all[i].threads, medianOf(runs[i]), d.scans.size()});
   }
 
   /// Times updateNode over the same batches applied in Morton order and in OctoMap's KeySet
@@ -203,15 +216,12 @@ class Bench {
   }
 
  private:
-  std::vector<Phases> repeat(const std::function<Phases()>& body) const {
-    std::vector<Phases> runs;
-    for (unsigned r = 0; r < repeats; ++r) runs.push_back(body());
-    return runs;
-  }
-  void add(const Dataset& d, double res, const std::string& kind, const std::string& method, unsigned threads,
-           const std::vector<Phases>& runs, size_t scans) {
-    rows.push_back(Row{d.name, kind, method, res, threads, medianOf(runs), scans});
-  }
+  /// One thing to time: what it is, and one run of it over a dataset.
+  struct Measurement {
+    std::string kind, method;
+    unsigned threads;
+    std::function<Phases()> body;
+  };
 };
 
 void printTables(const Bench& bench, const std::string& dataset, const std::vector<double>& resolutions,

@@ -238,7 +238,9 @@ class KeyRay {
   Handle<ob_key_ray, ob_key_ray_free> h_;
 };
 
-/// Computes OctoMap-exact key batches for one resolution, with its own thread pool and buffers.
+/// Computes OctoMap-exact key batches for one resolution, with its own threads and buffers: the
+/// calling thread works beside threads - 1 workers, which spin for 0.2 ms after each step before
+/// they sleep, as OpenMP's threads do.
 ///
 /// It holds a bounding-box limit as octomap::OcTree does (setBBXMin, setBBXMax, useBBXLimit).
 /// One Updater is used by one thread at a time; different Updaters may run at once.

@@ -9,9 +9,8 @@
 
 use std::ops::Range;
 
-use rayon::prelude::*;
-
 use super::cast::Caster;
+use super::team::Team;
 use crate::key::Point3;
 
 /// How the k-d distribution splits a box.
@@ -76,13 +75,11 @@ impl Distribution {
         *loads.iter().max().unwrap_or(&0) as f64 * loads.len() as f64 / total as f64
     }
 
-    /// Fills `workloads` (in parallel on the current rayon pool) and resets the rest.
-    fn reset(&mut self, caster: &Caster, points: &[Point3]) {
-        points
-            .par_iter()
-            .with_min_len(4096)
-            .map(|&p| caster.workload(p))
-            .collect_into_vec(&mut self.workloads);
+    /// Fills `workloads` (in parallel on `team`) and resets the rest.
+    fn reset(&mut self, caster: &Caster, points: &[Point3], team: &Team) {
+        team.map_into(points, PARALLEL_POINTS, &mut self.workloads, |&p| {
+            caster.workload(p)
+        });
         self.order.clear();
         self.order.extend(0..points.len() as u32);
         self.ranges.clear();
@@ -103,21 +100,23 @@ fn spherical(d: Point3) -> [f32; 2] {
     [d[1].atan2(d[0]), polar]
 }
 
-/// The paper's k-d distribution of `points` over `threads` boxes.
+/// Points per thread, at least, where the spherical coordinates and workloads are computed.
+const PARALLEL_POINTS: usize = 4096;
+
+/// The paper's k-d distribution of `points` over one box per member of `team`.
 pub(super) fn kd_tree(
     caster: &Caster,
     points: &[Point3],
-    threads: usize,
+    team: &Team,
     split: Split,
     out: &mut Distribution,
 ) {
-    out.reset(caster, points);
+    out.reset(caster, points, team);
     let o = caster.origin;
-    points
-        .par_iter()
-        .with_min_len(4096)
-        .map(|p| spherical([p[0] - o[0], p[1] - o[1], p[2] - o[2]]))
-        .collect_into_vec(&mut out.coords);
+    team.map_into(points, PARALLEL_POINTS, &mut out.coords, |p| {
+        spherical([p[0] - o[0], p[1] - o[1], p[2] - o[2]])
+    });
+    let threads = team.threads();
     let Distribution {
         coords,
         workloads,

@@ -8,13 +8,12 @@
 //! writes every chunk's keys straight into its place in the batch. Chunks run in parallel and the
 //! result is the same Morton-ordered set for every thread count.
 
-use std::mem::MaybeUninit;
-
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::bricks::{brick_origin, count, for_each_key, subtract, BrickSet, Mask};
 use super::grid::DenseGrid;
 use super::part::Part;
+use super::team::Team;
 use crate::key::OcTreeKey;
 
 /// A free brick to merge: the Morton code of its first key, its source (a part, or `parts.len()`
@@ -28,8 +27,8 @@ pub(super) struct MergeScratch {
     /// The occupied cells found by more than one part.
     occupied_twice: BrickSet,
     order: Vec<(u64, u32)>,
-    /// The bricks of the united grids, with their cells, per range of rows of bricks.
-    rows: Vec<Vec<(u64, Mask)>>,
+    /// The united grids, per range of rows of bricks.
+    rows: Vec<GridRows>,
     /// Free bricks of all parts and grid rows.
     entries: Vec<Entry>,
     /// Entries where chunks start, and the end.
@@ -38,10 +37,19 @@ pub(super) struct MergeScratch {
     counts: Vec<(usize, u64)>,
 }
 
+/// The bricks of one range of rows of the united grids, with their cells, and the scratch space
+/// of their union.
+#[derive(Debug, Default)]
+struct GridRows {
+    bricks: Vec<(u64, Mask)>,
+    scratch: Vec<Mask>,
+}
+
 /// Below this many free bricks, the keys are counted and written on one thread.
 const PARALLEL_BRICKS: usize = 256;
 
-/// Below this many free bricks they are sorted on one thread.
+/// Below this many free bricks they are sorted on one thread; above, in one run per thread
+/// first, which a merging sort then joins.
 const PARALLEL_SORT: usize = 1 << 16;
 
 /// Bricks per chunk, at least, where the merge runs in parallel.
@@ -49,12 +57,11 @@ const CHUNK_BRICKS: usize = 32;
 
 /// Merges `parts` into `free` and `occupied`; returns the keys found by more than one part (free
 /// cells found free by several parts, and occupied cells found occupied by several parts).
-/// `grids` tells that the parts' grids hold free cells; `parallel` allows the merge to use the
-/// current rayon pool.
+/// `grids` tells that the parts' grids hold free cells. The merge runs on `team`.
 pub(super) fn merge(
     parts: &[Part],
     grids: bool,
-    parallel: bool,
+    team: &Team,
     m: &mut MergeScratch,
     free: &mut Vec<OcTreeKey>,
     occupied: &mut Vec<OcTreeKey>,
@@ -72,7 +79,8 @@ pub(super) fn merge(
         true => parts.iter().map(|part| &part.grid).collect(),
         false => Vec::new(),
     };
-    let mut unite_occupied = || -> u64 {
+    let parallel = team.threads() > 1;
+    let unite_occupied = || -> u64 {
         if let [part] = parts {
             part.occupied.sorted_keys_into(None, order, occupied);
             return 0;
@@ -92,32 +100,34 @@ pub(super) fn merge(
         united.sorted_keys_into(None, order, occupied);
         occupied_twice.len() as u64
     };
-    // Ranges of rows of bricks of the grids, several per thread.
+    // Ranges of rows of bricks of the grids, several per thread, united beside the occupied
+    // sets (task 0).
     let grid_rows = grids.first().map_or(0, |grid| grid.brick_rows());
     let ranges = match parallel {
-        true => (8 * rayon::current_num_threads()).min(grid_rows),
+        true => (8 * team.threads()).min(grid_rows),
         false => grid_rows.min(1),
     };
     if rows.len() < ranges {
-        rows.resize_with(ranges, Vec::new);
+        rows.resize_with(ranges, Default::default);
     }
     let rows = &mut rows[..ranges];
-    let unite_rows = |scratch: &mut Vec<Mask>, (r, out): (usize, &mut Vec<(u64, Mask)>)| {
-        out.clear();
-        let range = grid_rows * r / ranges..grid_rows * (r + 1) / ranges;
-        DenseGrid::union_rows(&grids, range, scratch, out)
-    };
-    let mut duplicates = if parallel {
-        let (occupied, grid) = rayon::join(unite_occupied, || {
-            let rows = rows.par_iter_mut().enumerate();
-            rows.map_init(Vec::new, unite_rows).sum::<u64>()
-        });
-        occupied + grid
-    } else {
-        let mut scratch = Vec::new();
-        let rows = rows.iter_mut().enumerate();
-        unite_occupied() + rows.map(|r| unite_rows(&mut scratch, r)).sum::<u64>()
-    };
+    let mut tasks: Vec<Unite<_>> = std::iter::once(Unite::Occupied(Some(unite_occupied)))
+        .chain(rows.iter_mut().map(Unite::Rows))
+        .collect();
+    let duplicates = AtomicU64::new(0);
+    team.for_each_mut(&mut tasks, |t, task| {
+        let found = match task {
+            Unite::Occupied(unite) => unite.take().map_or(0, |mut unite| unite()),
+            Unite::Rows(rows) => {
+                rows.bricks.clear();
+                let range = grid_rows * (t - 1) / ranges..grid_rows * t / ranges;
+                DenseGrid::union_rows(&grids, range, &mut rows.scratch, &mut rows.bricks)
+            }
+        };
+        duplicates.fetch_add(found, Ordering::Relaxed);
+    });
+    drop(tasks);
+    let mut duplicates = duplicates.into_inner();
     let occupied = if parts.len() == 1 {
         &parts[0].occupied
     } else {
@@ -135,25 +145,21 @@ pub(super) fn merge(
                 .map(|(pos, &b)| (brick_origin(b).morton(), p as u32, pos as u32)),
         );
     }
-    for (row, bricks) in sources.rows.iter().enumerate() {
+    for (row, rows) in sources.rows.iter().enumerate() {
         let source = (parts.len() + row) as u32;
         entries.extend(
-            bricks
+            rows.bricks
                 .iter()
                 .enumerate()
                 .map(|(pos, (b, _))| (brick_origin(*b).morton(), source, pos as u32)),
         );
     }
     let parallel = parallel && entries.len() >= PARALLEL_BRICKS;
-    if parallel && entries.len() >= PARALLEL_SORT {
-        entries.par_sort_unstable_by_key(|e| e.0);
-    } else {
-        entries.sort_unstable_by_key(|e| e.0);
-    }
+    sort(entries, team);
 
     // Chunk boundaries at brick boundaries.
     let chunks = match parallel {
-        true => (16 * rayon::current_num_threads()).min(entries.len() / CHUNK_BRICKS),
+        true => (16 * team.threads()).min(entries.len() / CHUNK_BRICKS),
         false => 1,
     };
     bounds.clear();
@@ -179,13 +185,9 @@ pub(super) fn merge(
         });
         (keys, twice)
     };
-    match parallel {
-        true => ranges.par_iter().map(count_chunk).collect_into_vec(counts),
-        false => {
-            counts.clear();
-            counts.extend(ranges.iter().map(count_chunk));
-        }
-    }
+    counts.clear();
+    counts.resize(ranges.len(), (0, 0));
+    team.for_each_mut(counts, |c, count| *count = count_chunk(&ranges[c]));
     duplicates += counts.iter().map(|c| c.1).sum::<u64>();
 
     // Second pass: each chunk writes its keys into its own part of `free`.
@@ -199,32 +201,44 @@ pub(super) fn merge(
         slices.push(head);
         rest = tail;
     }
-    let write_chunk = |(chunk, out): (&&[Entry], &mut &mut [MaybeUninit<OcTreeKey>])| {
+    team.for_each_mut(&mut slices, |c, out| {
         let mut slots = out.iter_mut();
-        sources.for_each_brick(chunk, occupied, |brick, mask, _| {
+        sources.for_each_brick(ranges[c], occupied, |brick, mask, _| {
             for_each_key(brick, mask, |key| {
                 slots.next().expect("a counted key").write(key);
             })
         });
         assert!(slots.next().is_none(), "every counted key written");
-    };
-    match parallel {
-        true => ranges
-            .par_iter()
-            .zip(slices.par_iter_mut())
-            .for_each(write_chunk),
-        false => ranges.iter().zip(slices.iter_mut()).for_each(write_chunk),
-    }
+    });
     // SAFETY: the slices cover the first `total` elements of `free`'s spare capacity, and every
     // element of every slice was written (checked by the assertions above, before this line).
     unsafe { free.set_len(total) };
     duplicates
 }
 
+/// A task of the first step of the merge: uniting the occupied sets, or a range of grid rows.
+enum Unite<'a, F> {
+    Occupied(Option<F>),
+    Rows(&'a mut GridRows),
+}
+
+/// Sorts `entries` by Morton code, on `team` where they are many.
+fn sort(entries: &mut [Entry], team: &Team) {
+    if team.threads() > 1 && entries.len() >= PARALLEL_SORT {
+        let run = entries.len().div_ceil(team.threads());
+        let mut runs: Vec<&mut [Entry]> = entries.chunks_mut(run).collect();
+        team.for_each_mut(&mut runs, |_, run| run.sort_unstable_by_key(|e| e.0));
+        // The stable sort finds the sorted runs and merges them.
+        entries.sort_by_key(|e| e.0);
+    } else {
+        entries.sort_unstable_by_key(|e| e.0);
+    }
+}
+
 /// Where the merge's entries point: the parts' free sets and the grids' rows of bricks.
 struct Sources<'a> {
     parts: &'a [Part],
-    rows: &'a [Vec<(u64, Mask)>],
+    rows: &'a [GridRows],
 }
 
 impl Sources<'_> {
@@ -234,7 +248,7 @@ impl Sources<'_> {
         match self.parts.get(source as usize) {
             Some(part) => (part.free.bricks()[pos], &part.free.masks()[pos]),
             None => {
-                let (brick, mask) = &self.rows[source as usize - self.parts.len()][pos];
+                let (brick, mask) = &self.rows[source as usize - self.parts.len()].bricks[pos];
                 (*brick, mask)
             }
         }
@@ -265,6 +279,35 @@ impl Sources<'_> {
             }
             subtract(&mut seen, &occupied.mask_of(brick));
             visit(brick, &seen, count(&twice) as u64);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn many_entries_sort_on_a_team_as_on_one_thread() {
+        let mut x: u64 = 3;
+        let entries: Vec<Entry> = (0..PARALLEL_SORT as u32 * 3 + 17)
+            .map(|i| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (x >> 44, i % 7, i)
+            })
+            .collect();
+        let mut serial = entries.clone();
+        serial.sort_unstable_by_key(|e| e.0);
+        for threads in [1, 2, 3, 8] {
+            let mut sorted = entries.clone();
+            sort(&mut sorted, &Team::new(threads).unwrap());
+            assert!(sorted.iter().map(|e| e.0).eq(serial.iter().map(|e| e.0)));
+            sorted.sort_unstable();
+            let mut all = entries.clone();
+            all.sort_unstable();
+            assert_eq!(sorted, all, "{threads} threads: the same entries");
         }
     }
 }

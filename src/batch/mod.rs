@@ -15,6 +15,7 @@ mod packet;
 mod part;
 mod prepare;
 mod shared;
+mod team;
 
 pub use bricks::BrickSet;
 pub use distribute::{Distribution, SphericalBox};
@@ -27,7 +28,7 @@ use crate::scan::Scan;
 use cast::{BoxLimit, Caster};
 use distribute::Split;
 use grid::KeyBox;
-use rayon::prelude::*;
+use team::Team;
 
 /// How the rays of a scan are distributed over threads and batched.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -241,13 +242,15 @@ fn packets_available() -> bool {
 
 /// Computes OctoMap-exact key batches for one resolution.
 ///
-/// One `Updater` is used by one thread at a time; it owns a rayon pool of its
-/// [`Options::threads`] and keeps its buffers between calls.
+/// One `Updater` is used by one thread at a time. It works with a team of its
+/// [`Options::threads`]: the calling thread and workers of its own, which spin for a fraction of
+/// a millisecond after each step before they sleep, as OpenMP's threads do. It keeps its buffers
+/// between calls.
 pub struct Updater {
     keys: KeyMath,
     options: Options,
     threads: usize,
-    pool: Option<rayon::ThreadPool>,
+    team: Team,
     scratch: Scratch,
 }
 
@@ -278,26 +281,15 @@ impl Updater {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n,
         };
-        // Every parallel step runs on this pool, also with one thread, so that none escapes to
-        // rayon's global pool; only the serial path (serial, or auto on one thread) needs none.
+        // The serial path (serial, or auto on one thread) needs no workers.
         let serial =
             options.method == Method::Serial || (options.method == Method::Auto && threads == 1);
-        let pool = if !serial {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .thread_name(|i| format!("octobatch-{i}"))
-                    .build()
-                    .map_err(|e| Error::invalid(format!("cannot start {threads} threads: {e}")))?,
-            )
-        } else {
-            None
-        };
+        let team = Team::new(if serial { 1 } else { threads })?;
         Ok(Self {
             keys,
             options,
             threads,
-            pool,
+            team,
             scratch: Scratch::default(),
         })
     }
@@ -328,6 +320,12 @@ impl Updater {
         self.scratch
             .distributed
             .then_some(&self.scratch.distribution)
+    }
+
+    /// Lets the updater's idle threads sleep at once instead of spinning for the next scan: for
+    /// a caller that goes on to parallel work of its own, such as applying the batch to a map.
+    pub fn rest(&self) {
+        self.team.rest();
     }
 
     /// Batches `scan` into a new [`Batch`].
@@ -372,66 +370,59 @@ impl Updater {
         }
         let parts = &mut all_parts[..parts];
         *distributed = matches!(method, Method::KdMidpoint | Method::KdBalanced);
-        let parallel = self.pool.is_some() && threads > 1;
-        let mut duplicates = 0;
-        // Every phase runs in one visit to the pool: waking its threads once per scan.
-        let mut phases = || -> Result<()> {
-            let points = prepare::points(
-                keys,
-                scan,
-                params.discretize,
-                options.strict,
-                parallel,
-                buffer,
-                endpoints,
-                &mut stats,
-            )?;
-            if method != Method::Shared && caster.limit.is_none() && packets_available() {
-                caster.key_box =
-                    KeyBox::of_scan(keys, caster.origin, caster.maxrange, points, parts.len());
-            }
-            match method {
-                Method::KdMidpoint => {
-                    distribute::kd_tree(&caster, points, threads, Split::Midpoint, distribution)
-                }
-                Method::KdBalanced => {
-                    distribute::kd_tree(&caster, points, threads, Split::Balanced, distribution)
-                }
-                Method::Serial | Method::Shared | Method::Auto => {}
-            }
-            stats.distribute_seconds = start.elapsed().as_secs_f64();
-
-            let batched = Instant::now();
-            match method {
-                Method::Serial => parts[0].batch(&caster, points.iter().copied()),
-                Method::Shared => shared::batch(&caster, points, &mut parts[0]),
-                Method::Auto => part::batch_claiming(&caster, points, parts),
-                Method::KdMidpoint | Method::KdBalanced => {
-                    let distribution = &*distribution;
-                    parts.par_iter_mut().enumerate().for_each(|(t, part)| {
-                        let rays = distribution.rays_of(t).iter();
-                        part.batch(&caster, rays.map(|&i| points[i as usize]))
-                    })
-                }
-            }
-            stats.batch_seconds = batched.elapsed().as_secs_f64();
-
-            let merged = Instant::now();
-            duplicates = merge::merge(
-                parts,
-                caster.key_box.is_some(),
-                parallel,
-                merge_scratch,
-                &mut batch.free,
-                &mut batch.occupied,
-            );
-            stats.merge_seconds = merged.elapsed().as_secs_f64();
-            Ok(())
-        };
-        match &self.pool {
-            Some(pool) => pool.install(phases)?,
-            None => phases()?,
+        let team = &self.team;
+        let points = prepare::points(
+            keys,
+            scan,
+            params.discretize,
+            options.strict,
+            team,
+            buffer,
+            endpoints,
+            &mut stats,
+        )?;
+        if method != Method::Shared && caster.limit.is_none() && packets_available() {
+            caster.key_box =
+                KeyBox::of_scan(keys, caster.origin, caster.maxrange, points, parts.len());
         }
+        match method {
+            Method::KdMidpoint => {
+                let split = Split::Midpoint;
+                distribute::kd_tree(&caster, points, team, split, distribution)
+            }
+            Method::KdBalanced => {
+                let split = Split::Balanced;
+                distribute::kd_tree(&caster, points, team, split, distribution)
+            }
+            Method::Serial | Method::Shared | Method::Auto => {}
+        }
+        stats.distribute_seconds = start.elapsed().as_secs_f64();
+
+        let batched = Instant::now();
+        match method {
+            Method::Serial => parts[0].batch(&caster, points.iter().copied()),
+            Method::Shared => shared::batch(&caster, points, &mut parts[0], team),
+            Method::Auto => part::batch_claiming(&caster, points, parts, team),
+            Method::KdMidpoint | Method::KdBalanced => {
+                let distribution = &*distribution;
+                team.for_each_mut(parts, |t, part| {
+                    let rays = distribution.rays_of(t).iter();
+                    part.batch(&caster, rays.map(|&i| points[i as usize]))
+                })
+            }
+        }
+        stats.batch_seconds = batched.elapsed().as_secs_f64();
+
+        let merged = Instant::now();
+        let duplicates = merge::merge(
+            parts,
+            caster.key_box.is_some(),
+            team,
+            merge_scratch,
+            &mut batch.free,
+            &mut batch.occupied,
+        );
+        stats.merge_seconds = merged.elapsed().as_secs_f64();
         let distribution = &*distribution;
 
         batch.threads.clear();

@@ -3,13 +3,12 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rayon::prelude::*;
-
 use super::bricks::{BrickSet, BrickWriter};
 use super::cast::{Caster, KeySink, Outcome};
 use super::grid::DenseGrid;
 #[cfg(target_arch = "x86_64")]
 use super::packet::{Packets, LANES};
+use super::team::Team;
 use crate::key::{OcTreeKey, Point3};
 
 /// Counts of one thread's casting.
@@ -170,9 +169,9 @@ impl Part {
 /// Points per run that `auto` hands to a thread at a time.
 const RUN: usize = 256;
 
-/// Casts `points` into `parts` on the current rayon pool: short contiguous runs of the scan, each
-/// claimed by whichever thread is free (a shared counter), and cast into that thread's own part.
-pub(super) fn batch_claiming(caster: &Caster, points: &[Point3], parts: &mut [Part]) {
+/// Casts `points` into `parts` on `team`: short contiguous runs of the scan, each claimed by
+/// whichever member is free (a shared counter), and cast into that member's own part.
+pub(super) fn batch_claiming(caster: &Caster, points: &[Point3], parts: &mut [Part], team: &Team) {
     let next = AtomicUsize::new(0);
     let runs = points.chunks(RUN);
     let claimed = || {
@@ -180,9 +179,7 @@ pub(super) fn batch_claiming(caster: &Caster, points: &[Point3], parts: &mut [Pa
             .flatten()
             .copied()
     };
-    parts
-        .par_iter_mut()
-        .for_each(|part| part.batch(caster, claimed()));
+    team.for_each_mut(parts, |_, part| part.batch(caster, claimed()));
 }
 
 #[cfg(test)]

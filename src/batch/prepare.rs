@@ -1,13 +1,12 @@
 //! Turning a scan into the world-frame points to cast: frame pose, strictness and `discretize`.
 
-use rayon::prelude::*;
-
+use super::team::Team;
 use super::{BatchStats, BrickSet};
 use crate::error::{Error, ErrorKind, Result};
 use crate::key::{KeyMath, Point3};
 use crate::scan::{is_finite, Scan};
 
-/// Below this many points the frame transform runs on one thread.
+/// Points per thread, at least, of the frame transform.
 const PARALLEL_POINTS: usize = 16_384;
 
 /// The world-frame points to cast: the scan's own points when it has no frame pose and no
@@ -24,22 +23,14 @@ pub(super) fn points<'a>(
     scan: &Scan<'a>,
     discretize: bool,
     strict: bool,
-    parallel: bool,
+    team: &Team,
     buffer: &'a mut Vec<Point3>,
     endpoints: &mut BrickSet,
     stats: &mut BatchStats,
 ) -> Result<&'a [Point3]> {
     let transformed = scan.frame.is_some();
     if let Some(pose) = &scan.frame {
-        buffer.clear();
-        if parallel && scan.points.len() >= PARALLEL_POINTS {
-            scan.points
-                .par_iter()
-                .map(|&p| pose.transform(p))
-                .collect_into_vec(buffer);
-        } else {
-            buffer.extend(scan.points.iter().map(|&p| pose.transform(p)));
-        }
+        team.map_into(scan.points, PARALLEL_POINTS, buffer, |&p| pose.transform(p));
     }
     if strict {
         check_strict(keys, scan, if transformed { buffer } else { scan.points })?;

@@ -2,13 +2,13 @@
 //! inserted into one shared free set and one shared occupied set, each behind its lock (the two
 //! critical sections of `computeUpdate` under `_OPENMP`).
 
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use rayon::prelude::*;
-
 use super::cast::{Caster, KeySink};
 use super::part::{Counts, Part};
+use super::team::Team;
 use crate::key::{OcTreeKey, Point3};
 
 /// Collects one ray's keys (OctoMap's per-thread `KeyRay`).
@@ -30,40 +30,44 @@ impl KeySink for RayKeys {
     }
 }
 
-/// Casts `points` on the current rayon pool into `part`'s sets, shared behind two locks.
-pub(super) fn batch(caster: &Caster, points: &[Point3], part: &mut Part) {
+/// Points a member of the team takes at a time.
+const CHUNK: usize = 64;
+
+/// Casts `points` on `team` into `part`'s sets, shared behind two locks.
+pub(super) fn batch(caster: &Caster, points: &[Point3], part: &mut Part, team: &Team) {
     let start = Instant::now();
     part.start(caster);
     let free = Mutex::new(std::mem::take(&mut part.free));
     let occupied = Mutex::new(std::mem::take(&mut part.occupied));
-    let counts = points
-        .par_iter()
-        .fold(
-            || (RayKeys::default(), Vec::new(), Counts::default()),
-            |(mut keys, mut scratch, mut counts), &p| {
-                keys.free.clear();
-                keys.occupied = None;
-                counts.record(caster.cast(p, &mut scratch, &mut keys));
-                counts.traversed += keys.free.len() as u64;
-                if !keys.free.is_empty() {
-                    let mut set = free.lock().expect("free set lock");
-                    for &k in &keys.free {
-                        set.insert(k);
-                    }
-                }
-                if let Some(k) = keys.occupied {
-                    occupied.lock().expect("occupied set lock").insert(k);
-                }
-                (keys, scratch, counts)
-            },
-        )
-        .map(|(_, _, counts)| counts)
-        .reduce(Counts::default, |mut a, b| {
-            a.add(&b);
-            a
+    let total = Mutex::new(Counts::default());
+    let next = AtomicUsize::new(0);
+    team.run(&|_| {
+        let (mut keys, mut scratch, mut counts) =
+            (RayKeys::default(), Vec::new(), Counts::default());
+        let chunks = std::iter::from_fn(|| {
+            points
+                .chunks(CHUNK)
+                .nth(next.fetch_add(1, Ordering::Relaxed))
         });
+        for &p in chunks.flatten() {
+            keys.free.clear();
+            keys.occupied = None;
+            counts.record(caster.cast(p, &mut scratch, &mut keys));
+            counts.traversed += keys.free.len() as u64;
+            if !keys.free.is_empty() {
+                let mut set = free.lock().expect("free set lock");
+                for &k in &keys.free {
+                    set.insert(k);
+                }
+            }
+            if let Some(k) = keys.occupied {
+                occupied.lock().expect("occupied set lock").insert(k);
+            }
+        }
+        total.lock().expect("counts lock").add(&counts);
+    });
     part.free = free.into_inner().expect("free set lock");
     part.occupied = occupied.into_inner().expect("occupied set lock");
-    part.counts = counts;
+    part.counts = total.into_inner().expect("counts lock");
     part.seconds = start.elapsed().as_secs_f64();
 }

@@ -491,6 +491,8 @@ impl Map {
         let updater = self.updater.as_mut().expect("created above");
         let mut batch = std::mem::take(&mut self.batch);
         let r = updater.compute_update_into(scan, &params, &mut batch);
+        // The apply runs on the map's own threads.
+        updater.rest();
         if r.is_ok() {
             self.apply_batch(&batch, lazy_eval);
         }

@@ -1,0 +1,352 @@
+//! The threads of an [`super::Updater`]: a team, as OpenMP runs a parallel region. The calling
+//! thread is member 0 and works beside `threads - 1` workers of its own, which spin for a short
+//! while after each job before they sleep.
+//!
+//! A batch runs several short parallel steps (prepare, cast, merge), a few milliseconds in all.
+//! Handing each of them to a pool and waiting to be woken cost tens of microseconds per scan
+//! where waking a thread is slow (as in virtual machines): the caller slept while the workers
+//! worked, and each step woke sleeping threads. In a team the caller starts its share at once,
+//! a worker that is still spinning starts its share within a fraction of a microsecond, and the
+//! caller waits for the last one by spinning, on a core that has no other work.
+
+use std::any::Any;
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crate::error::{Error, Result};
+
+/// How long an idle worker spins before it sleeps, and the caller spins before it yields: the
+/// gaps between the steps of a batch, and between scans handed in one after another, are far
+/// shorter.
+const SPIN: Duration = Duration::from_micros(200);
+
+/// A job for every member: called once with each member's index.
+type Job<'a> = &'a (dyn Fn(usize) + Sync);
+
+/// A job whose lifetime [`Team::run`] vouches for.
+#[derive(Clone, Copy)]
+struct JobRef(*const (dyn Fn(usize) + Sync + 'static));
+
+// SAFETY: the job is `Sync`, and `Team::run` keeps it alive until every worker is done with it.
+unsafe impl Send for JobRef {}
+
+/// What the members share.
+struct Shared {
+    /// The current job; workers read it after they see a new `generation`.
+    job: Mutex<Option<JobRef>>,
+    /// Bumped for every job.
+    generation: AtomicU64,
+    /// Workers that have not finished the current job.
+    pending: AtomicUsize,
+    /// Workers asleep on `wake` (so that the caller signals only when someone sleeps).
+    sleeping: AtomicUsize,
+    /// Set when the team is dropped.
+    stop: AtomicBool,
+    /// Set by [`Team::rest`] until the next job: idle workers sleep without spinning.
+    rest: AtomicBool,
+    /// The lock `wake` sleeps on.
+    lock: Mutex<()>,
+    wake: Condvar,
+    /// The first panic of a worker during the current job.
+    panic: Mutex<Option<Box<dyn Any + Send>>>,
+    /// Whether waiting members spin (not when there are more members than cores).
+    spin: bool,
+}
+
+/// A team of `threads` members: the thread that calls [`Team::run`] and `threads - 1` workers.
+pub(super) struct Team {
+    shared: Arc<Shared>,
+    workers: Vec<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for Team {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Team")
+            .field("threads", &self.threads())
+            .finish_non_exhaustive()
+    }
+}
+
+/// Locks `mutex`, also where a panic poisoned it (the team catches panics and goes on).
+fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
+    mutex
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+impl Team {
+    /// A team of `threads` members (at least one; one has no workers).
+    pub fn new(threads: usize) -> Result<Team> {
+        let threads = threads.max(1);
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let shared = Arc::new(Shared {
+            job: Mutex::new(None),
+            generation: AtomicU64::new(0),
+            pending: AtomicUsize::new(0),
+            sleeping: AtomicUsize::new(0),
+            stop: AtomicBool::new(false),
+            rest: AtomicBool::new(false),
+            lock: Mutex::new(()),
+            wake: Condvar::new(),
+            panic: Mutex::new(None),
+            spin: threads <= cores,
+        });
+        let mut team = Team {
+            shared,
+            workers: Vec::with_capacity(threads - 1),
+        };
+        for member in 1..threads {
+            let shared = Arc::clone(&team.shared);
+            let worker = std::thread::Builder::new()
+                .name(format!("octobatch-{member}"))
+                .spawn(move || work(&shared, member))
+                .map_err(|e| Error::invalid(format!("cannot start {threads} threads: {e}")))?;
+            team.workers.push(worker);
+        }
+        Ok(team)
+    }
+
+    /// The number of members.
+    pub fn threads(&self) -> usize {
+        self.workers.len() + 1
+    }
+
+    /// Calls `job(member)` once for every member, `job(0)` on this thread, and returns when all
+    /// calls have returned. A panic of any call is resumed here, after all of them returned.
+    /// A job must not call `run` again.
+    pub fn run(&self, job: Job) {
+        if self.workers.is_empty() {
+            return job(0);
+        }
+        let shared = &*self.shared;
+        // SAFETY: only the lifetime is erased; this function does not return (nor unwind)
+        // before every worker has finished calling the job (`pending` is back to 0).
+        let erased = unsafe { std::mem::transmute::<Job, Job<'static>>(job) };
+        *lock(&shared.job) = Some(JobRef(erased));
+        shared.rest.store(false, Ordering::Relaxed);
+        shared.pending.store(self.workers.len(), Ordering::SeqCst);
+        shared.generation.fetch_add(1, Ordering::SeqCst);
+        if shared.sleeping.load(Ordering::SeqCst) > 0 {
+            let _guard = lock(&shared.lock);
+            shared.wake.notify_all();
+        }
+        let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
+        let started = Instant::now();
+        while shared.pending.load(Ordering::Acquire) > 0 {
+            if shared.spin && started.elapsed() < SPIN {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        *lock(&shared.job) = None;
+        let theirs = lock(&shared.panic).take();
+        if let Err(payload) = mine {
+            resume_unwind(payload);
+        }
+        if let Some(payload) = theirs {
+            resume_unwind(payload);
+        }
+    }
+
+    /// Lets the idle workers sleep at once instead of spinning, until the next job: for a caller
+    /// that goes on to other parallel work.
+    pub fn rest(&self) {
+        self.shared.rest.store(true, Ordering::Relaxed);
+    }
+
+    /// Calls `task(i, &mut items[i])` for every item, the members taking items in turn.
+    pub fn for_each_mut<T: Send>(&self, items: &mut [T], task: impl Fn(usize, &mut T) + Sync) {
+        if self.workers.is_empty() || items.len() <= 1 {
+            return items.iter_mut().enumerate().for_each(|(i, t)| task(i, t));
+        }
+        let next = AtomicUsize::new(0);
+        let items = Items(items.as_mut_ptr(), items.len());
+        self.run(&|_| loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            // SAFETY: every index comes from the counter once.
+            match unsafe { items.claim(i) } {
+                Some(item) => task(i, item),
+                None => break,
+            }
+        });
+    }
+
+    /// Sets `out` to `f` of each of `input`, in chunks of at least `min` items.
+    pub fn map_into<A: Sync, B: Send + Copy + Default>(
+        &self,
+        input: &[A],
+        min: usize,
+        out: &mut Vec<B>,
+        f: impl Fn(&A) -> B + Sync,
+    ) {
+        out.clear();
+        out.resize(input.len(), B::default());
+        let size = input.len().div_ceil(4 * self.threads()).max(min).max(1);
+        let mut chunks: Vec<&mut [B]> = out.chunks_mut(size).collect();
+        self.for_each_mut(&mut chunks, |c, chunk| {
+            let from = &input[c * size..];
+            chunk.iter_mut().zip(from).for_each(|(b, a)| *b = f(a));
+        });
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        {
+            let _guard = lock(&self.shared.lock);
+            self.shared.wake.notify_all();
+        }
+        for worker in self.workers.drain(..) {
+            // A worker catches the panics of jobs, so it cannot end in one.
+            let _ = worker.join();
+        }
+    }
+}
+
+/// The items of [`Team::for_each_mut`], each handed out once.
+struct Items<T>(*mut T, usize);
+
+// SAFETY: the items are `Send`, and each is handed to one member only (see `claim`).
+unsafe impl<T: Send> Sync for Items<T> {}
+
+impl<T> Items<T> {
+    /// Item `i`, or `None` past the end.
+    ///
+    /// # Safety
+    /// Each `i` may be claimed once, while the slice is borrowed.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn claim(&self, i: usize) -> Option<&mut T> {
+        // SAFETY: `i < len` is within the slice, and the caller claims every index once, so no
+        // two references to one item exist.
+        (i < self.1).then(|| unsafe { &mut *self.0.add(i) })
+    }
+}
+
+/// The loop of worker `member`: wait for a job, run it, report it done.
+fn work(shared: &Shared, member: usize) {
+    let mut seen = 0;
+    while let Some(generation) = next_job(shared, seen) {
+        seen = generation;
+        let job = lock(&shared.job).expect("a job comes with its generation");
+        // SAFETY: `Team::run` keeps the job alive until `pending` is back to 0.
+        let job = unsafe { &*job.0 };
+        if let Err(payload) = catch_unwind(AssertUnwindSafe(|| job(member))) {
+            lock(&shared.panic).get_or_insert(payload);
+        }
+        shared.pending.fetch_sub(1, Ordering::Release);
+    }
+}
+
+/// Waits until the generation is no longer `seen`: spinning first, then asleep. `None` when the
+/// team stops.
+fn next_job(shared: &Shared, seen: u64) -> Option<u64> {
+    let started = Instant::now();
+    loop {
+        if shared.stop.load(Ordering::SeqCst) {
+            return None;
+        }
+        let generation = shared.generation.load(Ordering::SeqCst);
+        if generation != seen {
+            return Some(generation);
+        }
+        if shared.spin && !shared.rest.load(Ordering::Relaxed) && started.elapsed() < SPIN {
+            std::hint::spin_loop();
+            continue;
+        }
+        let mut guard = lock(&shared.lock);
+        shared.sleeping.fetch_add(1, Ordering::SeqCst);
+        while shared.generation.load(Ordering::SeqCst) == seen
+            && !shared.stop.load(Ordering::SeqCst)
+        {
+            guard = shared
+                .wake
+                .wait(guard)
+                .unwrap_or_else(|poisoned| poisoned.into_inner());
+        }
+        shared.sleeping.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_member_runs_the_job_once() {
+        for threads in [1, 2, 3, 7] {
+            let team = Team::new(threads).unwrap();
+            assert_eq!(team.threads(), threads);
+            for _ in 0..50 {
+                let calls: Vec<AtomicUsize> = (0..threads).map(|_| AtomicUsize::new(0)).collect();
+                team.run(&|m| {
+                    calls[m].fetch_add(1, Ordering::Relaxed);
+                });
+                assert!(calls.iter().all(|c| c.load(Ordering::Relaxed) == 1));
+            }
+        }
+    }
+
+    #[test]
+    fn items_and_maps_are_handed_out_once() {
+        for threads in [1, 2, 5] {
+            let team = Team::new(threads).unwrap();
+            let mut items = vec![0u32; 1000];
+            team.for_each_mut(&mut items, |i, item| *item += i as u32 + 1);
+            assert!(items.iter().enumerate().all(|(i, &v)| v == i as u32 + 1));
+            let mut out = Vec::new();
+            for (n, min) in [(0, 1), (1, 1), (999, 7), (10_000, 4096)] {
+                let input: Vec<u64> = (0..n).collect();
+                team.map_into(&input, min, &mut out, |&x| x * 3);
+                assert_eq!(out, input.iter().map(|x| x * 3).collect::<Vec<_>>());
+            }
+        }
+    }
+
+    #[test]
+    fn workers_sleep_and_wake() {
+        let team = Team::new(3).unwrap();
+        let total = AtomicUsize::new(0);
+        for round in 0..4 {
+            std::thread::sleep(SPIN * 5);
+            team.run(&|m| {
+                total.fetch_add(m + 1, Ordering::Relaxed);
+            });
+            if round % 2 == 0 {
+                team.rest();
+            }
+        }
+        assert_eq!(total.load(Ordering::Relaxed), 4 * 6);
+    }
+
+    #[test]
+    fn a_panic_is_resumed_after_every_member_returned() {
+        let team = Team::new(3).unwrap();
+        for panicking in [0, 2] {
+            let done = AtomicUsize::new(0);
+            let result = catch_unwind(AssertUnwindSafe(|| {
+                team.run(&|m| {
+                    if m == panicking {
+                        panic!("member {m}");
+                    }
+                    std::thread::sleep(Duration::from_millis(2));
+                    done.fetch_add(1, Ordering::Relaxed);
+                })
+            }));
+            let payload = result.expect_err("the panic comes back");
+            let message = payload.downcast_ref::<String>().unwrap();
+            assert_eq!(message, &format!("member {panicking}"));
+            assert_eq!(done.load(Ordering::Relaxed), 2);
+        }
+        // The team works on after panics.
+        let calls = AtomicUsize::new(0);
+        team.run(&|_| {
+            calls.fetch_add(1, Ordering::Relaxed);
+        });
+        assert_eq!(calls.load(Ordering::Relaxed), 3);
+    }
+}
