@@ -2,7 +2,6 @@
 //! inserted into one shared free set and one shared occupied set, each behind its lock (the two
 //! critical sections of `computeUpdate` under `_OPENMP`).
 
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -30,26 +29,20 @@ impl KeySink for RayKeys {
     }
 }
 
-/// Points a member of the team takes at a time.
-const CHUNK: usize = 64;
-
-/// Casts `points` on `team` into `part`'s sets, shared behind two locks.
+/// Casts `points` on `team` into `part`'s sets, shared behind two locks. Each member takes one
+/// contiguous block of the points, as OpenMP's `parallel for` does by default.
 pub(super) fn batch(caster: &Caster, points: &[Point3], part: &mut Part, team: &Team) {
     let start = Instant::now();
     part.start(caster);
     let free = Mutex::new(std::mem::take(&mut part.free));
     let occupied = Mutex::new(std::mem::take(&mut part.occupied));
     let total = Mutex::new(Counts::default());
-    let next = AtomicUsize::new(0);
-    team.run(&|_| {
+    let members = team.threads();
+    team.run(&|m| {
         let (mut keys, mut scratch, mut counts) =
             (RayKeys::default(), Vec::new(), Counts::default());
-        let chunks = std::iter::from_fn(|| {
-            points
-                .chunks(CHUNK)
-                .nth(next.fetch_add(1, Ordering::Relaxed))
-        });
-        for &p in chunks.flatten() {
+        let block = points.len() * m / members..points.len() * (m + 1) / members;
+        for &p in &points[block] {
             keys.free.clear();
             keys.occupied = None;
             counts.record(caster.cast(p, &mut scratch, &mut keys));
