@@ -14,6 +14,7 @@
 use std::ops::Range;
 
 use super::bricks::{brick_of, Mask};
+use super::team::Team;
 use crate::key::{KeyMath, OcTreeKey, Point3, TREE_MAX_VAL};
 
 /// Cells of margin around the end points' key box (one would do).
@@ -53,13 +54,14 @@ impl KeyBox {
     /// [`SAMPLE_BLOCK`] points in [`SAMPLE_STRIDE`]: reading every point here, where they are
     /// not yet in the cache, cost a thirtieth of the cast, which reads them anyway. The few rays
     /// that end outside the box (about 0.04 % on the corridor scans) are cast one at a time,
-    /// with the same keys.
+    /// with the same keys. The members of `team` read the sample's runs in turn.
     pub fn of_scan(
         keys: &KeyMath,
         origin: Point3,
         maxrange: f64,
         points: &[Point3],
         parts: usize,
+        team: &Team,
     ) -> Option<KeyBox> {
         // Points beyond the key range cast no packet rays; leave them out.
         let reach = ((TREE_MAX_VAL + 1) as f64 * keys.resolution()) as f32;
@@ -68,16 +70,21 @@ impl KeyBox {
         } else {
             (points.len().max(1), 1)
         };
-        let [lo, hi] = points
-            .chunks(block)
-            .step_by(stride)
-            .fold([origin; 2], |[l0, h0], block| {
-                let [l1, h1] = bounds(origin, block, reach);
-                let pick = |a: Point3, b: Point3, f: fn(f32, f32) -> f32| {
-                    [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]
-                };
-                [pick(l0, l1, f32::min), pick(h0, h1, f32::max)]
-            });
+        let unite = |[l0, h0]: [Point3; 2], [l1, h1]: [Point3; 2]| {
+            let pick = |a: Point3, b: Point3, f: fn(f32, f32) -> f32| {
+                [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2])]
+            };
+            [pick(l0, l1, f32::min), pick(h0, h1, f32::max)]
+        };
+        let members = if stride > 1 { team.threads() } else { 1 };
+        let mut shares = vec![[origin; 2]; members];
+        team.for_each_mut(&mut shares, |m, share| {
+            let sample = points.chunks(block).step_by(stride);
+            for run in sample.skip(m).step_by(members) {
+                *share = unite(*share, bounds(origin, run, reach));
+            }
+        });
+        let [lo, hi] = shares.into_iter().fold([origin; 2], unite);
         let limit = (MAX_BITS / parts.max(1) as u64).min(BITS_PER_POINT * points.len() as u64);
         let mut min = [0; 3];
         let mut size = [0; 3];
@@ -331,13 +338,14 @@ mod tests {
 
     #[test]
     fn folds_cells_to_their_keys() {
+        let solo = Team::new(1).unwrap();
         let km = KeyMath::new(0.1).unwrap();
         let points = [
             [1.0, -2.0, 0.5],
             [-0.3, 0.2, -0.1],
             [f32::NAN, 1e30, f32::INFINITY],
         ];
-        let b = KeyBox::of_scan(&km, [0.0; 3], -1.0, &scan(&points, [0.0; 3]), 1).unwrap();
+        let b = KeyBox::of_scan(&km, [0.0; 3], -1.0, &scan(&points, [0.0; 3]), 1, &solo).unwrap();
         assert!(b.size.iter().all(|&s| s <= 64), "{b:?}");
         assert!(b.min.iter().all(|m| m % 8 == 0) && b.size.iter().all(|s| s % 8 == 0));
         assert_eq!(b.size[0] % 64, 0);
@@ -354,10 +362,11 @@ mod tests {
 
     #[test]
     fn boxes_at_the_key_range_edge_wrap() {
+        let solo = Team::new(1).unwrap();
         let km = KeyMath::new(1.0).unwrap();
         let origin = [-32768.0, 32767.5, 0.0];
         let points = scan(&[[-32760.0, 32760.0, 0.0]], origin);
-        let b = KeyBox::of_scan(&km, origin, -1.0, &points, 1).unwrap();
+        let b = KeyBox::of_scan(&km, origin, -1.0, &points, 1, &solo).unwrap();
         let mut grid = DenseGrid::default();
         grid.reset(b);
         // One step below key 0 and one above 65535 wrap, as the scalar walk's keys do.
@@ -369,9 +378,10 @@ mod tests {
 
     #[test]
     fn grids_unite_in_any_split_of_rows() {
+        let solo = Team::new(1).unwrap();
         let km = KeyMath::new(0.1).unwrap();
         let points = scan(&[[3.0, -2.0, 1.5], [-2.5, 2.0, -1.0]], [0.0; 3]);
-        let b = KeyBox::of_scan(&km, [0.0; 3], -1.0, &points, 3).unwrap();
+        let b = KeyBox::of_scan(&km, [0.0; 3], -1.0, &points, 3, &solo).unwrap();
         let mut grids: [DenseGrid; 3] = Default::default();
         grids.iter_mut().for_each(|g| g.reset(b));
         let mut x: u64 = 99;
@@ -445,10 +455,19 @@ mod tests {
 
     #[test]
     fn large_boxes_are_refused() {
+        let solo = Team::new(1).unwrap();
         let km = KeyMath::new(0.01).unwrap();
-        assert!(KeyBox::of_scan(&km, [0.0; 3], -1.0, &scan(&[[100.0; 3]], [0.0; 3]), 1).is_none());
+        assert!(KeyBox::of_scan(
+            &km,
+            [0.0; 3],
+            -1.0,
+            &scan(&[[100.0; 3]], [0.0; 3]),
+            1,
+            &solo
+        )
+        .is_none());
         let many = vec![[100.0, 100.0, 100.0]; 10_000];
-        assert!(KeyBox::of_scan(&km, [0.0; 3], 1.0, &many, 1).is_some());
-        assert!(KeyBox::of_scan(&km, [0.0; 3], 1.0, &many, 256).is_none());
+        assert!(KeyBox::of_scan(&km, [0.0; 3], 1.0, &many, 1, &solo).is_some());
+        assert!(KeyBox::of_scan(&km, [0.0; 3], 1.0, &many, 256, &solo).is_none());
     }
 }

@@ -382,8 +382,14 @@ impl Updater {
             &mut stats,
         )?;
         if method != Method::Shared && caster.limit.is_none() && packets_available() {
-            caster.key_box =
-                KeyBox::of_scan(keys, caster.origin, caster.maxrange, points, parts.len());
+            caster.key_box = KeyBox::of_scan(
+                keys,
+                caster.origin,
+                caster.maxrange,
+                points,
+                parts.len(),
+                team,
+            );
         }
         match method {
             Method::KdMidpoint => {

@@ -255,7 +255,11 @@ mod tests {
                     key_box: None,
                 };
                 let scalar = cast(&caster, &points);
-                caster.key_box = KeyBox::of_scan(&keys, origin, maxrange, &points, 1);
+                let team = Team::new(1 + grids as usize % 3).unwrap();
+                caster.key_box = KeyBox::of_scan(&keys, origin, maxrange, &points, 1, &team);
+                let solo =
+                    KeyBox::of_scan(&keys, origin, maxrange, &points, 1, &Team::new(1).unwrap());
+                assert_eq!(caster.key_box, solo, "the same box on any team");
                 grids += caster.key_box.is_some() as u32;
                 if let (Some(key_box), true) = (caster.key_box, maxrange < 0.0) {
                     let far = points.iter().skip(700).step_by(1000);
