@@ -268,7 +268,7 @@ impl Updater {
     /// An updater for cells of `resolution` metres.
     ///
     /// Fails when the resolution is not finite and positive, when `threads` exceeds
-    /// [`MAX_THREADS`], or when the thread pool cannot be started.
+    /// [`MAX_THREADS`], or when its threads cannot be started.
     pub fn new(resolution: f64, options: Options) -> Result<Self> {
         let keys = KeyMath::new(resolution)?;
         if options.threads > MAX_THREADS {
