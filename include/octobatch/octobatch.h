@@ -295,6 +295,13 @@ enum ob_status ob_batch_occupied_keys(const struct ob_batch *batch,
 // `batch` must be NULL or a live batch; `out` NULL or valid for writes.
 enum ob_status ob_batch_get_stats(const struct ob_batch *batch, struct ob_batch_stats *out);
 
+// Writes the resolution of the updater that filled the batch last to `*out` (0 while the batch
+// was never filled): its keys are cells of that size.
+//
+// # Safety
+// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
+enum ob_status ob_batch_resolution(const struct ob_batch *batch, double *out);
+
 // Writes the number of per-thread entries of the batch's statistics to `*n`.
 //
 // # Safety

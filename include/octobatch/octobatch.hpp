@@ -34,6 +34,8 @@ typedef octomath::Pose6D pose6d;
 class Pointcloud;
 class OcTreeKey;
 class OcTree;
+template <class NODE>
+class OccupancyOcTreeBase;
 }  // namespace octomap
 
 namespace octobatch {
@@ -177,6 +179,13 @@ class Batch {
     fill(occupiedKeys(), occupied_cells);
   }
 
+  /// The resolution of the Updater that filled the batch last (0 while it was never filled).
+  double getResolution() const {
+    double r = 0;
+    check(ob_batch_resolution(h_.get(), &r));
+    return r;
+  }
+
   /// Counts and timings.
   BatchStats stats() const {
     BatchStats s;
@@ -296,18 +305,37 @@ class Updater {
                             const octomap::pose6d* frame, Batch& out, double maxrange = -1.0,
                             bool discretize = false);
 
-  /// Drop-in for tree.insertPointCloud(scan, sensor_origin, maxrange, lazy_eval, discretize):
-  /// batches here, then applies the keys with tree.updateNode. The tree's bounding-box limit
-  /// is used when tree.bbxSet(). Throws Error when the tree's resolution differs.
-  inline void insertPointCloud(octomap::OcTree& tree, const octomap::Pointcloud& scan,
+  /// Drop-in for tree.insertPointCloud(scan, sensor_origin, maxrange, lazy_eval, discretize) on
+  /// any OctoMap occupancy tree (OcTree, ColorOcTree, OcTreeStamped, a class derived from them):
+  /// batches here, then applies the batch with octobatch::applyBatch, which gives the tree of
+  /// OctoMap's per-key updateNode bit for bit. The tree's bounding-box limit is used when
+  /// tree.bbxSet(). Throws Error when the tree's resolution differs (the tree untouched).
+  /// (Needs <octobatch/octomap.hpp>.)
+  template <class NODE>
+  inline void insertPointCloud(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::Pointcloud& scan,
                                const octomap::point3d& sensor_origin, double maxrange = -1.0,
                                bool lazy_eval = false, bool discretize = false);
   /// Drop-in for tree.insertPointCloud(scan, sensor_origin, frame_origin, maxrange, lazy_eval,
   /// discretize): scan and sensor origin are in the frame `frame_origin`.
-  inline void insertPointCloud(octomap::OcTree& tree, const octomap::Pointcloud& scan,
+  template <class NODE>
+  inline void insertPointCloud(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::Pointcloud& scan,
                                const octomap::point3d& sensor_origin,
                                const octomap::pose6d& frame_origin, double maxrange = -1.0,
                                bool lazy_eval = false, bool discretize = false);
+  /// Drop-in for OctoMap 1.9's tree.insertPointCloudRays(scan, sensor_origin, maxrange,
+  /// lazy_eval): ray after ray, the ray's free cells then its end point's cell, every point
+  /// counted (a cell seen twice is updated twice); `maxrange` is ignored, as OctoMap ignores it;
+  /// rays with an end outside the key range are skipped. The same tree as OctoMap's, bit for bit.
+  template <class NODE>
+  inline void insertPointCloudRays(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::Pointcloud& scan,
+                                   const octomap::point3d& sensor_origin, double maxrange = -1.0,
+                                   bool lazy_eval = false);
+  /// Drop-in for tree.insertRay(origin, end, maxrange, lazy_eval): the ray's free cells, then the
+  /// end point's cell as occupied; a ray longer than `maxrange` (> 0) is cut there and adds no
+  /// occupied cell. False, with the tree untouched, when an end is outside the key range.
+  template <class NODE>
+  inline bool insertRay(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::point3d& origin,
+                        const octomap::point3d& end, double maxrange = -1.0, bool lazy_eval = false);
 
   /// OctoMap's computeRayKeys: false (and `ray` unchanged) when an end is out of the key range.
   bool computeRayKeys(const float* origin, const float* end, KeyRay& ray) const {
@@ -374,13 +402,20 @@ class Updater {
   }
   inline void compute(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
                       const octomap::pose6d* frame, const ob_update_params& p, Batch& out);
-  inline void insert(octomap::OcTree& tree, const octomap::Pointcloud& scan,
+  template <class NODE>
+  inline void insert(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::Pointcloud& scan,
                      const octomap::point3d& sensor_origin, const octomap::pose6d* frame,
                      double maxrange, bool lazy_eval, bool discretize);
+  /// Throws Error (OB_INVALID_ARGUMENT) unless a tree's resolution is the updater's.
+  void checkResolution(double tree_resolution) const {
+    if (tree_resolution != getResolution())
+      throw Error(OB_INVALID_ARGUMENT, "the tree's resolution differs from the updater's");
+  }
 
   Handle<ob_updater, ob_updater_free> h_;
   ob_update_params params_;
   Batch batch_;
+  KeyRay ray_;
 };
 
 // ============================================================================================

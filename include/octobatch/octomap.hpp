@@ -1,17 +1,22 @@
 // octobatch interop with Debian's OctoMap (liboctomap 1.9): Pointcloud, point3d, pose6d,
-// OcTreeKey, KeySet and OcTree. Include this instead of <octobatch/octobatch.hpp> when the
-// application uses OctoMap; it defines the members that take OctoMap types.
+// OcTreeKey, KeySet, and OctoMap's occupancy trees of every type (OcTree, ColorOcTree,
+// OcTreeStamped, a class derived from them), into which applyBatch and the Updater's drop-ins
+// write. Include this instead of <octobatch/octobatch.hpp> when the application uses OctoMap; it
+// defines the members that take OctoMap types.
 #ifndef OCTOBATCH_OCTOMAP_HPP
 #define OCTOBATCH_OCTOMAP_HPP
 
 #include <octomap/OcTree.h>
 #include <octomap/OcTreeKey.h>
+#include <octomap/OccupancyOcTreeBase.h>
 #include <octomap/Pointcloud.h>
 #include <octomap/math/Pose6D.h>
 
 #include <octobatch/octobatch.hpp>
 
 #include <algorithm>
+#include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -32,6 +37,9 @@ inline const float* cloudData(const octomap::Pointcloud& scan) {
   return scan.size() == 0 ? nullptr : reinterpret_cast<const float*>(&scan[0]);
 }
 }  // namespace detail
+
+/// OcTreeKey from an octobatch Key.
+inline octomap::OcTreeKey toOcTreeKey(const Key& k) { return octomap::OcTreeKey(k.k[0], k.k[1], k.k[2]); }
 
 inline Span<octomap::OcTreeKey> Batch::free() const {
   Span<Key> k = freeKeys();
@@ -79,11 +87,226 @@ inline Batch Updater::computeDiscreteUpdate(const octomap::Pointcloud& scan,
   return b;
 }
 
-inline void Updater::insert(octomap::OcTree& tree, const octomap::Pointcloud& scan,
+namespace detail {
+
+/// The Morton code of a key: bit i of k[0], k[1], k[2] at bits 3i, 3i+1, 3i+2, so that the code's
+/// three bits of each level are OctoMap's child index there. A Batch's keys ascend in this order.
+inline std::uint64_t morton(const octomap::OcTreeKey& k) {
+  auto spread = [](std::uint64_t x) {
+    x = (x | (x << 16)) & 0x0000ff0000ffULL;
+    x = (x | (x << 8)) & 0x00f00f00f00fULL;
+    x = (x | (x << 4)) & 0x0c30c30c30c3ULL;
+    x = (x | (x << 2)) & 0x249249249249ULL;
+    return x;
+  };
+  return spread(k[0]) | (spread(k[1]) << 1) | (spread(k[2]) << 2);
+}
+
+/// Applies a sequence of single-cell updates to an OctoMap tree, each exactly as
+/// `tree.updateNode(key, log_odds_update, lazy_eval)` would, in one walk instead of one descent
+/// from the root per key.
+///
+/// It keeps the path of the last key (`path_[0]` the root, `path_[16]` the leaf) and descends
+/// only below the depth that the next key shares with it. OctoMap's `updateNode` re-evaluates
+/// every ancestor of the key after the update (`pruneNode`, else `updateOccupancyChildren`);
+/// the walk does so once, when it leaves a node for the last key below it, which gives the same
+/// values, because an inner node's value is read by nothing below it. What `updateNode` does that
+/// later keys can see, the walk does per key as `updateNode` does: the early return at the
+/// clamping bounds, expansion of a pruned node versus creation of a child, and the pruning that
+/// the update makes possible at once (`pruneNode` on the leaf's parent and, while that succeeds,
+/// up the path), which matters where pruning is not undone exactly by a later expansion (a
+/// ColorOcTree's leaf colours). Every change goes through the tree's own members (`expandNode`,
+/// `createNodeChild`, `pruneNode`, `updateNodeLogOdds`, `updateNode`), which keep its size and
+/// change flags right and dispatch to a derived class's overrides.
+///
+/// With change detection on, the keys that record a change (a new leaf, an occupancy flip) are
+/// updated through `tree.updateNode(key, update, true)`, so that the tree records them itself; a
+/// flip is found by updating the leaf, then restoring it (`copyData`) and updating it again
+/// through `updateNode`. Any order of keys gives OctoMap's result; Morton order makes it fast.
+template <class NODE>
+class TreeWalk {
+ public:
+  /// A walk over `tree`; `lazy_eval` as in OctoMap's updateNode.
+  TreeWalk(octomap::OccupancyOcTreeBase<NODE>& tree, bool lazy_eval)
+      : tree_(tree),
+        lazy_(lazy_eval),
+        changes_(tree.isChangeDetectionEnabled()),
+        min_(tree.getClampingThresMinLog()),
+        max_(tree.getClampingThresMaxLog()) {}
+
+  TreeWalk(const TreeWalk&) = delete;
+  TreeWalk& operator=(const TreeWalk&) = delete;
+
+  /// As tree.updateNode(key, log_odds_update, lazy_eval), but for the re-evaluation of the
+  /// ancestors, which waits until the walk leaves them (or finish()).
+  void update(const octomap::OcTreeKey& key, float log_odds_update) {
+    leave(key);
+    key_ = key;
+    if (depth_ < 0) {
+      NODE* root = tree_.getRoot();
+      if (root == nullptr) {
+        // OctoMap's updateNode creates the root; the rest of the key's path comes with it.
+        tree_.updateNode(key, log_odds_update, true);
+        path_[0] = tree_.getRoot();
+        depth_ = 0;
+        descend(key);
+        settled();
+        return;
+      }
+      path_[0] = root;
+      depth_ = 0;
+    }
+    descend(key);
+    NODE* node = path_[depth_];
+    if (depth_ == kDepth || !tree_.nodeHasChildren(node)) {
+      // A leaf holds the key (a pruned one above the last level): OctoMap's search finds it.
+      const float v = node->getLogOdds();
+      if ((log_odds_update >= 0 && v >= max_) || (log_odds_update <= 0 && v <= min_)) return;
+      for (; depth_ < kDepth; ++depth_) {
+        tree_.expandNode(path_[depth_]);
+        path_[depth_ + 1] = tree_.getNodeChild(path_[depth_], childIndex(key, depth_));
+      }
+      NODE* leaf = path_[kDepth];
+      if (changes_) {
+        const bool occupied = tree_.isNodeOccupied(leaf);
+        const NODE before(*leaf);
+        tree_.updateNodeLogOdds(leaf, log_odds_update);
+        if (tree_.isNodeOccupied(leaf) != occupied) {
+          leaf->copyData(before);
+          tree_.updateNode(key, log_odds_update, true);
+        }
+      } else {
+        tree_.updateNodeLogOdds(leaf, log_odds_update);
+      }
+    } else if (changes_) {
+      // A new leaf: OctoMap records it as a change.
+      tree_.updateNode(key, log_odds_update, true);
+      descend(key);
+    } else {
+      for (; depth_ < kDepth; ++depth_)
+        path_[depth_ + 1] = tree_.createNodeChild(path_[depth_], childIndex(key, depth_));
+      tree_.updateNodeLogOdds(path_[kDepth], log_odds_update);
+    }
+    settled();
+  }
+
+  /// Re-evaluates the nodes still waiting (as the last updateNode calls would have); the walk
+  /// then starts again from the root.
+  void finish() {
+    for (int d = std::min(depth_, dirty_ - 1); d >= 0; --d) settle(path_[d]);
+    depth_ = -1;
+    dirty_ = 0;
+  }
+
+ private:
+  static constexpr int kDepth = 16;
+
+  /// OctoMap's computeChildIdx for the child of the node at `depth` on the way to `key`.
+  static unsigned childIndex(const octomap::OcTreeKey& key, int depth) {
+    const int level = kDepth - 1 - depth;
+    return ((key[0] >> level) & 1u) | (((key[1] >> level) & 1u) << 1) | (((key[2] >> level) & 1u) << 2);
+  }
+
+  /// Follows existing children from path_[depth_] towards `key`.
+  void descend(const octomap::OcTreeKey& key) {
+    while (depth_ < kDepth) {
+      const unsigned pos = childIndex(key, depth_);
+      if (!tree_.nodeChildExists(path_[depth_], pos)) return;
+      path_[depth_ + 1] = tree_.getNodeChild(path_[depth_], pos);
+      ++depth_;
+    }
+  }
+
+  /// Leaves the nodes that `key` does not share with the last key, re-evaluating those waiting.
+  void leave(const octomap::OcTreeKey& key) {
+    if (depth_ < 0) return;
+    const unsigned diff = unsigned(key[0] ^ key_[0]) | unsigned(key[1] ^ key_[1]) | unsigned(key[2] ^ key_[2]);
+    // The depth of the deepest node on both paths.
+    int shared = kDepth;
+    if (diff != 0) {
+      int top = 0;
+      while ((diff >> (top + 1)) != 0) ++top;
+      shared = kDepth - 1 - top;
+    }
+    for (int d = std::min(depth_, dirty_ - 1); d > shared; --d) settle(path_[d]);
+    depth_ = std::min(depth_, shared);
+    dirty_ = std::min(dirty_, shared + 1);
+  }
+
+  /// After a leaf update: OctoMap's pruning up the path while it succeeds; every inner node above
+  /// then waits for its re-evaluation.
+  void settled() {
+    if (lazy_) return;
+    for (int d = kDepth - 1; d >= 0 && tree_.pruneNode(path_[d]); --d) depth_ = d;
+    dirty_ = depth_;
+  }
+
+  /// OctoMap's re-evaluation of an inner node after an update below it.
+  void settle(NODE* node) {
+    if (!tree_.pruneNode(node)) node->updateOccupancyChildren();
+  }
+
+  octomap::OccupancyOcTreeBase<NODE>& tree_;
+  const bool lazy_;
+  const bool changes_;
+  const float min_, max_;
+  NODE* path_[kDepth + 1] = {};
+  /// The depth of path_'s last valid node (-1: none).
+  int depth_ = -1;
+  /// path_[0 .. dirty_) are inner nodes waiting for their re-evaluation.
+  int dirty_ = 0;
+  octomap::OcTreeKey key_;
+};
+
+/// Throws Error (OB_INVALID_ARGUMENT) unless a batch's keys are cells of the tree's resolution.
+inline void checkBatchResolution(const Batch& batch, double tree_resolution) {
+  const double r = batch.getResolution();
+  if (r != 0 && r != tree_resolution)
+    throw Error(OB_INVALID_ARGUMENT, "the batch's resolution differs from the tree's");
+}
+
+}  // namespace detail
+
+/// Applies a batch to an OctoMap occupancy tree of any type (OcTree, ColorOcTree, OcTreeStamped,
+/// a class derived from them): the tree of `updateNode(key, false, lazy_eval)` for every free
+/// key, then `updateNode(key, true, lazy_eval)` for every occupied key, bit for bit (nodes,
+/// log-odds, size, the file bytes; a ColorOcTree's colours, an OcTreeStamped's time stamps, and
+/// with change detection on, the changed keys), in one walk down the tree in Morton order, each
+/// inner node re-evaluated once after its last key instead of once per key below it.
+///
+/// Keys outside the tree's bounding box are applied as updateNode applies them (it does not
+/// check the box; the Updater's drop-ins honour the box while batching). Throws Error
+/// (OB_INVALID_ARGUMENT), the tree untouched, when the batch was made at another resolution. An
+/// exception thrown by the tree's updateNodeLogOdds propagates and leaves a valid tree (sizes
+/// right), as a lazy_eval update would leave it.
+template <class NODE>
+void applyBatch(octomap::OccupancyOcTreeBase<NODE>& tree, const Batch& batch, bool lazy_eval = false) {
+  detail::checkBatchResolution(batch, tree.getResolution());
+  const Span<octomap::OcTreeKey> free = batch.free(), occupied = batch.occupied();
+  const float miss = tree.getProbMissLog(), hit = tree.getProbHitLog();
+  detail::TreeWalk<NODE> walk(tree, lazy_eval);
+  // The two lists are disjoint and each in Morton order: merged, they are the walk's order.
+  const std::uint64_t none = ~std::uint64_t(0);
+  std::size_t i = 0, j = 0;
+  std::uint64_t f = free.size() ? detail::morton(free[0]) : none;
+  std::uint64_t o = occupied.size() ? detail::morton(occupied[0]) : none;
+  while (i < free.size() || j < occupied.size()) {
+    if (f <= o && i < free.size()) {
+      walk.update(free[i], miss);
+      f = ++i < free.size() ? detail::morton(free[i]) : none;
+    } else {
+      walk.update(occupied[j], hit);
+      o = ++j < occupied.size() ? detail::morton(occupied[j]) : none;
+    }
+  }
+  walk.finish();
+}
+
+template <class NODE>
+inline void Updater::insert(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::Pointcloud& scan,
                             const octomap::point3d& sensor_origin, const octomap::pose6d* frame,
                             double maxrange, bool lazy_eval, bool discretize) {
-  if (tree.getResolution() != getResolution())
-    throw Error(OB_INVALID_ARGUMENT, "the tree's resolution differs from the updater's");
+  checkResolution(tree.getResolution());
   ob_update_params p = params(maxrange, discretize);
   p.use_bbx_limit = tree.bbxSet();
   if (tree.bbxSet()) {
@@ -92,21 +315,57 @@ inline void Updater::insert(octomap::OcTree& tree, const octomap::Pointcloud& sc
     std::copy(max.v, max.v + 3, p.bbx_max);
   }
   compute(scan, sensor_origin, frame, p, batch_);
-  for (const octomap::OcTreeKey& k : batch_.free()) tree.updateNode(k, false, lazy_eval);
-  for (const octomap::OcTreeKey& k : batch_.occupied()) tree.updateNode(k, true, lazy_eval);
+  applyBatch(tree, batch_, lazy_eval);
 }
 
-inline void Updater::insertPointCloud(octomap::OcTree& tree, const octomap::Pointcloud& scan,
+template <class NODE>
+inline void Updater::insertPointCloud(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::Pointcloud& scan,
                                       const octomap::point3d& sensor_origin, double maxrange,
                                       bool lazy_eval, bool discretize) {
   insert(tree, scan, sensor_origin, nullptr, maxrange, lazy_eval, discretize);
 }
 
-inline void Updater::insertPointCloud(octomap::OcTree& tree, const octomap::Pointcloud& scan,
+template <class NODE>
+inline void Updater::insertPointCloud(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::Pointcloud& scan,
                                       const octomap::point3d& sensor_origin,
                                       const octomap::pose6d& frame_origin, double maxrange,
                                       bool lazy_eval, bool discretize) {
   insert(tree, scan, sensor_origin, &frame_origin, maxrange, lazy_eval, discretize);
+}
+
+template <class NODE>
+inline void Updater::insertPointCloudRays(octomap::OccupancyOcTreeBase<NODE>& tree,
+                                          const octomap::Pointcloud& scan,
+                                          const octomap::point3d& sensor_origin, double /* maxrange */,
+                                          bool lazy_eval) {
+  checkResolution(tree.getResolution());
+  const float miss = tree.getProbMissLog(), hit = tree.getProbHitLog();
+  detail::TreeWalk<NODE> walk(tree, lazy_eval);
+  for (std::size_t i = 0; i < scan.size(); ++i) {
+    const octomap::point3d& p = scan[i];
+    if (!computeRayKeys(sensor_origin, p, ray_)) continue;
+    for (const Key& k : ray_) walk.update(toOcTreeKey(k), miss);
+    octomap::OcTreeKey end;
+    if (tree.coordToKeyChecked(p, end)) walk.update(end, hit);
+  }
+  walk.finish();
+}
+
+template <class NODE>
+inline bool Updater::insertRay(octomap::OccupancyOcTreeBase<NODE>& tree, const octomap::point3d& origin,
+                               const octomap::point3d& end, double maxrange, bool lazy_eval) {
+  checkResolution(tree.getResolution());
+  // OctoMap's own vector arithmetic cuts the ray, so the cut end is OctoMap's to the bit.
+  const bool cut = maxrange > 0 && (end - origin).norm() > maxrange;
+  const octomap::point3d last = cut ? origin + (end - origin).normalized() * float(maxrange) : end;
+  if (!computeRayKeys(origin, last, ray_)) return false;
+  const float miss = tree.getProbMissLog(), hit = tree.getProbHitLog();
+  detail::TreeWalk<NODE> walk(tree, lazy_eval);
+  for (const Key& k : ray_) walk.update(toOcTreeKey(k), miss);
+  octomap::OcTreeKey key;
+  if (!cut && tree.coordToKeyChecked(end, key)) walk.update(key, hit);
+  walk.finish();
+  return true;
 }
 
 inline bool Updater::computeRayKeys(const octomap::point3d& origin, const octomap::point3d& end,
@@ -114,8 +373,6 @@ inline bool Updater::computeRayKeys(const octomap::point3d& origin, const octoma
   return computeRayKeys(detail::Xyz(origin).v, detail::Xyz(end).v, ray);
 }
 
-/// OcTreeKey from an octobatch Key.
-inline octomap::OcTreeKey toOcTreeKey(const Key& k) { return octomap::OcTreeKey(k.k[0], k.k[1], k.k[2]); }
 
 // ============================================================================================
 // octobatch::Map with OctoMap types: points, keys, clouds, and OcTree conversions.

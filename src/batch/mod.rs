@@ -189,6 +189,7 @@ pub struct ThreadStats {
 pub struct Batch {
     free: Vec<OcTreeKey>,
     occupied: Vec<OcTreeKey>,
+    resolution: f64,
     stats: BatchStats,
     threads: Vec<ThreadStats>,
 }
@@ -207,6 +208,12 @@ impl Batch {
     /// The occupied keys, in ascending Morton order.
     pub fn occupied(&self) -> &[OcTreeKey] {
         &self.occupied
+    }
+
+    /// The resolution of the updater that filled the batch last, in metres (0 while it was never
+    /// filled): its keys are cells of that size.
+    pub fn resolution(&self) -> f64 {
+        self.resolution
     }
 
     /// Counts and timings.
@@ -459,6 +466,7 @@ impl Updater {
         stats.free_keys = batch.free.len() as u64;
         stats.occupied_keys = batch.occupied.len() as u64;
         batch.stats = stats;
+        batch.resolution = self.resolution();
         Ok(())
     }
 

@@ -88,6 +88,16 @@ pub unsafe extern "C" fn ob_batch_get_stats(
     })
 }
 
+/// Writes the resolution of the updater that filled the batch last to `*out` (0 while the batch
+/// was never filled): its keys are cells of that size.
+///
+/// # Safety
+/// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
+#[no_mangle]
+pub unsafe extern "C" fn ob_batch_resolution(batch: *const ob_batch, out: *mut f64) -> ob_status {
+    guard(|| write(out, arg(batch, "batch")?.0.resolution(), "out"))
+}
+
 /// Writes a key view to the two outputs, both or neither.
 ///
 /// # Safety
