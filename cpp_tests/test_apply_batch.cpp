@@ -1,5 +1,7 @@
 // octobatch::applyBatch and the Updater's drop-ins into OctoMap's own trees, against Debian's
 // liboctomap, for OcTree, ColorOcTree, OcTreeStamped and a user's class derived from OcTree:
+//   * The walk under applyBatch and the drop-ins gives per-key updateNode's tree on random key
+//     sequences (any order, repeated keys) into random pruned trees with coloured and stamped nodes.
 //   * applyBatch(tree, batch, lazy_eval) gives the tree of per-key updateNode (every free key,
 //     then every occupied key, in the batch's order) bit for bit: size, every node with its
 //     log-odds, colour or time stamp, the .bt and .ot bytes, and the changed keys with change
@@ -26,6 +28,7 @@
 #include <octomap/OcTreeStamped.h>
 #include <octomap/ScanGraph.h>
 
+#include <algorithm>
 #include <ctime>
 #include <functional>
 #include <memory>
@@ -238,6 +241,56 @@ void randomRays(double res, const Build<TREE>& start, std::uint64_t seed, int n,
   comparePair(what, p, lazy);
 }
 
+/// The walk itself (octobatch::detail::TreeWalk) against per-key updateNode on seeded random
+/// key sequences in a small cube of cells, any order, keys repeated, hits and misses mixed, into
+/// trees made of such updates, pruned, with coloured or stamped nodes: many nodes reach equal
+/// values and the clamping bounds, so pruning, expansion and the early return meet at every level.
+template <class TREE>
+void randomWalks(int sequences, bool lazy, bool changes) {
+  const std::string what = test::str(treeName<TREE>(), " random walks", lazy ? " lazy" : "", changes ? " changes" : "");
+  for (int seq = 0; seq < sequences; ++seq) {
+    test::Rng rng(std::uint64_t(seq) * 7919 + lazy * 2 + changes);
+    // A cube of 2 to 16 cells a side, aligned to whole nodes of the last levels.
+    const unsigned side = 1u << (1 + rng.below(4));
+    auto randomKey = [&] {
+      return octomap::OcTreeKey(std::uint16_t(32752 + rng.below(side)), std::uint16_t(32752 + rng.below(side)),
+                                std::uint16_t(32752 + rng.below(side)));
+    };
+    // Half the sequences with probabilities that clamp a cell at its first update, so that
+    // siblings often become equal and prune in the middle of a sequence.
+    const bool saturating = rng.chance(0.5);
+    std::vector<std::pair<octomap::OcTreeKey, bool>> history(rng.below(400));
+    for (auto& h : history) h = {randomKey(), rng.chance(0.4)};
+    Pair<TREE> p(0.1, [&](TREE& t) {
+      t.setProbHit(saturating ? 0.9 : 0.7);
+      t.setProbMiss(saturating ? 0.1 : 0.4);
+      t.setClampingThresMin(0.3);
+      t.setClampingThresMax(0.8);
+      for (const auto& h : history) t.updateNode(h.first, h.second, true);
+      if (t.getRoot()) t.updateInnerOccupancy();  // ColorOcTree's crashes on an empty tree
+      t.prune();
+      decorate(t, std::uint64_t(seq));
+      t.enableChangeDetection(changes);
+    });
+    std::vector<std::pair<octomap::OcTreeKey, bool>> updates(1 + rng.below(300));
+    for (auto& u : updates) u = {randomKey(), rng.chance(0.3)};
+    if (rng.chance(0.5))
+      std::sort(updates.begin(), updates.end(), [](const std::pair<octomap::OcTreeKey, bool>& a,
+                                                   const std::pair<octomap::OcTreeKey, bool>& b) {
+        return octobatch::detail::morton(a.first) < octobatch::detail::morton(b.first);
+      });
+    p.step([&](TREE& r, TREE& o) {
+      for (const auto& u : updates) r.updateNode(u.first, u.second, lazy);
+      octobatch::detail::TreeWalk<typename TREE::NodeType> walk(o, lazy);
+      for (const auto& u : updates) walk.update(u.first, u.second ? o.getProbHitLog() : o.getProbMissLog());
+      walk.finish();
+    });
+    if (test::compareAnyTrees(test::str(what, " ", seq, " (cube ", side, ", ", updates.size(), " updates)"), *p.ref,
+                              *p.ours))
+      return;
+  }
+}
+
 /// The starting trees of the tests, for a tree of any type: empty, geb079.bt (coloured or stamped
 /// leaves), and empty with custom probabilities and clamping bounds.
 template <class TREE>
@@ -404,7 +457,7 @@ int main() {
   octomap::OcTree geb079(0.1);
   if (!geb079.readBinary(test::dataPath("geb079.bt"))) return 1;
   const double res = 0.1;
-  const size_t step = test::light() ? 16 : 4;
+  const size_t step = test::light() ? 32 : 8;
 
   const Starts<octomap::OcTree> plain = starts<octomap::OcTree>(res, geb079, 0);
   const Starts<octomap::ColorOcTree> color = starts<octomap::ColorOcTree>(res, geb079, 3);
@@ -428,6 +481,15 @@ int main() {
     }
   }
 
+  const int walks = test::light() ? 100 : 1000;
+  for (bool lazy : {false, true}) {
+    for (bool changes : {false, true}) {
+      randomWalks<octomap::OcTree>(walks, lazy, changes);
+      randomWalks<octomap::ColorOcTree>(walks, lazy, changes);
+      randomWalks<octomap::OcTreeStamped>(walks, lazy, changes);
+    }
+  }
+  std::printf("random walks: %.1f s\n", clock.seconds());
   allApplyScenarios(plain, dat, geb_scans, corridor);
   allApplyScenarios(color, dat, geb_scans, corridor);
   allApplyScenarios(stamped, dat, geb_scans, corridor);

@@ -2,17 +2,26 @@
 // on the same scans. Prints a Table-I-style table of overall FPS (scans per second of
 // insertPointCloud into one OcTree) per method and thread count, the batching FPS
 // (computeUpdate alone), a Fig.-3b-style breakdown (distribute / batch / update), every figure
-// as a ratio to OctoMap measured in the same run, and the effect of Morton order on updateNode.
+// as a ratio to OctoMap measured in the same run; the drop-in with applyBatch and with updateNode
+// per key, into OcTree, ColorOcTree and OcTreeStamped; applyBatch alone against updateNode per key
+// in Morton and in KeySet order; the peak memory of the drop-in and of OctoMap at one resolution.
 // Raw numbers go to a CSV file. Every time is the median of --repeats runs.
 //
 // Usage: octobatch_bench [--datasets corridor,scan,spherical] [--resolutions 0.05,0.1,0.2,0.6]
 //                        [--threads 1,2,4,8,16,32] [--repeats 3] [--scans N]
 //                        [--breakdown 0.6] [--csv bench.csv] [--graph corridor.graph]
-//                        [--methods serial,shared,kd_midpoint,kd_balanced,auto] [--no-insert]
+//                        [--methods serial,shared,kd_midpoint,kd_balanced,auto] [--rss 0.05]
+//                        [--no-insert]
 #include "bench_util.hpp"
 #include "corridor.hpp"
 
 #include <octobatch/octomap.hpp>
+
+#include <octomap/ColorOcTree.h>
+#include <octomap/OcTreeStamped.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -93,6 +102,54 @@ struct Row {
   double fps() const { return phases.total > 0 ? scans / phases.total : 0; }
 };
 
+/// OctoMap's insertPointCloud over a dataset into a new tree of type TREE.
+template <class TREE>
+Phases octomapInsert(const Dataset& d, double res) {
+  TREE tree(res);
+  Phases p;
+  for (const Scan& s : d.scans) {
+    octomap::KeySet free_cells, occupied_cells;
+    auto t = Clock::now();
+    tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
+    p.batch += since(t);
+    t = Clock::now();
+    for (const auto& k : free_cells) tree.updateNode(k, false);
+    for (const auto& k : occupied_cells) tree.updateNode(k, true);
+    p.update += since(t);
+  }
+  p.total = p.batch + p.update;
+  return p;
+}
+
+/// octobatch's drop-in over a dataset into a new tree of type TREE: the batch, then applyBatch
+/// (`per_key` false) or updateNode per key in the batch's order (`per_key` true).
+template <class TREE>
+Phases dropIn(const Dataset& d, double res, octobatch::Updater& updater, bool per_key) {
+  TREE tree(res);
+  Phases p;
+  octobatch::Batch batch;
+  for (const Scan& s : d.scans) {
+    const auto start = Clock::now();
+    if (per_key) {
+      updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
+      for (const auto& k : batch.free()) tree.updateNode(k, false);
+      for (const auto& k : batch.occupied()) tree.updateNode(k, true);
+    } else {
+      updater.insertPointCloud(tree, s.cloud, s.origin);
+    }
+    p.total += since(start);
+    const octobatch::BatchStats st = (per_key ? batch : updater.lastBatch()).stats();
+    p.distribute += st.distribute_seconds;
+    p.batch += st.batch_seconds + st.merge_seconds;
+  }
+  p.update = p.total - p.distribute - p.batch;
+  return p;
+}
+
+/// The tree types of the drop-in rows: the kind of their rows and their name.
+const std::vector<std::pair<std::string, std::string>> kTreeKinds = {
+    {"insert", "OcTree"}, {"insert_color", "ColorOcTree"}, {"insert_stamped", "OcTreeStamped"}};
+
 class Bench {
  public:
   std::vector<Row> rows;
@@ -125,23 +182,11 @@ class Bench {
                      p.total = p.batch;
                      return p;
                    }});
-    if (insert)
-      all.push_back({"insert", "octomap", 1, [&] {
-                       octomap::OcTree tree(res);
-                       Phases p;
-                       for (const Scan& s : d.scans) {
-                         octomap::KeySet free_cells, occupied_cells;
-                         auto t = Clock::now();
-                         tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
-                         p.batch += since(t);
-                         t = Clock::now();
-                         for (const auto& k : free_cells) tree.updateNode(k, false);
-                         for (const auto& k : occupied_cells) tree.updateNode(k, true);
-                         p.update += since(t);
-                       }
-                       p.total = p.batch + p.update;
-                       return p;
-                     }});
+    if (insert) {
+      all.push_back({"insert", "octomap", 1, [&] { return octomapInsert<octomap::OcTree>(d, res); }});
+      all.push_back({"insert_color", "octomap", 1, [&] { return octomapInsert<octomap::ColorOcTree>(d, res); }});
+      all.push_back({"insert_stamped", "octomap", 1, [&] { return octomapInsert<octomap::OcTreeStamped>(d, res); }});
+    }
     // One updater per method and thread count, kept for all rounds.
     std::vector<std::unique_ptr<octobatch::Updater>> updaters;
     std::vector<std::unique_ptr<octobatch::Batch>> batches;
@@ -165,18 +210,18 @@ class Bench {
                        }});
         if (!insert) continue;
         all.push_back({"insert", m.name, t, [&d, &updater, res] {
-                         octomap::OcTree tree(res);
-                         Phases p;
-                         for (const Scan& s : d.scans) {
-                           const auto start = Clock::now();
-                           updater.insertPointCloud(tree, s.cloud, s.origin);
-                           p.total += since(start);
-                           const octobatch::BatchStats st = updater.lastBatch().stats();
-                           p.distribute += st.distribute_seconds;
-                           p.batch += st.batch_seconds + st.merge_seconds;
-                         }
-                         p.update = p.total - p.distribute - p.batch;
-                         return p;
+                         return dropIn<octomap::OcTree>(d, res, updater, false);
+                       }});
+        if (m.method != octobatch::Method::Auto) continue;
+        // Today's drop-in before applyBatch (updateNode per key), and the other tree types.
+        all.push_back({"insert", "auto_per_key", t, [&d, &updater, res] {
+                         return dropIn<octomap::OcTree>(d, res, updater, true);
+                       }});
+        all.push_back({"insert_color", m.name, t, [&d, &updater, res] {
+                         return dropIn<octomap::ColorOcTree>(d, res, updater, false);
+                       }});
+        all.push_back({"insert_stamped", m.name, t, [&d, &updater, res] {
+                         return dropIn<octomap::OcTreeStamped>(d, res, updater, false);
                        }});
       }
     }
@@ -187,15 +232,16 @@ class Bench {
       rows.push_back(Row{d.name, all[i].kind, all[i].method, res, all[i].threads, medianOf(runs[i]), d.scans.size()});
   }
 
-  /// Times updateNode over the same batches applied in Morton order and in OctoMap's KeySet
-  /// order; returns {morton seconds, keyset seconds}.
-  std::pair<double, double> keyOrder(const Dataset& d, double res) {
-    std::vector<double> morton, keyset;
+  /// Times the update of one tree by the same batches, scan after scan, three ways: updateNode
+  /// per key in the batch's Morton order, updateNode per key in OctoMap's KeySet order, and
+  /// applyBatch; returns the medians {morton, keyset, applyBatch} in seconds.
+  std::vector<double> applyOrder(const Dataset& d, double res) {
+    std::vector<std::vector<double>> times(3);
+    octobatch::Updater updater(res, octobatch::Options().threads(1));
+    octobatch::Batch batch;
     for (unsigned r = 0; r < repeats; ++r) {
-      octomap::OcTree a(res), b(res);
-      octobatch::Updater updater(res, octobatch::Options().threads(1));
-      octobatch::Batch batch;
-      double tm = 0, tk = 0;
+      octomap::OcTree a(res), b(res), c(res);
+      double tm = 0, tk = 0, ta = 0;
       for (const Scan& s : d.scans) {
         updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
         octomap::KeySet free_cells, occupied_cells;
@@ -208,11 +254,16 @@ class Bench {
         for (const auto& k : free_cells) b.updateNode(k, false);
         for (const auto& k : occupied_cells) b.updateNode(k, true);
         tk += since(t);
+        t = Clock::now();
+        octobatch::applyBatch(c, batch);
+        ta += since(t);
       }
-      morton.push_back(tm);
-      keyset.push_back(tk);
+      if (!(a == c) || a.size() != c.size()) throw std::runtime_error("applyBatch's tree differs from updateNode's");
+      times[0].push_back(tm);
+      times[1].push_back(tk);
+      times[2].push_back(ta);
     }
-    return {median(morton), median(keyset)};
+    return {median(times[0]), median(times[1]), median(times[2])};
   }
 
  private:
@@ -249,6 +300,39 @@ void printTables(const Bench& bench, const std::string& dataset, const std::vect
         }
         std::printf("\n");
       }
+      if (kind == std::string("insert")) {
+        std::printf("%-12s", "auto/perkey");
+        for (unsigned t : requested) {
+          const Row* r = t <= cores ? bench.find(dataset, res, kind, "auto_per_key", t) : nullptr;
+          if (r)
+            std::printf(" %7.2f %6.2fx", r->fps(), r->fps() / ref->fps());
+          else
+            std::printf(" %15s", "-");
+        }
+        std::printf("   (the drop-in with updateNode per key instead of applyBatch)\n");
+      }
+    }
+  }
+  // The drop-in (auto, applyBatch) into each tree type, against OctoMap's insertPointCloud into
+  // the same type.
+  for (double res : resolutions) {
+    if (!bench.find(dataset, res, "insert_color", "octomap", 1)) continue;
+    std::printf("\n%s, %.2f m: drop-in insertPointCloud (auto) into each tree type, FPS, x = ratio to OctoMap's "
+                "insertPointCloud into the same type\n",
+                dataset.c_str(), res);
+    std::printf("%-14s %9s", "tree", "OctoMap");
+    for (unsigned t : requested)
+      if (t <= cores) std::printf(" %12u thr", t);
+    std::printf("\n");
+    for (const auto& tk : kTreeKinds) {
+      const Row* ref = bench.find(dataset, res, tk.first, "octomap", 1);
+      if (!ref) continue;
+      std::printf("%-14s %9.2f", tk.second.c_str(), ref->fps());
+      for (unsigned t : requested) {
+        const Row* r = t <= cores ? bench.find(dataset, res, tk.first, "auto", t) : nullptr;
+        if (r) std::printf(" %8.2f %6.2fx", r->fps(), r->fps() / ref->fps());
+      }
+      std::printf("\n");
     }
   }
   // Fig.-3b-style breakdown at one resolution, largest measured thread count.
@@ -271,6 +355,32 @@ void printTables(const Bench& bench, const std::string& dataset, const std::vect
   }
 }
 
+/// The peak resident memory (kB) of a child process that runs `f` (from its fork, the peak reset
+/// there through /proc/self/clear_refs, so that it counts what `f` adds to what is mapped).
+long peakRss(const std::function<void()>& f) {
+  std::fflush(stdout);
+  int pipe_fd[2];
+  if (pipe(pipe_fd) != 0) return -1;
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(pipe_fd[0]);
+    { std::ofstream("/proc/self/clear_refs") << "5"; }
+    f();
+    long kb = -1;
+    std::ifstream status("/proc/self/status");
+    for (std::string line; std::getline(status, line);)
+      if (line.rfind("VmHWM:", 0) == 0) kb = std::atol(line.c_str() + 6);
+    if (write(pipe_fd[1], &kb, sizeof kb) != sizeof kb) _exit(1);
+    _exit(0);
+  }
+  close(pipe_fd[1]);
+  long kb = -1;
+  if (pid < 0 || read(pipe_fd[0], &kb, sizeof kb) != sizeof kb) kb = -1;
+  close(pipe_fd[0]);
+  if (pid > 0) waitpid(pid, nullptr, 0);
+  return kb;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -283,7 +393,8 @@ int main(int argc, char** argv) {
                                             {"csv", "bench.csv"},
                                             {"graph", "corridor.graph"},
                                             {"methods", "serial,shared,kd_midpoint,kd_balanced,auto"},
-                                            {"data", OCTOMAP_DATA_DIR}};
+                                            {"data", OCTOMAP_DATA_DIR},
+                                            {"rss", "0.05"}};
   bool insert = true;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
@@ -295,7 +406,7 @@ int main(int argc, char** argv) {
       std::cerr << "usage: octobatch_bench [--datasets corridor,scan,spherical] [--resolutions 0.05,0.1,0.2,0.6]\n"
                    "  [--threads 1,2,4,8,16,32] [--repeats 3] [--scans N] [--breakdown 0.6] [--csv bench.csv]\n"
                    "  [--graph corridor.graph] [--methods serial,shared,kd_midpoint,kd_balanced,auto]\n"
-                   "  [--data DIR] [--no-insert]\n";
+                   "  [--data DIR] [--rss RES (peak memory at RES, 0: off)] [--no-insert]\n";
       return 2;
     }
   }
@@ -343,11 +454,28 @@ int main(int argc, char** argv) {
       std::fflush(stdout);
       for (double res : resolutions) bench.run(d, res, methods, threads);
       printTables(bench, d.name, resolutions, methods, requested, cores, std::atof(opt["breakdown"].c_str()));
-      std::printf("\n%s: updateNode time with keys in Morton order vs OctoMap's KeySet order\n", d.name.c_str());
+      std::printf("\n%s: applying the batches to one OcTree, scan after scan (1 thread): updateNode per key in "
+                  "Morton order, per key in OctoMap's KeySet order, and applyBatch\n",
+                  d.name.c_str());
       for (double res : resolutions) {
-        const auto [morton, keyset] = bench.keyOrder(d, res);
-        std::printf("  %.2f m: Morton %8.1f ms, KeySet %8.1f ms, Morton order %.2fx faster\n", res, 1e3 * morton,
-                    1e3 * keyset, keyset / morton);
+        const std::vector<double> t = bench.applyOrder(d, res);
+        std::printf("  %.2f m: Morton %8.1f ms, KeySet %8.1f ms, applyBatch %8.1f ms: applyBatch %.2fx Morton, "
+                    "%.2fx KeySet; Morton %.2fx KeySet\n",
+                    res, 1e3 * t[0], 1e3 * t[1], 1e3 * t[2], t[0] / t[2], t[1] / t[2], t[1] / t[0]);
+      }
+      const double rss_res = std::atof(opt["rss"].c_str());
+      if (rss_res > 0) {
+        const unsigned t = threads.back();
+        const long base = peakRss([] {});
+        const long octomap_kb = peakRss([&] { octomapInsert<octomap::OcTree>(d, rss_res); });
+        const long dropin_kb = peakRss([&] {
+          octobatch::Updater updater(rss_res, octobatch::Options().threads(t));
+          dropIn<octomap::OcTree>(d, rss_res, updater, false);
+        });
+        std::printf("\n%s, %.2f m: peak RSS of inserting every scan into one OcTree: OctoMap %.1f MB, drop-in "
+                    "(auto, %u threads) %.1f MB (%.2fx); the process with the scans alone %.1f MB\n",
+                    d.name.c_str(), rss_res, octomap_kb / 1024.0, t, dropin_kb / 1024.0,
+                    double(dropin_kb) / double(octomap_kb), base / 1024.0);
       }
       std::fflush(stdout);
     }
