@@ -168,9 +168,13 @@ void applySequence(const std::string& name, double res, const Build<TREE>& start
 
 /// The drop-in insertPointCloud (both overloads) against OctoMap's, scan after scan.
 template <class TREE>
-void dropInSequence(const std::string& name, double res, const Build<TREE>& start, const std::vector<Scan>& scans, bool lazy) {
-  const std::string what = test::str(treeName<TREE>(), " drop-in ", name, lazy ? " lazy" : "");
-  Pair<TREE> p(res, start);
+void dropInSequence(const std::string& name, double res, const Build<TREE>& start, const std::vector<Scan>& scans,
+                    bool lazy, bool changes = false) {
+  const std::string what = test::str(treeName<TREE>(), " drop-in ", name, lazy ? " lazy" : "", changes ? " changes" : "");
+  Pair<TREE> p(res, [&](TREE& t) {
+    start(t);
+    t.enableChangeDetection(changes);
+  });
   octobatch::Updater updater(p.ref->getResolution(), octobatch::Options().threads(2));
   for (size_t i = 0; i < scans.size(); ++i) {
     const bool framed = i % 2 == 1;
@@ -200,9 +204,14 @@ void dropInSequence(const std::string& name, double res, const Build<TREE>& star
 
 /// insertPointCloudRays against OctoMap's, scan after scan.
 template <class TREE>
-void raysSequence(const std::string& name, double res, const Build<TREE>& start, const std::vector<Scan>& scans, bool lazy) {
-  const std::string what = test::str(treeName<TREE>(), " insertPointCloudRays ", name, lazy ? " lazy" : "");
-  Pair<TREE> p(res, start);
+void raysSequence(const std::string& name, double res, const Build<TREE>& start, const std::vector<Scan>& scans,
+                  bool lazy, bool changes = false) {
+  const std::string what =
+      test::str(treeName<TREE>(), " insertPointCloudRays ", name, lazy ? " lazy" : "", changes ? " changes" : "");
+  Pair<TREE> p(res, [&](TREE& t) {
+    start(t);
+    t.enableChangeDetection(changes);
+  });
   octobatch::Updater updater(p.ref->getResolution(), octobatch::Options().threads(2));
   for (size_t i = 0; i < scans.size(); ++i) {
     p.step([&](TREE& r, TREE& o) {
@@ -346,6 +355,7 @@ void allApplyScenarios(const Starts<TREE>& s, const std::vector<Scan>& dat, cons
     dropInSequence("scan.dat", s.res, s.empty, dat, lazy);
     dropInSequence("geb079.bt", s.geb_res, s.geb, geb_scans, lazy);
   }
+  dropInSequence("geb079.bt", s.geb_res, s.geb, geb_scans, false, true);
 }
 
 /// A tree of another resolution, and a batch of another resolution, throw and leave the tree.
@@ -440,6 +450,7 @@ void allRayScenarios(const Starts<TREE>& s, const std::vector<Scan>& rays, const
     randomRays(s.res, s.empty, 11 + lazy, test::light() ? 300 : 3000, lazy);
   }
   raysSequence("spherical_scan.graph", s.res, s.empty, graph_scans, false);
+  raysSequence("custom clamping, far and repeated points", s.res, s.custom, rays, false, true);
 }
 
 }  // namespace

@@ -232,16 +232,19 @@ class Bench {
       rows.push_back(Row{d.name, all[i].kind, all[i].method, res, all[i].threads, medianOf(runs[i]), d.scans.size()});
   }
 
-  /// Times the update of one tree by the same batches, scan after scan, three ways: updateNode
-  /// per key in the batch's Morton order, updateNode per key in OctoMap's KeySet order, and
-  /// applyBatch; returns the medians {morton, keyset, applyBatch} in seconds.
+  /// Times the update of one tree by the same batches, scan after scan: updateNode per key in the
+  /// batch's Morton order, updateNode per key in OctoMap's KeySet order, applyBatch, and with
+  /// change detection on (its changed keys reset after each scan, as octomap_server does)
+  /// updateNode per key in Morton order and applyBatch; returns the five medians in seconds.
   std::vector<double> applyOrder(const Dataset& d, double res) {
-    std::vector<std::vector<double>> times(3);
+    std::vector<std::vector<double>> times(5);
     octobatch::Updater updater(res, octobatch::Options().threads(1));
     octobatch::Batch batch;
     for (unsigned r = 0; r < repeats; ++r) {
-      octomap::OcTree a(res), b(res), c(res);
-      double tm = 0, tk = 0, ta = 0;
+      octomap::OcTree a(res), b(res), c(res), e(res), f(res);
+      e.enableChangeDetection(true);
+      f.enableChangeDetection(true);
+      double tm = 0, tk = 0, ta = 0, te = 0, tf = 0;
       for (const Scan& s : d.scans) {
         updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
         octomap::KeySet free_cells, occupied_cells;
@@ -257,13 +260,26 @@ class Bench {
         t = Clock::now();
         octobatch::applyBatch(c, batch);
         ta += since(t);
+        t = Clock::now();
+        for (const auto& k : batch.free()) e.updateNode(k, false);
+        for (const auto& k : batch.occupied()) e.updateNode(k, true);
+        te += since(t);
+        t = Clock::now();
+        octobatch::applyBatch(f, batch);
+        tf += since(t);
+        if (e.numChangesDetected() != f.numChangesDetected())
+          throw std::runtime_error("applyBatch's changed keys differ from updateNode's");
+        e.resetChangeDetection();
+        f.resetChangeDetection();
       }
-      if (!(a == c) || a.size() != c.size()) throw std::runtime_error("applyBatch's tree differs from updateNode's");
-      times[0].push_back(tm);
-      times[1].push_back(tk);
-      times[2].push_back(ta);
+      if (!(a == c) || a.size() != c.size() || !(e == f))
+        throw std::runtime_error("applyBatch's tree differs from updateNode's");
+      const double all[] = {tm, tk, ta, te, tf};
+      for (int i = 0; i < 5; ++i) times[i].push_back(all[i]);
     }
-    return {median(times[0]), median(times[1]), median(times[2])};
+    std::vector<double> out;
+    for (const auto& t : times) out.push_back(median(t));
+    return out;
   }
 
  private:
@@ -446,6 +462,22 @@ int main(int argc, char** argv) {
     bench.insert = insert;
     std::printf("octobatch %s benchmark: %u cores, medians of %u runs; OctoMap = Debian liboctomap (serial)\n",
                 octobatch::version(), cores, bench.repeats);
+    // Peak memory first, while the process holds nothing but the scans.
+    const double rss_res = std::atof(opt["rss"].c_str());
+    for (const Dataset& d : datasets) {
+      if (rss_res <= 0) break;
+      const unsigned t = threads.back();
+      const long base = peakRss([] {});
+      const long octomap_kb = peakRss([&] { octomapInsert<octomap::OcTree>(d, rss_res); });
+      const long dropin_kb = peakRss([&] {
+        octobatch::Updater updater(rss_res, octobatch::Options().threads(t));
+        dropIn<octomap::OcTree>(d, rss_res, updater, false);
+      });
+      std::printf("%s, %.2f m: peak RSS of inserting every scan into one OcTree: OctoMap %.1f MB, drop-in "
+                  "(auto, %u threads) %.1f MB (%.2fx); the process before either %.1f MB\n",
+                  d.name.c_str(), rss_res, octomap_kb / 1024.0, t, dropin_kb / 1024.0,
+                  double(dropin_kb) / double(octomap_kb), base / 1024.0);
+    }
     for (const Dataset& d : datasets) {
       size_t points = 0;
       for (const Scan& s : d.scans) points += s.cloud.size();
@@ -462,20 +494,8 @@ int main(int argc, char** argv) {
         std::printf("  %.2f m: Morton %8.1f ms, KeySet %8.1f ms, applyBatch %8.1f ms: applyBatch %.2fx Morton, "
                     "%.2fx KeySet; Morton %.2fx KeySet\n",
                     res, 1e3 * t[0], 1e3 * t[1], 1e3 * t[2], t[0] / t[2], t[1] / t[2], t[1] / t[0]);
-      }
-      const double rss_res = std::atof(opt["rss"].c_str());
-      if (rss_res > 0) {
-        const unsigned t = threads.back();
-        const long base = peakRss([] {});
-        const long octomap_kb = peakRss([&] { octomapInsert<octomap::OcTree>(d, rss_res); });
-        const long dropin_kb = peakRss([&] {
-          octobatch::Updater updater(rss_res, octobatch::Options().threads(t));
-          dropIn<octomap::OcTree>(d, rss_res, updater, false);
-        });
-        std::printf("\n%s, %.2f m: peak RSS of inserting every scan into one OcTree: OctoMap %.1f MB, drop-in "
-                    "(auto, %u threads) %.1f MB (%.2fx); the process with the scans alone %.1f MB\n",
-                    d.name.c_str(), rss_res, octomap_kb / 1024.0, t, dropin_kb / 1024.0,
-                    double(dropin_kb) / double(octomap_kb), base / 1024.0);
+        std::printf("          with change detection: Morton %8.1f ms, applyBatch %8.1f ms: applyBatch %.2fx Morton\n",
+                    1e3 * t[3], 1e3 * t[4], t[3] / t[4]);
       }
       std::fflush(stdout);
     }

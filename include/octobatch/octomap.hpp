@@ -6,8 +6,10 @@
 #ifndef OCTOBATCH_OCTOMAP_HPP
 #define OCTOBATCH_OCTOMAP_HPP
 
+#include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 #include <octomap/OcTreeKey.h>
+#include <octomap/OcTreeStamped.h>
 #include <octomap/OccupancyOcTreeBase.h>
 #include <octomap/Pointcloud.h>
 #include <octomap/math/Pose6D.h>
@@ -20,6 +22,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <typeinfo>
 
 namespace octobatch {
 
@@ -123,6 +126,13 @@ inline std::uint64_t morton(const octomap::OcTreeKey& k) {
 /// updated through `tree.updateNode(key, update, true)`, so that the tree records them itself; a
 /// flip is found by updating the leaf, then restoring it (`copyData`) and updating it again
 /// through `updateNode`. Any order of keys gives OctoMap's result; Morton order makes it fast.
+///
+/// For OctoMap's own tree types (exactly OcTree, ColorOcTree, OcTreeStamped), whose pruneNode
+/// collapses only children of equal log-odds, two calls that cannot succeed are left out: the
+/// prune of the leaf's parent when its first or last child is missing or of other log-odds than
+/// the leaf, and the
+/// prune before an inner node's re-evaluation (it prunes only if the prune after its last key
+/// did). Other types, whose overrides may prune otherwise, get every call updateNode makes there.
 template <class NODE>
 class TreeWalk {
  public:
@@ -132,7 +142,9 @@ class TreeWalk {
         lazy_(lazy_eval),
         changes_(tree.isChangeDetectionEnabled()),
         min_(tree.getClampingThresMinLog()),
-        max_(tree.getClampingThresMaxLog()) {}
+        max_(tree.getClampingThresMaxLog()),
+        octomaps_own_(typeid(tree) == typeid(octomap::OcTree) || typeid(tree) == typeid(octomap::ColorOcTree) ||
+                      typeid(tree) == typeid(octomap::OcTreeStamped)) {}
 
   TreeWalk(const TreeWalk&) = delete;
   TreeWalk& operator=(const TreeWalk&) = delete;
@@ -237,19 +249,32 @@ class TreeWalk {
   /// then waits for its re-evaluation.
   void settled() {
     if (lazy_) return;
+    dirty_ = depth_;
+    if (octomaps_own_ && !mayCollapse(path_[kDepth - 1], path_[kDepth]->getValue())) return;
     for (int d = kDepth - 1; d >= 0 && tree_.pruneNode(path_[d]); --d) depth_ = d;
     dirty_ = depth_;
   }
 
+  /// False where OctoMap's own pruneNode cannot collapse `parent` of a leaf of log-odds `value`:
+  /// its first or last child is missing or of other log-odds (in Morton order, the last child
+  /// is the last to come).
+  bool mayCollapse(const NODE* parent, float value) const {
+    for (unsigned i : {0u, 7u})
+      if (!tree_.nodeChildExists(parent, i) || tree_.getNodeChild(parent, i)->getValue() != value) return false;
+    return true;
+  }
+
   /// OctoMap's re-evaluation of an inner node after an update below it.
   void settle(NODE* node) {
-    if (!tree_.pruneNode(node)) node->updateOccupancyChildren();
+    if (octomaps_own_ || !tree_.pruneNode(node)) node->updateOccupancyChildren();
   }
 
   octomap::OccupancyOcTreeBase<NODE>& tree_;
   const bool lazy_;
   const bool changes_;
   const float min_, max_;
+  /// Whether the tree is exactly one of OctoMap's own types (see the class comment).
+  const bool octomaps_own_;
   NODE* path_[kDepth + 1] = {};
   /// The depth of path_'s last valid node (-1: none).
   int depth_ = -1;
