@@ -8,6 +8,7 @@
 #include <octomap/OcTree.h>
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -898,8 +899,61 @@ void test_cxx_layer() {
 
 }  // namespace
 
+// Every entry that takes a count or a byte length, given counts whose byte size overflows or
+// exceeds what memory can hold (SIZE_MAX, SIZE_MAX / item size + 1, PTRDIFF_MAX / item size + 1)
+// with a real, small buffer: OB_INVALID_ARGUMENT with a message, nothing read past the buffer,
+// the handle unchanged.
+void test_huge_counts() {
+  const std::size_t kMax = std::numeric_limits<std::size_t>::max();
+  const std::size_t kPtrdiffMax = std::size_t(std::numeric_limits<std::ptrdiff_t>::max());
+  auto huge = [&](std::size_t item) {
+    std::vector<std::size_t> out{kMax, kPtrdiffMax / item + 1};
+    if (item > 1) out.push_back(kMax / item + 1);  // (for bytes it wraps to 0)
+    return out;
+  };
+  const std::vector<float> scan = good_scan();
+  const ob_key keys[2] = {{{32768, 32768, 32768}}, {{32769, 32768, 32768}}};
+  const std::uint8_t bytes[16] = {0};
+  ob_options o = ob_options_default();
+  o.threads = 1;
+  ob_updater* u = nullptr;
+  ob_batch* batch = nullptr;
+  ob_map* m = nullptr;
+  EXPECT_OK(ob_updater_new(kResolution, &o, &u));
+  EXPECT_OK(ob_batch_new(&batch));
+  EXPECT_OK(ob_map_new(kResolution, &o, &m));
+  if (!u || !batch || !m) return;
+  for (std::size_t n : huge(3 * sizeof(float))) {
+    EXPECT_FAIL(ob_updater_compute_update(u, scan.data(), n, kOrigin, nullptr, nullptr, batch), OB_INVALID_ARGUMENT);
+    EXPECT_FAIL(ob_map_insert_point_cloud(m, scan.data(), n, kOrigin, nullptr, -1.0, false, false),
+                OB_INVALID_ARGUMENT);
+  }
+  for (std::size_t n : huge(sizeof(ob_key))) {
+    EXPECT_FAIL(ob_map_update_keys(m, keys, n, keys, 0, false), OB_INVALID_ARGUMENT);
+    EXPECT_FAIL(ob_map_update_keys(m, keys, 0, keys, n, false), OB_INVALID_ARGUMENT);
+    EXPECT_FAIL(ob_map_update_keys(m, keys, n, keys, n, false), OB_INVALID_ARGUMENT);
+  }
+  for (std::size_t n : huge(1)) {
+    ob_map* read = nullptr;
+    EXPECT_FAIL(ob_map_read_buffer(bytes, n, &o, &read), OB_INVALID_ARGUMENT);
+    CHECK(read == nullptr);
+    EXPECT_FAIL(ob_map_read_binary_buffer(m, bytes, n), OB_INVALID_ARGUMENT);
+  }
+  std::size_t size = kCountSentinel;
+  EXPECT_OK(ob_map_size(m, &size));
+  CHECK(size == 0);
+  const ob_key* view = nullptr;
+  std::size_t n_free = kCountSentinel;
+  EXPECT_OK(ob_batch_free_keys(batch, &view, &n_free));
+  CHECK(n_free == 0);
+  ob_map_free(m);
+  ob_batch_free(batch);
+  ob_updater_free(u);
+}
+
 int main() {
   test_status_str();
+  test_huge_counts();
   test_last_error_thread_local();
   test_updater_new();
   test_batch_accessors();

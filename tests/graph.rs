@@ -64,3 +64,36 @@ fn corrupt_graphs_fail_with_offsets() {
         .message()
         .contains("expected 3 components"));
 }
+
+/// A hostile graph: many nodes and as many edges, every edge naming the last node. Checking the
+/// edges' node ids takes time in proportion to the edges (a hash set of ids), where a search of
+/// the nodes per edge would take 40,000 x 40,000 steps.
+#[test]
+fn edges_naming_one_node_are_read_in_linear_time() {
+    use octobatch::io::{ScanEdge, ScanNode};
+    use octobatch::Pose;
+    let n = 40_000u32;
+    let pose = Pose {
+        translation: [0.0; 3],
+        rotation: [1.0, 0.0, 0.0, 0.0],
+    };
+    let graph = ScanGraph {
+        nodes: (0..n)
+            .map(|id| ScanNode {
+                id,
+                pose,
+                points: Vec::new(),
+            })
+            .collect(),
+        edges: (0..n)
+            .map(|i| ScanEdge {
+                first: n - 1,
+                second: i,
+                constraint: pose,
+                weight: 1.0,
+            })
+            .collect(),
+    };
+    let read = ScanGraph::from_bytes(&graph.to_bytes()).expect("the graph reads back");
+    assert_eq!(read, graph);
+}

@@ -7,7 +7,9 @@
 use std::ffi::{c_char, c_double, c_uint, c_void, CStr};
 use std::path::PathBuf;
 
-use super::{arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, points, write};
+use super::{
+    arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, points, slice, write,
+};
 use crate::batch::{BatchStats, Method, Options};
 use crate::error::{Error, ErrorKind, Result};
 use crate::key::OcTreeKey;
@@ -88,16 +90,7 @@ unsafe fn path(path: *const c_char) -> Result<PathBuf> {
 /// # Safety
 /// `data` must be NULL only when `n` is 0, otherwise valid for reads of `n` bytes.
 unsafe fn bytes<'a>(data: *const u8, n: usize) -> Result<&'a [u8]> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    if data.is_null() {
-        return Err(Error::new(
-            ErrorKind::NullArgument,
-            format!("data is NULL with n = {n}"),
-        ));
-    }
-    Ok(std::slice::from_raw_parts(data, n))
+    slice(data, n, "data")
 }
 
 /// # Safety
@@ -511,21 +504,9 @@ pub unsafe extern "C" fn ob_map_update_keys(
 ) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        let keys = |p: *const OcTreeKey, n: usize, what: &str| -> Result<&[OcTreeKey]> {
-            if n == 0 {
-                return Ok(&[]);
-            }
-            if p.is_null() {
-                return Err(Error::new(
-                    ErrorKind::NullArgument,
-                    format!("{what} is NULL with a count of {n}"),
-                ));
-            }
-            Ok(std::slice::from_raw_parts(p, n))
-        };
         let (f, o) = (
-            keys(free, n_free, "free")?,
-            keys(occupied, n_occupied, "occupied")?,
+            slice(free, n_free, "free")?,
+            slice(occupied, n_occupied, "occupied")?,
         );
         m.update_keys(f, o, lazy_eval);
         Ok(())

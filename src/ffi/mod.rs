@@ -123,27 +123,42 @@ pub(crate) unsafe fn point(ptr: *const f32, what: &str) -> Result<[f32; 3]> {
     Ok([*ptr, *ptr.add(1), *ptr.add(2)])
 }
 
-/// Views `n` interleaved points at `xyz` (`octomap::Pointcloud`'s memory) as a slice.
+/// The `n` items at `p` as a slice, or an error naming the argument `what`: `OB_NULL_ARGUMENT`
+/// when `p` is NULL with a count, `OB_INVALID_ARGUMENT` when it is misaligned or `n` items would
+/// span more than `isize::MAX` bytes (checked before any arithmetic on `n`, so that no count
+/// wraps or reaches an allocation).
 ///
 /// # Safety
-/// `xyz` must be NULL only when `n` is 0, and otherwise valid for reads of `3 * n` floats for `'a`.
-pub(crate) unsafe fn points<'a>(xyz: *const f32, n: usize) -> Result<&'a [[f32; 3]]> {
+/// `p` must be NULL or valid for reads of `n` items of `T` for `'a`.
+pub(crate) unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T]> {
     if n == 0 {
         return Ok(&[]);
     }
-    if xyz.is_null() {
+    if p.is_null() {
         return Err(Error::new(
             ErrorKind::NullArgument,
-            format!("xyz is NULL with n = {n}"),
+            format!("{what} is NULL with a count of {n}"),
         ));
     }
-    if (xyz as usize) % std::mem::align_of::<f32>() != 0 {
-        return Err(Error::invalid("xyz is not aligned for float"));
+    if (p as usize) % std::mem::align_of::<T>() != 0 {
+        return Err(Error::invalid(format!("{what} is not aligned")));
     }
-    if n > isize::MAX as usize / std::mem::size_of::<[f32; 3]>() {
-        return Err(Error::invalid(format!("n = {n} points is too many")));
+    if n > isize::MAX as usize / std::mem::size_of::<T>().max(1) {
+        return Err(Error::invalid(format!(
+            "{what}: a count of {n} is more than memory can hold"
+        )));
     }
-    Ok(std::slice::from_raw_parts(xyz.cast::<[f32; 3]>(), n))
+    // SAFETY: `p` is non-null and aligned, the caller promises `n` readable items, and the
+    // slice spans at most `isize::MAX` bytes.
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+/// The `n` points at `xyz` (x0 y0 z0 x1 ...), as [`slice`] checks them.
+///
+/// # Safety
+/// `xyz` must be NULL or valid for reads of `3 * n` floats.
+pub(crate) unsafe fn points<'a>(xyz: *const f32, n: usize) -> Result<&'a [[f32; 3]]> {
+    slice(xyz.cast::<[f32; 3]>(), n, "xyz")
 }
 
 /// Writes `value` to `out`, or fails with `OB_NULL_ARGUMENT` naming `what`.

@@ -104,6 +104,9 @@ impl ScanGraph {
             let id = r.u32(&format!("id of node {i}"))?;
             nodes.push(ScanNode { id, pose, points });
         }
+        // The ids that edges may name: a hash set, so that the edges take time in proportion to
+        // their count, whatever ids they name.
+        let ids: std::collections::HashSet<u32> = nodes.iter().map(|n| n.id).collect();
         let m = r.u32("edge count")?;
         let mut edges = Vec::with_capacity(r.capacity_for(m as u64, 8 + POSE_BYTES + 8));
         for i in 0..m {
@@ -111,7 +114,7 @@ impl ScanGraph {
             let first = r.u32(&what)?;
             let second = r.u32(&what)?;
             for id in [first, second] {
-                if !nodes.iter().any(|n| n.id == id) {
+                if !ids.contains(&id) {
                     return Err(r.error(&format!("{what} names node {id}, which does not exist,")));
                 }
             }
