@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use super::pcd::parse_pcd;
-use super::text::points_from_bytes;
+use super::text::{points_from_bytes_within, TextLimits};
 use crate::error::{Error, ErrorKind, Result};
 use crate::key::Point3;
 use crate::scan::Pose;
@@ -38,8 +38,14 @@ fn looks_like_pcd(path: &Path, data: &[u8]) -> bool {
     by_name || data.starts_with(b"# .PCD") || data.starts_with(b"VERSION")
 }
 
-/// Reads a point cloud file: PCD, or text (`x y z` lines, plain or bzip2-compressed).
+/// Reads a point cloud file: PCD, or text (`x y z` lines, plain or bzip2-compressed) within the
+/// default [`TextLimits`].
 pub fn read_cloud(path: impl AsRef<Path>) -> Result<Cloud> {
+    read_cloud_within(path, &TextLimits::default())
+}
+
+/// As [`read_cloud`], a text cloud within `limits`.
+pub fn read_cloud_within(path: impl AsRef<Path>, limits: &TextLimits) -> Result<Cloud> {
     let path = path.as_ref();
     let data = std::fs::read(path).map_err(|e| {
         Error::new(
@@ -58,7 +64,7 @@ pub fn read_cloud(path: impl AsRef<Path>) -> Result<Cloud> {
         })
     } else {
         Ok(Cloud {
-            points: points_from_bytes(&data).map_err(named)?,
+            points: points_from_bytes_within(&data, limits).map_err(named)?,
             frame: None,
             format: CloudFormat::Text,
         })

@@ -11,6 +11,6 @@ pub mod pcd;
 pub mod reader;
 pub mod text;
 
-pub use cloud::{read_cloud, Cloud, CloudFormat};
+pub use cloud::{read_cloud, read_cloud_within, Cloud, CloudFormat};
 pub use graph::{ScanEdge, ScanGraph, ScanNode};
 pub use pcd::{parse_pcd, read_pcd, PcdCloud, PcdData};

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use octobatch::io::text::TextLimits;
 
 /// Fast, OctoMap-exact occupancy maps from recorded scans.
 #[derive(Debug, Parser)]
@@ -84,6 +85,8 @@ pub struct Graph2treeArgs {
     /// The scans: a scan graph (.graph), or one point cloud (.pcd, x y z text, .bz2).
     #[arg(short, long, value_name = "FILE")]
     pub input: PathBuf,
+    #[command(flatten)]
+    pub limits: TextLimitArgs,
     /// The map to write (.bt); OUTPUT.ot and OUTPUT_ml.ot are written beside it.
     #[arg(short, long, value_name = "FILE")]
     pub output: PathBuf,
@@ -140,6 +143,30 @@ pub struct Graph2treeArgs {
 pub struct InfoArgs {
     /// The file: .bt, .ot, .graph, or a point cloud (.pcd, x y z text, optionally .bz2).
     pub file: PathBuf,
+    #[command(flatten)]
+    pub limits: TextLimitArgs,
+}
+
+/// What a text point cloud (x y z lines, plain or .bz2) may hold before reading it stops with an
+/// error, so that a small compressed file cannot fill memory.
+#[derive(Clone, Copy, Debug, Args)]
+pub struct TextLimitArgs {
+    /// The most points a text point cloud may hold.
+    #[arg(long, value_name = "N", default_value_t = TextLimits::default().max_points)]
+    pub max_points: u64,
+    /// The most bytes of text (after bzip2 decompression) a text point cloud may hold.
+    #[arg(long, value_name = "BYTES", default_value_t = TextLimits::default().max_bytes)]
+    pub max_text_bytes: u64,
+}
+
+impl TextLimitArgs {
+    /// The limits for the reader.
+    pub fn limits(&self) -> TextLimits {
+        TextLimits {
+            max_bytes: self.max_text_bytes,
+            max_points: self.max_points,
+        }
+    }
 }
 
 /// `octobatch compare A B`.
@@ -198,6 +225,8 @@ pub struct RenderArgs {
 pub struct DistributionArgs {
     /// The scan: a point cloud (.pcd, x y z text, .bz2) or a scan graph (.graph, see --node).
     pub scan: PathBuf,
+    #[command(flatten)]
+    pub limits: TextLimitArgs,
     /// The PNG to write.
     #[arg(short, long, default_value = "rays.png")]
     pub output: PathBuf,

@@ -132,7 +132,7 @@ pub fn run(args: &DistributionArgs, out: &Output) -> Result<ExitCode> {
             args.res
         )));
     }
-    let owned = read_scan(&args.scan, args.node)?;
+    let owned = read_scan(&args.scan, args.node, &args.limits.limits())?;
     let method = match args.method.as_str() {
         "kd_midpoint" => Method::KdMidpoint,
         _ => Method::KdBalanced,

@@ -22,7 +22,8 @@ use crate::output::Output;
 use crate::progress;
 use crate::scans::{is_graph, sensor_in_frame};
 use crate::treestats::{full_grid_memory, octomap_memory, TreeStats};
-use octobatch::io::{read_cloud, ScanGraph, ScanNode};
+use octobatch::io::text::TextLimits;
+use octobatch::io::{read_cloud_within, ScanGraph, ScanNode};
 use octobatch::map::{logodds, Occupancy};
 use octobatch::{compute_ray_keys, Map, Options, Pose, Scan};
 
@@ -63,11 +64,11 @@ fn validate(args: &Graph2treeArgs) -> Result<()> {
 }
 
 /// The scans: a graph, or one point cloud as a graph of one node.
-fn load(path: &Path) -> Result<ScanGraph> {
+fn load(path: &Path, limits: &TextLimits) -> Result<ScanGraph> {
     if is_graph(path) {
         return Ok(ScanGraph::read(path)?);
     }
-    let cloud = read_cloud(path)?;
+    let cloud = read_cloud_within(path, limits)?;
     Ok(ScanGraph {
         nodes: vec![ScanNode {
             id: 0,
@@ -331,7 +332,7 @@ pub fn run(args: &Graph2treeArgs, out: &Output) -> Result<ExitCode> {
     };
     let mut map = Map::new(args.res, options)?;
     set_sensor_model(&mut map, args)?;
-    let graph = load(&args.input)?;
+    let graph = load(&args.input, &args.limits.limits())?;
     let inserted = insert_all(&mut map, &graph, args, out)?;
     drop(graph);
     let trees = write_files(&mut map, &args.output)?;

@@ -10,7 +10,8 @@ use crate::fail::Result;
 use crate::maps::read_map;
 use crate::output::Output;
 use crate::treestats::octomap_memory;
-use octobatch::io::{read_cloud, CloudFormat, ScanGraph};
+use octobatch::io::text::TextLimits;
+use octobatch::io::{read_cloud_within, CloudFormat, ScanGraph};
 use octobatch::{Point3, Pose};
 
 /// Minimum, mean and maximum of a set of values, and how many there were.
@@ -202,8 +203,8 @@ fn graph_info(path: &Path, out: &Output) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn cloud_info(path: &Path, out: &Output) -> Result<ExitCode> {
-    let cloud = read_cloud(path)?;
+fn cloud_info(path: &Path, limits: &TextLimits, out: &Output) -> Result<ExitCode> {
+    let cloud = read_cloud_within(path, limits)?;
     let format = match cloud.format {
         CloudFormat::Pcd => "pcd",
         CloudFormat::Text => "text",
@@ -326,7 +327,7 @@ pub fn run(args: &InfoArgs, out: &Output) -> Result<ExitCode> {
     match ext.as_str() {
         "graph" => graph_info(&args.file, out),
         "bt" | "ot" => map_info(&args.file, out),
-        _ => cloud_info(&args.file, out),
+        _ => cloud_info(&args.file, &args.limits.limits(), out),
     }
 }
 

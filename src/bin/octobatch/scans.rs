@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use octobatch::io::{read_cloud, ScanGraph};
+use octobatch::io::text::TextLimits;
+use octobatch::io::{read_cloud_within, ScanGraph};
 use octobatch::{Point3, Pose, Scan};
 
 use crate::fail::{Fail, Result};
@@ -84,7 +85,7 @@ pub fn is_graph(path: &Path) -> bool {
 }
 
 /// Scan `node` of a graph file, or the one scan of a point cloud file.
-pub fn read_scan(path: &Path, node: usize) -> Result<OwnedScan> {
+pub fn read_scan(path: &Path, node: usize, limits: &TextLimits) -> Result<OwnedScan> {
     if is_graph(path) {
         let mut graph = ScanGraph::read(path)?;
         let n = graph.nodes.len();
@@ -102,7 +103,7 @@ pub fn read_scan(path: &Path, node: usize) -> Result<OwnedScan> {
             points: node.points,
         })
     } else {
-        let cloud = read_cloud(path)?;
+        let cloud = read_cloud_within(path, limits)?;
         Ok(OwnedScan {
             points: cloud.points,
             origin: [0.0; 3],
