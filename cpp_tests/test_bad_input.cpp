@@ -7,6 +7,8 @@
 
 #include <octomap/OcTree.h>
 
+#include <dirent.h>
+
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -951,8 +953,58 @@ void test_huge_counts() {
   ob_updater_free(u);
 }
 
+// The threads of the calling process (entries of /proc/self/task).
+std::size_t thread_count() {
+  std::size_t n = 0;
+  if (DIR* d = opendir("/proc/self/task")) {
+    while (const dirent* e = readdir(d))
+      if (e->d_name[0] != '.') ++n;
+    closedir(d);
+  }
+  return n;
+}
+
+// ob_updater_free and ob_map_free return only after every thread of the handle has exited.
+void test_free_joins() {
+  const std::vector<float> scan = good_scan();
+  for (std::uint32_t threads : {2u, 3u, 8u}) {
+    ob_options o = ob_options_default();
+    o.threads = threads;
+    const std::size_t before = thread_count();
+    ob_updater* u = nullptr;
+    ob_batch* batch = nullptr;
+    EXPECT_OK(ob_updater_new(kResolution, &o, &u));
+    EXPECT_OK(ob_batch_new(&batch));
+    EXPECT_OK(ob_updater_compute_update(u, scan.data(), scan.size() / 3, kOrigin, nullptr, nullptr, batch));
+    ++g_checks;
+    if (thread_count() <= before) {
+      std::fprintf(stderr, "%s:%d: an updater of %u threads started none\n", __FILE__, __LINE__, threads);
+      ++g_failures;
+    }
+    ob_batch_free(batch);
+    ob_updater_free(u);
+    ++g_checks;
+    if (thread_count() != before) {
+      std::fprintf(stderr, "%s:%d: %zu threads before an updater of %u threads, %zu after ob_updater_free\n",
+                   __FILE__, __LINE__, before, threads, thread_count());
+      ++g_failures;
+    }
+    ob_map* m = nullptr;
+    EXPECT_OK(ob_map_new(kResolution, &o, &m));
+    EXPECT_OK(ob_map_insert_point_cloud(m, scan.data(), scan.size() / 3, kOrigin, nullptr, -1.0, false, false));
+    ob_map_free(m);
+    ++g_checks;
+    if (thread_count() != before) {
+      std::fprintf(stderr, "%s:%d: %zu threads before a map of %u threads, %zu after ob_map_free\n", __FILE__,
+                   __LINE__, before, threads, thread_count());
+      ++g_failures;
+    }
+  }
+}
+
 int main() {
   test_status_str();
+  test_free_joins();
   test_huge_counts();
   test_last_error_thread_local();
   test_updater_new();

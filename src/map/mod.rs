@@ -169,7 +169,7 @@ pub struct Map {
     changes: Changes,
     updater: Option<Updater>,
     batch: Batch,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<parallel::JoinedPool>,
     last_apply: ApplyStats,
     /// Fewest keys per parallel task (tests lower it to exercise the parallel apply).
     pub(crate) min_task_keys: usize,
@@ -573,11 +573,7 @@ impl Map {
     pub(crate) fn apply_keys(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], mode: Mode) {
         let start = Instant::now();
         if self.threads > 1 && self.pool.is_none() {
-            self.pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(self.threads)
-                .thread_name(|i| format!("octobatch-map-{i}"))
-                .build()
-                .ok();
+            self.pool = parallel::JoinedPool::new(self.threads);
         }
         let (miss, hit) = (self.occ.prob_miss_log, self.occ.prob_hit_log);
         let bounds = self.bounds();
@@ -594,7 +590,7 @@ impl Map {
             hit,
             bounds,
             mode,
-            self.pool.as_ref(),
+            self.pool.as_ref().and_then(parallel::JoinedPool::pool),
             self.threads,
             self.min_task_keys,
         );

@@ -27,6 +27,64 @@ use crate::key::OcTreeKey;
 const MAX_SPLIT_DEPTH: u32 = 13;
 /// Fewest keys worth a task of its own.
 pub(crate) const MIN_TASK_KEYS: usize = 2048;
+/// A rayon pool whose threads have all exited once it is dropped: rayon's own pool returns from
+/// its drop while its threads still wind down, so a map freed before a plugin is unloaded, or a
+/// test that counts threads, would still see them. The pool's threads are spawned here, and
+/// joined after the pool is dropped.
+pub(crate) struct JoinedPool {
+    pool: Option<rayon::ThreadPool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl JoinedPool {
+    /// A pool of `threads` threads named `octobatch-map-N`; `None` when they cannot be spawned.
+    pub(crate) fn new(threads: usize) -> Option<Self> {
+        let mut handles = Vec::new();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .spawn_handler(|thread| {
+                let name = format!("octobatch-map-{}", thread.index());
+                handles.push(
+                    std::thread::Builder::new()
+                        .name(name)
+                        .spawn(|| thread.run())?,
+                );
+                Ok(())
+            })
+            .build();
+        match pool {
+            Ok(pool) => Some(Self {
+                pool: Some(pool),
+                threads: handles,
+            }),
+            Err(_) => {
+                // rayon's builder stops at the first thread it cannot spawn and lets the
+                // others end; wait for them.
+                for h in handles {
+                    let _ = h.join();
+                }
+                None
+            }
+        }
+    }
+
+    /// The pool.
+    pub(crate) fn pool(&self) -> Option<&rayon::ThreadPool> {
+        self.pool.as_ref()
+    }
+}
+
+impl Drop for JoinedPool {
+    fn drop(&mut self) {
+        // Dropping rayon's pool tells its threads to end; they finish what they run and exit.
+        drop(self.pool.take());
+        for thread in self.threads.drain(..) {
+            // rayon catches the panics of jobs, so a thread does not end in one.
+            let _ = thread.join();
+        }
+    }
+}
+
 /// Tasks per thread to aim for (rayon balances the rest).
 const TASKS_PER_THREAD: usize = 8;
 
