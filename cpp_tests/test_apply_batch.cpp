@@ -157,7 +157,8 @@ void applySequence(const std::string& name, double res, const Build<TREE>& start
       perKey(r, batch, lazy);
       octobatch::applyBatch(o, batch, lazy);
     });
-    test::compareAnyTrees(test::str(what, " scan ", i), *p.ref, *p.ours);
+    // (In the light mode of sanitizer builds, the trees are compared at the end only.)
+    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i), *p.ref, *p.ours);
     if (changes) {
       p.ref->resetChangeDetection();
       p.ours->resetChangeDetection();
@@ -197,7 +198,8 @@ void dropInSequence(const std::string& name, double res, const Build<TREE>& star
         o.updateInnerOccupancy();
       }
     });
-    test::compareAnyTrees(test::str(what, " scan ", i, framed ? " (framed)" : ""), *p.ref, *p.ours);
+    // (In the light mode of sanitizer builds, the trees are compared at the end only.)
+    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i, framed ? " (framed)" : ""), *p.ref, *p.ours);
   }
   comparePair(what + " at the end", p, lazy);
 }
@@ -219,7 +221,8 @@ void raysSequence(const std::string& name, double res, const Build<TREE>& start,
       r.insertPointCloudRays(scans[i].cloud, scans[i].origin, 5.0, lazy);
       updater.insertPointCloudRays(o, scans[i].cloud, scans[i].origin, 5.0, lazy);
     });
-    test::compareAnyTrees(test::str(what, " scan ", i), *p.ref, *p.ours);
+    // (In the light mode of sanitizer builds, the trees are compared at the end only.)
+    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i), *p.ref, *p.ours);
   }
   comparePair(what + " at the end", p, lazy);
 }
