@@ -62,9 +62,17 @@ typedef struct ob_leaves ob_leaves;
 
 // An occupancy octree with OctoMap's semantics and files. One thread at a time; different maps
 // may be used from many threads at once.
+//
+// After `fork()`, a map made before it works in the child too (the child has none of its
+// threads, so the calling thread does all the work there, with the same results) and is freed
+// there as anywhere. `ob_map_free` returns after the map's threads have exited.
 typedef struct ob_map ob_map;
 
 // Batches scans for one resolution. One thread at a time; different updaters may run at once.
+//
+// After `fork()`, an updater made before it works in the child too (the child has none of its
+// threads, so the calling thread does all the work there, with the same results) and is freed
+// there as anywhere. `ob_updater_free` returns after the updater's threads have exited.
 typedef struct ob_updater ob_updater;
 
 // The address of a leaf cell: the layout of `octomap::OcTreeKey` (`uint16_t k[3]`).

@@ -57,9 +57,15 @@ struct Shared {
 }
 
 /// A team of `threads` members: the thread that calls [`Team::run`] and `threads - 1` workers.
+///
+/// In a process `fork()`ed from the one that made it, the workers do not exist (a child has only
+/// the thread that forked): there the calling thread runs every member's share itself, one after
+/// another, which gives the same result, and dropping the team leaves the workers' handles alone.
 pub(super) struct Team {
     shared: Arc<Shared>,
     workers: Vec<JoinHandle<()>>,
+    /// The process that made the team.
+    pid: u32,
 }
 
 impl std::fmt::Debug for Team {
@@ -97,6 +103,7 @@ impl Team {
         let mut team = Team {
             shared,
             workers: Vec::with_capacity(threads - 1),
+            pid: std::process::id(),
         };
         for member in 1..threads {
             let shared = Arc::clone(&team.shared);
@@ -114,12 +121,20 @@ impl Team {
         self.workers.len() + 1
     }
 
+    /// Whether this process is a `fork()`ed child of the one that made the team.
+    fn forked(&self) -> bool {
+        std::process::id() != self.pid
+    }
+
     /// Calls `job(member)` once for every member, `job(0)` on this thread, and returns when all
     /// calls have returned. A panic of any call is resumed here, after all of them returned.
     /// A job must not call `run` again.
     pub fn run(&self, job: Job) {
         if self.workers.is_empty() {
             return job(0);
+        }
+        if self.forked() {
+            return (0..self.threads()).for_each(job);
         }
         let shared = &*self.shared;
         // SAFETY: only the lifetime is erased; this function does not return (nor unwind)
@@ -196,6 +211,11 @@ impl Team {
 
 impl Drop for Team {
     fn drop(&mut self) {
+        if self.forked() {
+            // The workers live in the parent only: there is nothing to stop or join here.
+            std::mem::forget(std::mem::take(&mut self.workers));
+            return;
+        }
         self.shared.stop.store(true, Ordering::SeqCst);
         {
             let _guard = lock(&self.shared.lock);

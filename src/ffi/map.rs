@@ -18,6 +18,10 @@ use crate::scan::{Pose, Scan};
 
 /// An occupancy octree with OctoMap's semantics and files. One thread at a time; different maps
 /// may be used from many threads at once.
+///
+/// After `fork()`, a map made before it works in the child too (the child has none of its
+/// threads, so the calling thread does all the work there, with the same results) and is freed
+/// there as anywhere. `ob_map_free` returns after the map's threads have exited.
 pub struct ob_map(pub(crate) Map);
 
 /// A snapshot of leaves (see `ob_map_leaves`). One thread at a time.

@@ -60,6 +60,10 @@ pub struct ob_pose {
 }
 
 /// Batches scans for one resolution. One thread at a time; different updaters may run at once.
+///
+/// After `fork()`, an updater made before it works in the child too (the child has none of its
+/// threads, so the calling thread does all the work there, with the same results) and is freed
+/// there as anywhere. `ob_updater_free` returns after the updater's threads have exited.
 pub struct ob_updater(Updater);
 
 /// The default options: all cores, `OB_METHOD_AUTO`, not strict. Thread-safe.

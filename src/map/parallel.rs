@@ -31,9 +31,14 @@ pub(crate) const MIN_TASK_KEYS: usize = 2048;
 /// its drop while its threads still wind down, so a map freed before a plugin is unloaded, or a
 /// test that counts threads, would still see them. The pool's threads are spawned here, and
 /// joined after the pool is dropped.
+///
+/// In a process `fork()`ed from the one that made it, the threads do not exist: there the pool
+/// is not used (the apply runs on the calling thread) and is dropped without a join.
 pub(crate) struct JoinedPool {
     pool: Option<rayon::ThreadPool>,
     threads: Vec<std::thread::JoinHandle<()>>,
+    /// The process that made the pool.
+    pid: u32,
 }
 
 impl JoinedPool {
@@ -56,6 +61,7 @@ impl JoinedPool {
             Ok(pool) => Some(Self {
                 pool: Some(pool),
                 threads: handles,
+                pid: std::process::id(),
             }),
             Err(_) => {
                 // rayon's builder stops at the first thread it cannot spawn and lets the
@@ -68,14 +74,25 @@ impl JoinedPool {
         }
     }
 
-    /// The pool.
+    /// The pool (none in a `fork()`ed child, where its threads do not exist).
     pub(crate) fn pool(&self) -> Option<&rayon::ThreadPool> {
-        self.pool.as_ref()
+        self.pool.as_ref().filter(|_| !self.forked())
+    }
+
+    /// Whether this process is a `fork()`ed child of the one that made the pool.
+    fn forked(&self) -> bool {
+        std::process::id() != self.pid
     }
 }
 
 impl Drop for JoinedPool {
     fn drop(&mut self) {
+        if self.forked() {
+            // The threads live in the parent only: nothing to tell or join here.
+            std::mem::forget(self.pool.take());
+            std::mem::forget(std::mem::take(&mut self.threads));
+            return;
+        }
         // Dropping rayon's pool tells its threads to end; they finish what they run and exit.
         drop(self.pool.take());
         for thread in self.threads.drain(..) {
