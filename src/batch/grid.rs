@@ -204,10 +204,16 @@ impl DenseGrid {
         }
     }
 
-    /// Marks the cell at bit `index` (see [`KeyBox::index`]); an index beyond the grid, which no
-    /// ray of the box reaches, is ignored.
+    /// Marks the cell at bit `index` (see [`KeyBox::index`]). No ray of the box reaches beyond
+    /// the grid: such an index is a bug (a debug build stops on it; a release build ignores it
+    /// rather than write out of bounds).
     #[inline(always)]
     pub fn set(&mut self, index: u64) {
+        debug_assert!(
+            index >> 6 < self.words.len() as u64,
+            "bit {index} is beyond the grid of {} words",
+            self.words.len()
+        );
         if let Some(word) = self.words.get_mut((index >> 6) as usize) {
             *word |= 1 << (index & 63);
         }

@@ -54,6 +54,17 @@ struct Shared {
     panic: Mutex<Option<Box<dyn Any + Send>>>,
     /// Whether waiting members spin (not when there are more members than cores).
     spin: bool,
+    /// Set while [`Team::run`] runs (a nested call is refused).
+    running: AtomicBool,
+}
+
+/// Clears [`Shared::running`] when a run ends, returning or unwinding.
+struct Running<'a>(&'a AtomicBool);
+
+impl Drop for Running<'_> {
+    fn drop(&mut self) {
+        self.0.store(false, Ordering::Release);
+    }
 }
 
 /// A team of `threads` members: the thread that calls [`Team::run`] and `threads - 1` workers.
@@ -99,6 +110,7 @@ impl Team {
             wake: Condvar::new(),
             panic: Mutex::new(None),
             spin: threads <= cores,
+            running: AtomicBool::new(false),
         });
         let mut team = Team {
             shared,
@@ -128,7 +140,9 @@ impl Team {
 
     /// Calls `job(member)` once for every member, `job(0)` on this thread, and returns when all
     /// calls have returned. A panic of any call is resumed here, after all of them returned.
-    /// A job must not call `run` again.
+    ///
+    /// A job must not call `run` again: a nested run would hand the workers a new job while they
+    /// still run this one. It panics instead (before touching the team).
     pub fn run(&self, job: Job) {
         if self.workers.is_empty() {
             return job(0);
@@ -136,6 +150,10 @@ impl Team {
         if self.forked() {
             return (0..self.threads()).for_each(job);
         }
+        if self.shared.running.swap(true, Ordering::Acquire) {
+            panic!("Team::run called from one of its own jobs");
+        }
+        let _running = Running(&self.shared.running);
         let shared = &*self.shared;
         // SAFETY: only the lifetime is erased; this function does not return (nor unwind)
         // before every worker has finished calling the job (`pending` is back to 0).
@@ -363,6 +381,28 @@ mod tests {
             assert_eq!(done.load(Ordering::Relaxed), 2);
         }
         // The team works on after panics.
+        let calls = AtomicUsize::new(0);
+        team.run(&|_| {
+            calls.fetch_add(1, Ordering::Relaxed);
+        });
+        assert_eq!(calls.load(Ordering::Relaxed), 3);
+    }
+
+    #[test]
+    fn a_nested_run_is_refused() {
+        let team = Team::new(3).unwrap();
+        for nesting in [0, 2] {
+            let result = catch_unwind(AssertUnwindSafe(|| {
+                team.run(&|m| {
+                    if m == nesting {
+                        team.run(&|_| {});
+                    }
+                })
+            }));
+            let payload = result.expect_err("the nested run panics");
+            let message = payload.downcast_ref::<&str>().copied().unwrap_or_default();
+            assert_eq!(message, "Team::run called from one of its own jobs");
+        }
         let calls = AtomicUsize::new(0);
         team.run(&|_| {
             calls.fetch_add(1, Ordering::Relaxed);
