@@ -6,7 +6,9 @@
 #   4. CMake Release build (C/C++ tests, examples) + ctest, including the consumer test of the
 #      installed package
 #   5. the Rust ScanGraph reader on the corridor set that ctest generated with OctoMap
-#   6. CMake AddressSanitizer build (RelWithDebInfo) + ctest
+#   6. the scalar path that CPUs without AVX2 run (OCTOBATCH_SCALAR=1): the methods' Rust tests
+#      and the C++ batch exactness test against OctoMap
+#   7. CMake AddressSanitizer build (RelWithDebInfo) + ctest
 # and prints how long each stage took. The CMake builds live in $OCTOBATCH_BUILD_ROOT (default
 # build-ci/) and use cargo's target dir of stage 3, so the crate is not compiled again for them.
 # Environment: OCTOBATCH_BUILD_ROOT, JOBS (default: the number of cores), CARGO_TARGET_DIR.
@@ -62,5 +64,11 @@ stage "cargo test --release" cargo test --release
 stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release
 stage "ScanGraph reader on the corridor set" env \
   OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --release --test graph
+# scalar_tests: the tests of the batches with the AVX2 code switched off, as on ARM boards.
+scalar_tests() {
+  OCTOBATCH_SCALAR=1 cargo test --release --test methods
+  OCTOBATCH_SCALAR=1 ctest --test-dir "$build_root/release" --output-on-failure -R '^test_compute_update$'
+}
+stage "scalar path (OCTOBATCH_SCALAR=1)" scalar_tests
 stage "cmake ASan build + ctest" cmake_build_and_test "$build_root/asan" \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address

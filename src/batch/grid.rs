@@ -138,8 +138,8 @@ impl KeyBox {
 /// does not; that only widens the box.
 fn bounds(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: this CPU has AVX2.
+    if super::avx2() {
+        // SAFETY: this CPU has AVX2 (`avx2` checks it).
         return unsafe { super::packet::bounds(origin, points, reach) };
     }
     let (mut lo, mut hi) = (origin, origin);
@@ -237,8 +237,8 @@ impl DenseGrid {
         out: &mut Vec<(u64, Mask)>,
     ) -> u64 {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt") {
-            // SAFETY: this CPU has AVX2 and POPCNT.
+        if super::avx2() {
+            // SAFETY: this CPU has AVX2 and POPCNT (`avx2` checks both).
             return unsafe { Self::union_rows_avx2(grids, rows, scratch, out) };
         }
         Self::union_rows_with(grids, rows, scratch, out)

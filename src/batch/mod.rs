@@ -239,12 +239,25 @@ struct Scratch {
     distributed: bool,
 }
 
-/// Whether this CPU casts rays in packets (x86-64 with AVX2).
+/// Whether the AVX2 code runs (rays cast in packets, the key box's bounds, the merge's row
+/// unions): on x86-64 CPUs with AVX2 and POPCNT, unless the environment variable
+/// `OCTOBATCH_SCALAR` is set (to anything but `0`), which makes every path the scalar one that
+/// other CPUs (ARM boards) run, for testing it on x86. Decided once per process.
+pub(crate) fn avx2() -> bool {
+    static AVX2: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *AVX2.get_or_init(|| {
+        let forced_scalar = std::env::var_os("OCTOBATCH_SCALAR").is_some_and(|v| v != "0");
+        #[cfg(target_arch = "x86_64")]
+        let cpu = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt");
+        #[cfg(not(target_arch = "x86_64"))]
+        let cpu = false;
+        cpu && !forced_scalar
+    })
+}
+
+/// Whether rays are cast in packets (see [`avx2`]).
 fn packets_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    return false;
+    avx2()
 }
 
 /// Computes OctoMap-exact key batches for one resolution.

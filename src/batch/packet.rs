@@ -59,7 +59,7 @@ impl Packets {
     /// the scan needs the bounding-box walk or when its key box has no grid.
     pub fn new(caster: &Caster, grid: &DenseGrid) -> Option<Self> {
         let key_box = caster.key_box?;
-        if caster.limit.is_some() || !std::is_x86_feature_detected!("avx2") {
+        if caster.limit.is_some() || !super::avx2() {
             return None;
         }
         debug_assert_eq!(*grid.key_box(), key_box);
