@@ -130,9 +130,8 @@ inline std::uint64_t morton(const octomap::OcTreeKey& k) {
 /// For OctoMap's own tree types (exactly OcTree, ColorOcTree, OcTreeStamped), whose pruneNode
 /// collapses only children of equal log-odds, two calls that cannot succeed are left out: the
 /// prune of the leaf's parent when its first or last child is missing or of other log-odds than
-/// the leaf, and the
-/// prune before an inner node's re-evaluation (it prunes only if the prune after its last key
-/// did). Other types, whose overrides may prune otherwise, get every call updateNode makes there.
+/// the leaf, and the prune before an inner node's re-evaluation (it prunes only if the prune
+/// after its last key did). Other types, whose overrides may prune otherwise, get both calls.
 template <class NODE>
 class TreeWalk {
  public:
