@@ -805,6 +805,21 @@ void test_cxx_layer() {
   EXPECT_THROW(Updater u(kResolution, Options().method(static_cast<Method>(99))), OB_INVALID_ARGUMENT);
   EXPECT_THROW(Updater u(kResolution, Options().threads(OB_MAX_THREADS + 1)), OB_INVALID_ARGUMENT);
 
+  {
+    // A batch of another resolution than the map's: refused, the map unchanged.
+    octobatch::Map map(kResolution, Options().threads(1));
+    Updater other(2 * kResolution, Options().threads(1));
+    const std::vector<float> scan = good_scan();
+    octobatch::Batch batch;
+    other.computeUpdate(scan.data(), scan.size() / 3, kOrigin, batch);
+    EXPECT_THROW(map.applyBatch(batch), OB_INVALID_ARGUMENT);
+    ++g_checks;
+    if (map.size() != 0) {
+      std::fprintf(stderr, "%s:%d: a refused applyBatch changed the map\n", __FILE__, __LINE__);
+      ++g_failures;
+    }
+  }
+
   Updater u(kResolution, Options().threads(1));
   Updater strict(kResolution, Options().threads(1).strict(true));
   CHECK(strict.getResolution() == kResolution);

@@ -479,7 +479,8 @@ enum ob_status ob_map_insert_point_cloud(struct ob_map *map,
                                          bool discretize);
 
 // Applies a batch as `insertPointCloud` does (every free key a miss, then every occupied key a
-// hit). The batch must come from an updater of the map's resolution.
+// hit). Fails with `OB_INVALID_ARGUMENT`, the map unchanged, when the batch was made at another
+// resolution than the map's.
 //
 // # Safety
 // `map` and `batch` NULL or live.

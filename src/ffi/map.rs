@@ -472,7 +472,8 @@ pub unsafe extern "C" fn ob_map_insert_point_cloud(
 }
 
 /// Applies a batch as `insertPointCloud` does (every free key a miss, then every occupied key a
-/// hit). The batch must come from an updater of the map's resolution.
+/// hit). Fails with `OB_INVALID_ARGUMENT`, the map unchanged, when the batch was made at another
+/// resolution than the map's.
 ///
 /// # Safety
 /// `map` and `batch` NULL or live.
@@ -484,8 +485,7 @@ pub unsafe extern "C" fn ob_map_apply_batch(
 ) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        m.apply_batch(&arg(batch, "batch")?.0, lazy_eval);
-        Ok(())
+        m.apply_batch(&arg(batch, "batch")?.0, lazy_eval)
     })
 }
 

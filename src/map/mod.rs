@@ -493,9 +493,7 @@ impl Map {
         let r = updater.compute_update_into(scan, &params, &mut batch);
         // The apply runs on the map's own threads.
         updater.rest();
-        if r.is_ok() {
-            self.apply_batch(&batch, lazy_eval);
-        }
+        let r = r.and_then(|()| self.apply_batch(&batch, lazy_eval));
         self.batch = batch;
         r
     }
@@ -511,11 +509,19 @@ impl Map {
     }
 
     /// Applies a batch as OctoMap's `insertPointCloud` does: `updateNode(key, false)` for every
-    /// free key, then `updateNode(key, true)` for every occupied key. The batch must come from
-    /// an [`Updater`] of the map's resolution.
-    pub fn apply_batch(&mut self, batch: &Batch, lazy_eval: bool) {
+    /// free key, then `updateNode(key, true)` for every occupied key. Fails, the map unchanged,
+    /// when the batch was made at another resolution than the map's.
+    pub fn apply_batch(&mut self, batch: &Batch, lazy_eval: bool) -> Result<()> {
+        let r = batch.resolution();
+        if r != 0.0 && r != self.resolution() {
+            return Err(Error::invalid(format!(
+                "the batch was made at resolution {r}, the map's is {}",
+                self.resolution()
+            )));
+        }
         let mode = self.batch_mode(lazy_eval);
         self.apply_keys(batch.free(), batch.occupied(), mode);
+        Ok(())
     }
 
     /// OctoMap's loop of `insertPointCloud` on any key lists: `updateNode(key, false)` for every
