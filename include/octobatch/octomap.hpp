@@ -248,9 +248,8 @@ class TreeWalk {
   /// then waits for its re-evaluation.
   void settled() {
     if (lazy_) return;
-    dirty_ = depth_;
-    if (octomaps_own_ && !mayCollapse(path_[kDepth - 1], path_[kDepth]->getValue())) return;
-    for (int d = kDepth - 1; d >= 0 && tree_.pruneNode(path_[d]); --d) depth_ = d;
+    if (!octomaps_own_ || mayCollapse(path_[kDepth - 1], path_[kDepth]->getValue()))
+      for (int d = kDepth - 1; d >= 0 && tree_.pruneNode(path_[d]); --d) depth_ = d;
     dirty_ = depth_;
   }
 

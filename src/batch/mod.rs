@@ -255,11 +255,6 @@ pub(crate) fn avx2() -> bool {
     })
 }
 
-/// Whether rays are cast in packets (see [`avx2`]).
-fn packets_available() -> bool {
-    avx2()
-}
-
 /// Computes OctoMap-exact key batches for one resolution.
 ///
 /// One `Updater` is used by one thread at a time. It works with a team of its
@@ -401,7 +396,7 @@ impl Updater {
             endpoints,
             &mut stats,
         )?;
-        if method != Method::Shared && caster.limit.is_none() && packets_available() {
+        if method != Method::Shared && caster.limit.is_none() && avx2() {
             caster.key_box = KeyBox::of_scan(
                 keys,
                 caster.origin,

@@ -65,41 +65,42 @@ struct Lines<'a> {
     line_start: u64,
 }
 
-impl Lines<'_> {
-    /// One complete line (its first LINE_HELD bytes, without the newline).
-    fn line(&mut self, line: &[u8], start: u64) -> Result<()> {
-        let line = &line[..line.len().min(LINE_HELD)];
-        let text = match std::str::from_utf8(line) {
-            Ok(text) => text,
-            // A line cut at LINE_HELD may end inside a character.
-            Err(e) if line.len() == LINE_HELD && e.error_len().is_none() => {
-                std::str::from_utf8(&line[..e.valid_up_to()]).unwrap_or_default()
-            }
-            Err(e) => {
-                return Err(Error::new(
-                    ErrorKind::Format,
-                    format!(
-                        "not a text point cloud: invalid UTF-8 at byte offset {}",
-                        start + e.valid_up_to() as u64
-                    ),
-                ))
-            }
-        };
-        if let Some(p) = parse_line(text) {
-            if self.points.len() as u64 >= self.limits.max_points {
-                return Err(Error::new(
-                    ErrorKind::Format,
-                    format!(
-                        "more than {} points, the limit (raise it to read more)",
-                        self.limits.max_points
-                    ),
-                ));
-            }
-            self.points.push(p);
+/// Adds the point of one complete line (without its newline) that starts at byte `start`, if the
+/// line starts with three numbers, to `points`, which may hold `max_points`.
+fn push_line(points: &mut Vec<Point3>, max_points: u64, line: &[u8], start: u64) -> Result<()> {
+    let line = &line[..line.len().min(LINE_HELD)];
+    let text = match std::str::from_utf8(line) {
+        Ok(text) => text,
+        // A line cut at LINE_HELD may end inside a character.
+        Err(e) if line.len() == LINE_HELD && e.error_len().is_none() => {
+            std::str::from_utf8(&line[..e.valid_up_to()]).unwrap_or_default()
         }
-        Ok(())
+        Err(e) => {
+            return Err(Error::new(
+                ErrorKind::Format,
+                format!(
+                    "not a text point cloud: invalid UTF-8 at byte offset {}",
+                    start + e.valid_up_to() as u64
+                ),
+            ))
+        }
+    };
+    if let Some(p) = parse_line(text) {
+        if points.len() as u64 >= max_points {
+            return Err(Error::new(
+                ErrorKind::Format,
+                format!(
+                    "more than {} points, the limit (raise it to read more)",
+                    max_points
+                ),
+            ));
+        }
+        points.push(p);
     }
+    Ok(())
+}
 
+impl Lines<'_> {
     /// The next chunk of text.
     fn feed(&mut self, chunk: &[u8]) -> Result<()> {
         let base = self.offset;
@@ -116,13 +117,12 @@ impl Lines<'_> {
         let mut rest = chunk;
         while let Some(i) = rest.iter().position(|&c| c == b'\n') {
             let start = base + (chunk.len() - rest.len()) as u64;
+            let max = self.limits.max_points;
             if self.pending.is_empty() {
-                self.line(&rest[..i], start)?;
+                push_line(&mut self.points, max, &rest[..i], start)?;
             } else {
                 self.hold(&rest[..i]);
-                let pending = std::mem::take(&mut self.pending);
-                self.line(&pending, self.line_start)?;
-                self.pending = pending;
+                push_line(&mut self.points, max, &self.pending, self.line_start)?;
                 self.pending.clear();
             }
             rest = &rest[i + 1..];
@@ -145,8 +145,8 @@ impl Lines<'_> {
     /// The points, after the last line (which may lack its newline).
     fn finish(mut self) -> Result<Vec<Point3>> {
         if !self.pending.is_empty() {
-            let pending = std::mem::take(&mut self.pending);
-            self.line(&pending, self.line_start)?;
+            let max = self.limits.max_points;
+            push_line(&mut self.points, max, &self.pending, self.line_start)?;
         }
         Ok(self.points)
     }
