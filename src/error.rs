@@ -17,6 +17,8 @@ pub enum ErrorKind {
     Format,
     /// A panic was caught at the C ABI boundary.
     Panic,
+    /// Memory for a size that the input asked for could not be allocated.
+    OutOfMemory,
 }
 
 /// An error with its kind and a human-readable message.

@@ -38,6 +38,7 @@ pub mod ffi;
 pub mod io;
 pub mod key;
 pub mod map;
+mod memory;
 pub mod ray;
 pub mod scan;
 

@@ -44,6 +44,9 @@ typedef enum ob_status {
   OB_FORMAT = 5,
   // A panic inside octobatch was caught at the boundary (a bug: please report it).
   OB_PANIC = 6,
+  // Memory that the input asked for could not be allocated; the handle stays usable (a map
+  // that ran out while applying updates is cleared, see `ob_map_insert_point_cloud`).
+  OB_OUT_OF_MEMORY = 7,
 } ob_status;
 
 // A batch of keys. Its key arrays live as long as the batch and until it is filled again.
@@ -464,7 +467,8 @@ enum ob_status ob_map_update_node_point_occupied(struct ob_map *map,
 // `frame` (may be NULL) `insertPointCloud(scan, sensor_origin, frame_origin, ...)`: batches the
 // `n` points at `xyz` (see `ob_updater_compute_update`) with the map's bounding-box limit and
 // applies the batch, in parallel over subtrees. Errors as `ob_updater_compute_update`; on
-// failure the map is unchanged.
+// failure the map is unchanged, except after `OB_OUT_OF_MEMORY` while nodes were being added:
+// then the map, which may have been half-updated, is cleared (empty and usable).
 //
 // # Safety
 // `map` NULL or live; `xyz` valid for `3 n` floats (NULL when `n` is 0); `origin` NULL or 3
@@ -480,7 +484,8 @@ enum ob_status ob_map_insert_point_cloud(struct ob_map *map,
 
 // Applies a batch as `insertPointCloud` does (every free key a miss, then every occupied key a
 // hit). Fails with `OB_INVALID_ARGUMENT`, the map unchanged, when the batch was made at another
-// resolution than the map's.
+// resolution than the map's; with `OB_OUT_OF_MEMORY`, the map cleared, as
+// `ob_map_insert_point_cloud`.
 //
 // # Safety
 // `map` and `batch` NULL or live.
@@ -490,7 +495,8 @@ enum ob_status ob_map_apply_batch(struct ob_map *map, const struct ob_batch *bat
 // keys at `free`, in order, then `updateNode(key, true, lazy_eval)` for each of the
 // `n_occupied` keys at `occupied` (e.g. an `octomap::KeySet` copied into arrays). Lists
 // without repeated keys and without keys in both are applied as a batch, in parallel; the
-// result is the same. The pointers may be NULL when their count is 0.
+// result is the same. The pointers may be NULL when their count is 0. `OB_OUT_OF_MEMORY` clears
+// the map, as `ob_map_insert_point_cloud`.
 //
 // # Safety
 // `map` NULL or live; `free` and `occupied` valid for their counts.
@@ -885,7 +891,9 @@ enum ob_status ob_updater_resolution(const struct ob_updater *updater, double *o
 // skips them and counted in the statistics (with `strict`, they fail the call instead).
 // Errors: `OB_NULL_ARGUMENT`; `OB_INVALID_ARGUMENT` for a non-finite origin, pose or box, a NaN
 // maxrange, or (strict) a non-finite point; `OB_OUT_OF_RANGE` for an origin or box corner
-// outside the key range, or (strict) an out-of-range point. On failure `batch` is unchanged.
+// outside the key range, or (strict) an out-of-range point; `OB_OUT_OF_MEMORY` when the scan's
+// working sets do not fit in memory. On failure `batch` is unchanged, except after
+// `OB_OUT_OF_MEMORY`: then it is empty.
 //
 // # Safety
 // Pointers must be NULL or valid for the sizes above; `updater` and `batch` must not be used by

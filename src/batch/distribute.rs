@@ -81,6 +81,7 @@ impl Distribution {
             caster.workload(p)
         });
         self.order.clear();
+        crate::memory::reserve_or_unwind(&mut self.order, points.len(), "the rays' order");
         self.order.extend(0..points.len() as u32);
         self.ranges.clear();
         self.boxes.clear();

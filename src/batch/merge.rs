@@ -136,6 +136,9 @@ pub(super) fn merge(
     let sources = Sources { parts, rows };
 
     entries.clear();
+    let bricks = parts.iter().map(|p| p.free.bricks().len()).sum::<usize>()
+        + sources.rows.iter().map(|r| r.bricks.len()).sum::<usize>();
+    crate::memory::reserve_or_unwind(entries, bricks, "the free bricks' order");
     for (p, part) in parts.iter().enumerate() {
         entries.extend(
             part.free
@@ -193,7 +196,7 @@ pub(super) fn merge(
     // Second pass: each chunk writes its keys into its own part of `free`.
     let total: usize = counts.iter().map(|c| c.0).sum();
     free.clear();
-    free.reserve(total);
+    crate::memory::reserve_or_unwind(free, total, "the batch's free keys");
     let mut slices = Vec::with_capacity(counts.len());
     let mut rest = &mut free.spare_capacity_mut()[..total];
     for &(n, _) in counts.iter() {
@@ -288,6 +291,8 @@ mod tests {
     use super::*;
 
     #[test]
+    // Too many entries for Miri; the ffi tests' batches run the merge there.
+    #[cfg_attr(miri, ignore)]
     fn many_entries_sort_on_a_team_as_on_one_thread() {
         let mut x: u64 = 3;
         let entries: Vec<Entry> = (0..PARALLEL_SORT as u32 * 3 + 17)

@@ -44,6 +44,7 @@ pub(super) fn points<'a>(
     let n = scan.points.len();
     if !transformed {
         buffer.clear();
+        crate::memory::reserve_or_unwind(buffer, n, "the discretized points");
     }
     let mut kept = 0;
     for i in 0..n {

@@ -442,7 +442,8 @@ pub unsafe extern "C" fn ob_map_update_node_point_occupied(
 /// `frame` (may be NULL) `insertPointCloud(scan, sensor_origin, frame_origin, ...)`: batches the
 /// `n` points at `xyz` (see `ob_updater_compute_update`) with the map's bounding-box limit and
 /// applies the batch, in parallel over subtrees. Errors as `ob_updater_compute_update`; on
-/// failure the map is unchanged.
+/// failure the map is unchanged, except after `OB_OUT_OF_MEMORY` while nodes were being added:
+/// then the map, which may have been half-updated, is cleared (empty and usable).
 ///
 /// # Safety
 /// `map` NULL or live; `xyz` valid for `3 n` floats (NULL when `n` is 0); `origin` NULL or 3
@@ -473,7 +474,8 @@ pub unsafe extern "C" fn ob_map_insert_point_cloud(
 
 /// Applies a batch as `insertPointCloud` does (every free key a miss, then every occupied key a
 /// hit). Fails with `OB_INVALID_ARGUMENT`, the map unchanged, when the batch was made at another
-/// resolution than the map's.
+/// resolution than the map's; with `OB_OUT_OF_MEMORY`, the map cleared, as
+/// `ob_map_insert_point_cloud`.
 ///
 /// # Safety
 /// `map` and `batch` NULL or live.
@@ -493,7 +495,8 @@ pub unsafe extern "C" fn ob_map_apply_batch(
 /// keys at `free`, in order, then `updateNode(key, true, lazy_eval)` for each of the
 /// `n_occupied` keys at `occupied` (e.g. an `octomap::KeySet` copied into arrays). Lists
 /// without repeated keys and without keys in both are applied as a batch, in parallel; the
-/// result is the same. The pointers may be NULL when their count is 0.
+/// result is the same. The pointers may be NULL when their count is 0. `OB_OUT_OF_MEMORY` clears
+/// the map, as `ob_map_insert_point_cloud`.
 ///
 /// # Safety
 /// `map` NULL or live; `free` and `occupied` valid for their counts.

@@ -47,6 +47,9 @@ pub enum ob_status {
     OB_FORMAT = 5,
     /// A panic inside octobatch was caught at the boundary (a bug: please report it).
     OB_PANIC = 6,
+    /// Memory that the input asked for could not be allocated; the handle stays usable (a map
+    /// that ran out while applying updates is cleared, see `ob_map_insert_point_cloud`).
+    OB_OUT_OF_MEMORY = 7,
 }
 
 impl From<ErrorKind> for ob_status {
@@ -58,6 +61,7 @@ impl From<ErrorKind> for ob_status {
             ErrorKind::Io => ob_status::OB_IO,
             ErrorKind::Format => ob_status::OB_FORMAT,
             ErrorKind::Panic => ob_status::OB_PANIC,
+            ErrorKind::OutOfMemory => ob_status::OB_OUT_OF_MEMORY,
         }
     }
 }
@@ -71,9 +75,10 @@ fn set_last_error(message: &str) {
     LAST_ERROR.with(|e| *e.borrow_mut() = c);
 }
 
-/// Runs `body` inside the panic boundary and turns its result into a status code.
+/// Runs `body` inside the panic boundary and turns its result into a status code (running out
+/// of memory deep inside, see [`crate::memory`], into `OB_OUT_OF_MEMORY`).
 pub(crate) fn guard(body: impl FnOnce() -> Result<()>) -> ob_status {
-    match catch_unwind(AssertUnwindSafe(body)) {
+    match catch_unwind(AssertUnwindSafe(|| crate::memory::catch(body))) {
         Ok(Ok(())) => ob_status::OB_OK,
         Ok(Err(e)) => {
             set_last_error(e.message());
@@ -189,6 +194,7 @@ pub extern "C" fn ob_status_str(status: c_int) -> *const c_char {
         4 => b"OB_IO\0",
         5 => b"OB_FORMAT\0",
         6 => b"OB_PANIC\0",
+        7 => b"OB_OUT_OF_MEMORY\0",
         _ => b"OB_UNKNOWN_STATUS\0",
     };
     name.as_ptr().cast()

@@ -166,7 +166,9 @@ pub unsafe extern "C" fn ob_updater_resolution(
 /// skips them and counted in the statistics (with `strict`, they fail the call instead).
 /// Errors: `OB_NULL_ARGUMENT`; `OB_INVALID_ARGUMENT` for a non-finite origin, pose or box, a NaN
 /// maxrange, or (strict) a non-finite point; `OB_OUT_OF_RANGE` for an origin or box corner
-/// outside the key range, or (strict) an out-of-range point. On failure `batch` is unchanged.
+/// outside the key range, or (strict) an out-of-range point; `OB_OUT_OF_MEMORY` when the scan's
+/// working sets do not fit in memory. On failure `batch` is unchanged, except after
+/// `OB_OUT_OF_MEMORY`: then it is empty.
 ///
 /// # Safety
 /// Pointers must be NULL or valid for the sizes above; `updater` and `batch` must not be used by

@@ -91,10 +91,10 @@ impl ScanGraph {
     pub fn from_bytes(data: &[u8]) -> Result<Self> {
         let mut r = Reader::new(data);
         let n = r.u32("node count")?;
-        let mut nodes = Vec::with_capacity(r.capacity_for(n as u64, 4 + POSE_BYTES + 4));
+        let mut nodes = r.vec_for(n as u64, 4 + POSE_BYTES + 4, "the graph's nodes")?;
         for i in 0..n {
             let count = r.u32(&format!("point count of node {i}"))?;
-            let mut points = Vec::with_capacity(r.capacity_for(count as u64, POINT_BYTES));
+            let mut points = r.vec_for(count as u64, POINT_BYTES, "a node's points")?;
             // One message for all the node's points, not one formatted per point.
             let what = format!("point of node {i}");
             for _ in 0..count {
@@ -108,7 +108,7 @@ impl ScanGraph {
         // their count, whatever ids they name.
         let ids: std::collections::HashSet<u32> = nodes.iter().map(|n| n.id).collect();
         let m = r.u32("edge count")?;
-        let mut edges = Vec::with_capacity(r.capacity_for(m as u64, 8 + POSE_BYTES + 8));
+        let mut edges = r.vec_for(m as u64, 8 + POSE_BYTES + 8, "the graph's edges")?;
         for i in 0..m {
             let what = format!("edge {i}");
             let first = r.u32(&what)?;

@@ -390,23 +390,30 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
     std::fs::read(path).map_err(|e| io_error("read", path, e))
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+/// Writes the bytes that `bytes` makes to the file `path` (running out of memory for them is an
+/// error, see [`crate::memory`]).
+fn write_file(path: &Path, bytes: impl FnOnce() -> Vec<u8>) -> Result<()> {
+    let bytes = crate::memory::catch(|| Ok(bytes()))?;
     std::fs::write(path, bytes).map_err(|e| io_error("write", path, e))
 }
 
-fn write_all(w: &mut impl Write, bytes: &[u8]) -> Result<()> {
-    w.write_all(bytes)
+/// Writes the bytes that `bytes` makes to `w`, as [`write_file`].
+fn write_all(w: &mut impl Write, bytes: impl FnOnce() -> Vec<u8>) -> Result<()> {
+    let bytes = crate::memory::catch(|| Ok(bytes()))?;
+    w.write_all(&bytes)
         .map_err(|e| Error::new(ErrorKind::Io, format!("cannot write the tree: {e}")))
 }
 
 impl Map {
     /// OctoMap's `writeBinaryConst`: the `.bt` bytes of the map as it is (inner nodes that are
-    /// not pruned stay; leaves are written as occupied or free).
+    /// not pruned stay; leaves are written as occupied or free). Unwinds with a payload that the
+    /// C ABI reports as `OB_OUT_OF_MEMORY` when memory for them runs out; the writers that
+    /// return a `Result` return that error instead.
     pub fn binary_bytes(&self) -> Vec<u8> {
         let mut out = header(BINARY_FILE_HEADER, self.size, self.resolution()).into_bytes();
         let root = self.arena.root().1;
         if root != EMPTY {
-            out.reserve(2 * self.size / 3);
+            crate::memory::reserve_or_unwind(&mut out, 2 * self.size / 3, "the .bt bytes");
             write_bt_node(
                 &self.arena,
                 root,
@@ -422,30 +429,35 @@ impl Map {
     pub fn write_binary(&mut self, w: &mut impl Write) -> Result<()> {
         self.to_max_likelihood();
         self.prune();
-        write_all(w, &self.binary_bytes())
+        write_all(w, || self.binary_bytes())
     }
 
     /// OctoMap's `writeBinaryConst(ostream)`.
     pub fn write_binary_const(&self, w: &mut impl Write) -> Result<()> {
-        write_all(w, &self.binary_bytes())
+        write_all(w, || self.binary_bytes())
     }
 
     /// OctoMap's `writeBinary(filename)` (changes the map as [`Map::write_binary`]).
     pub fn write_binary_file(&mut self, path: impl AsRef<Path>) -> Result<()> {
         self.to_max_likelihood();
         self.prune();
-        write_file(path.as_ref(), &self.binary_bytes())
+        write_file(path.as_ref(), || self.binary_bytes())
     }
 
     /// OctoMap's `writeBinaryConst(filename)`.
     pub fn write_binary_const_file(&self, path: impl AsRef<Path>) -> Result<()> {
-        write_file(path.as_ref(), &self.binary_bytes())
+        write_file(path.as_ref(), || self.binary_bytes())
     }
 
     /// OctoMap's `readBinary`: replaces the map's nodes and resolution by the `.bt` in `data`
     /// (leaves take the map's clamping bounds, inner nodes the largest child, the root the upper
     /// bound, as in OctoMap). On failure the map is unchanged.
     pub fn read_binary(&mut self, data: &[u8]) -> Result<()> {
+        crate::memory::catch(|| self.read_binary_unguarded(data))
+    }
+
+    /// [`Map::read_binary`], unwinding when memory for the nodes runs out.
+    fn read_binary_unguarded(&mut self, data: &[u8]) -> Result<()> {
         let h = match parse_header(data, BINARY_FILE_HEADER)? {
             Some(h) => h,
             None => parse_legacy_header(data)?,
@@ -480,12 +492,13 @@ impl Map {
         self.read_binary(&read_file(path.as_ref())?)
     }
 
-    /// OctoMap's `write(ostream)` bytes: the `.ot` with every node's log-odds.
+    /// OctoMap's `write(ostream)` bytes: the `.ot` with every node's log-odds. Runs out of
+    /// memory as [`Map::binary_bytes`] does.
     pub fn full_bytes(&self) -> Vec<u8> {
         let mut out = header(FILE_HEADER, self.size, self.resolution()).into_bytes();
         let (v, root) = self.arena.root();
         if root != EMPTY {
-            out.reserve(5 * self.size);
+            crate::memory::reserve_or_unwind(&mut out, 5 * self.size, "the .ot bytes");
             write_ot_node(&self.arena, v, root, &mut out);
         }
         out
@@ -493,18 +506,23 @@ impl Map {
 
     /// OctoMap's `write(ostream)`: the `.ot`.
     pub fn write(&self, w: &mut impl Write) -> Result<()> {
-        write_all(w, &self.full_bytes())
+        write_all(w, || self.full_bytes())
     }
 
     /// OctoMap's `write(filename)`.
     pub fn write_file(&self, path: impl AsRef<Path>) -> Result<()> {
-        write_file(path.as_ref(), &self.full_bytes())
+        write_file(path.as_ref(), || self.full_bytes())
     }
 
     /// OctoMap's `AbstractOcTree::read`: a new map from the `.ot` in `data`, with OctoMap's
     /// default parameters (as OctoMap's factory creates it) and `options`. The id must be
     /// `OcTree`.
     pub fn read(data: &[u8], options: Options) -> Result<Map> {
+        crate::memory::catch(|| Self::read_unguarded(data, options))
+    }
+
+    /// [`Map::read`], unwinding when memory for the nodes runs out.
+    fn read_unguarded(data: &[u8], options: Options) -> Result<Map> {
         let h = parse_header(data, FILE_HEADER)?.ok_or_else(|| {
             format_error(format!(
                 "not an OctoMap tree file: first line does not start with \"{FILE_HEADER}\""

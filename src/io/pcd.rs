@@ -332,7 +332,9 @@ fn ascii_points(
             e.valid_up_to()
         ))
     })?;
-    let mut points = Vec::with_capacity((count as usize).min(data.len() / 6));
+    let mut points = Vec::new();
+    let most = (count.min(usize::MAX as u64) as usize).min(data.len() / 6);
+    crate::memory::reserve(&mut points, most, "the PCD's points")?;
     let mut lines = text
         .lines()
         .enumerate()

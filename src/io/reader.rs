@@ -76,9 +76,13 @@ impl<'a> Reader<'a> {
         Ok(f64::from_le_bytes(self.array(what)?))
     }
 
-    /// How many items to reserve for a count read from the file: never more than the remaining
-    /// bytes could hold at `item_bytes` each.
-    pub fn capacity_for(&self, count: u64, item_bytes: usize) -> usize {
-        (count as usize).min(self.remaining() / item_bytes.max(1))
+    /// An empty vector with room for `count` items read from the file, but never for more than
+    /// the remaining bytes could hold at `item_bytes` each; fails with
+    /// [`ErrorKind::OutOfMemory`] (naming `what`) when even that much memory is not there.
+    pub fn vec_for<T>(&self, count: u64, item_bytes: usize, what: &str) -> Result<Vec<T>> {
+        let n = (count.min(usize::MAX as u64) as usize).min(self.remaining() / item_bytes.max(1));
+        let mut v = Vec::new();
+        crate::memory::reserve(&mut v, n, what)?;
+        Ok(v)
     }
 }

@@ -95,6 +95,9 @@ fn push_line(points: &mut Vec<Point3>, max_points: u64, line: &[u8], start: u64)
                 ),
             ));
         }
+        if points.len() == points.capacity() {
+            crate::memory::reserve(points, points.len().max(1024), "the cloud's points")?;
+        }
         points.push(p);
     }
     Ok(())

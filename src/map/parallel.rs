@@ -402,7 +402,8 @@ fn run_parallel(
     let need = next - arena.blocks.len();
     if arena.blocks.capacity() - arena.blocks.len() < need {
         // Grow by at least a quarter, as the arena does itself.
-        arena.blocks.reserve_exact(need.max(arena.blocks.len() / 4));
+        let more = need.max(arena.blocks.len() / 4);
+        crate::memory::reserve_or_unwind(&mut arena.blocks, more, "the map's nodes");
     }
     let old = arena.blocks.len();
     arena.blocks.resize(next, Block::NONE);

@@ -155,7 +155,8 @@ impl Store for Arena {
                 let b = check_index(self.blocks.len());
                 if self.blocks.len() == self.blocks.capacity() {
                     // Grow by a quarter: memoryUsage stays close to what the tree needs.
-                    self.blocks.reserve_exact((self.blocks.len() / 4).max(1024));
+                    let more = (self.blocks.len() / 4).max(1024);
+                    crate::memory::reserve_or_unwind(&mut self.blocks, more, "the map's nodes");
                 }
                 self.blocks.push(block);
                 b
@@ -214,7 +215,8 @@ impl TaskStore {
         let mut root = Block::NONE;
         root.value[0] = value;
         root.child[0] = child;
-        let mut local = Vec::with_capacity(expected + 1);
+        let mut local = Vec::new();
+        crate::memory::reserve_or_unwind(&mut local, expected + 1, "the map's nodes");
         local.push(root);
         Self {
             shared,
@@ -255,6 +257,10 @@ impl Store for TaskStore {
             return b;
         }
         let b = check_index(self.local.len()) | LOCAL;
+        if self.local.len() == self.local.capacity() {
+            let more = self.local.len().max(64);
+            crate::memory::reserve_or_unwind(&mut self.local, more, "the map's nodes");
+        }
         self.local.push(block);
         b
     }
