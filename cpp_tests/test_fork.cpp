@@ -3,11 +3,8 @@
 // threads. The child's batch and map must equal the parent's, the child must not hang (it is
 // killed by an alarm after 60 s) and must free the handles cleanly; the parent's handles go on
 // working after the fork.
+#include "child.hpp"
 #include "common.hpp"
-
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <vector>
 
@@ -23,44 +20,10 @@ std::vector<octomap::OcTreeKey> keysOf(const octobatch::Batch& b) {
 /// The .ot bytes of a map.
 std::string bytesOf(const octobatch::Map& map) { return map.writeToBuffer().str(); }
 
-/// Runs `child` in a fork()ed child under a 60 s alarm; true when it exited with status 0.
-template <class F>
-bool inChild(const std::string& what, F child) {
-  std::fflush(nullptr);
-  const pid_t pid = fork();
-  if (pid < 0) {
-    test::fail(what + ": fork failed");
-    return false;
-  }
-  if (pid == 0) {
-    alarm(60);
-    int rc = 1;
-    try {
-      rc = child() ? 0 : 1;
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "%s: the child threw: %s\n", what.c_str(), e.what());
-    }
-    std::fflush(nullptr);
-    _exit(rc);
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (WIFSIGNALED(status)) {
-    test::fail(test::str(what, ": the child was killed by signal ", WTERMSIG(status),
-                         WTERMSIG(status) == SIGALRM ? " (it hung)" : ""));
-    return false;
-  }
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    test::fail(test::str(what, ": the child failed (exit status ", WEXITSTATUS(status), ")"));
-    return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 int main() {
-  if (!test::haveData({"scan.dat.bz2"})) return test::kSkip;
+  if (!test::haveData({"scan.dat.bz2"})) return test::result();
   octomap::Pointcloud cloud;
   if (!test::loadScanDat(cloud)) return 1;
   const octomap::point3d origin(0, 0, 0);
@@ -83,7 +46,7 @@ int main() {
       const std::string map_expected = bytesOf(reference);
 
       ++children;
-      inChild(what, [&] {
+      test::inChild(what, [&] {
         const std::vector<octomap::OcTreeKey> got = keysOf(updater->computeUpdate(cloud, origin));
         map->insertPointCloud(cloud, origin);  // its second scan, as the reference's
         const bool same = got == expected && bytesOf(*map) == map_expected;

@@ -4,9 +4,18 @@
 
 #include <octomap/Pointcloud.h>
 
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace bench {
@@ -31,6 +40,47 @@ inline std::vector<std::string> split(const std::string& s) {
 struct Scan {
   octomap::Pointcloud cloud;
   octomap::point3d origin;
+};
+
+/// The benchmark's "busy machine" mode: `n` competing processes, each spinning on the CPU for as
+/// long as this object lives, as a robot's other nodes load its cores. They are killed (also when
+/// the benchmark dies: PR_SET_PDEATHSIG) and reaped when it is destroyed.
+class Competitors {
+ public:
+  explicit Competitors(unsigned n) {
+    for (unsigned i = 0; i < n; ++i) {
+      const pid_t pid = fork();
+      if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        volatile unsigned long spin = 0;
+        for (;;) spin = spin + 1;
+      }
+      if (pid > 0) pids_.push_back(pid);
+    }
+  }
+  ~Competitors() {
+    for (pid_t pid : pids_) kill(pid, SIGKILL);
+    for (pid_t pid : pids_) waitpid(pid, nullptr, 0);
+  }
+  Competitors(const Competitors&) = delete;
+  Competitors& operator=(const Competitors&) = delete;
+
+  /// How many run.
+  size_t size() const { return pids_.size(); }
+
+  /// The competitors that the option `--busy` asks for: none for "off", one per core for 0, else
+  /// that many; announced on stdout.
+  static std::unique_ptr<Competitors> fromOption(const std::string& busy) {
+    if (busy == "off") return nullptr;
+    const long n = std::atol(busy.c_str());
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    auto c = std::make_unique<Competitors>(n > 0 ? static_cast<unsigned>(n) : cores);
+    std::printf("busy machine: %zu competing processes spin on the %u cores for the whole run\n", c->size(), cores);
+    return c;
+  }
+
+ private:
+  std::vector<pid_t> pids_;
 };
 
 }  // namespace bench

@@ -157,8 +157,17 @@ impl BrickSet {
         }
     }
 
+    /// Doubles the index, and makes room for as many bricks as it may index before it grows
+    /// again (half its slots), so that adding a brick never reallocates. Unwinds with
+    /// [`crate::memory::OutOfMemory`], the set unchanged, when memory runs out.
     fn grow(&mut self) {
         let slots = 2 * self.slots.len();
+        let (more_slots, more_bricks) = (slots / 2, slots / 2 - self.bricks.len());
+        let what = "a key set";
+        crate::memory::reserve_or_unwind(&mut self.slots, more_slots, what);
+        crate::memory::reserve_or_unwind(&mut self.positions, more_slots, what);
+        crate::memory::reserve_or_unwind(&mut self.bricks, more_bricks, what);
+        crate::memory::reserve_or_unwind(&mut self.masks, more_bricks, what);
         self.slots.clear();
         self.slots.resize(slots, EMPTY);
         self.positions.resize(slots, 0);
@@ -235,6 +244,7 @@ impl BrickSet {
         out: &mut Vec<OcTreeKey>,
     ) {
         order.clear();
+        crate::memory::reserve_or_unwind(order, self.bricks.len(), "the bricks' order");
         order.extend(
             self.bricks
                 .iter()
@@ -243,6 +253,7 @@ impl BrickSet {
         );
         order.sort_unstable_by_key(|&(code, _)| code);
         out.clear();
+        crate::memory::reserve_or_unwind(out, self.len(), "a batch's keys");
         for &(_, pos) in order.iter() {
             let brick = self.bricks[pos as usize];
             let mut mask = self.masks[pos as usize];

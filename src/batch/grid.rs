@@ -184,7 +184,9 @@ impl DenseGrid {
     pub fn reset(&mut self, key_box: KeyBox) {
         self.key_box = key_box;
         self.words.clear();
-        self.words.resize(key_box.bits() / 64, 0);
+        let words = key_box.bits() / 64;
+        crate::memory::reserve_or_unwind(&mut self.words, words, "the key box's bit grid");
+        self.words.resize(words, 0);
     }
 
     /// The box the grid covers.
@@ -393,7 +395,9 @@ mod tests {
         let mut x: u64 = 99;
         // How many grids hold each key.
         let mut holders = std::collections::HashMap::new();
-        for i in 0..6000 {
+        // Fewer keys under Miri (scripts/sanitizers.sh).
+        let n = if cfg!(miri) { 300 } else { 6000 };
+        for i in 0..n {
             x = x
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);

@@ -350,8 +350,25 @@ impl Updater {
         Ok(batch)
     }
 
-    /// Batches `scan` into `batch`, reusing its buffers. On failure `batch` is left unchanged.
+    /// Batches `scan` into `batch`, reusing its buffers. On failure `batch` is left unchanged,
+    /// except when memory runs out ([`crate::ErrorKind::OutOfMemory`]): then it is emptied.
     pub fn compute_update_into(
+        &mut self,
+        scan: &Scan,
+        params: &UpdateParams,
+        batch: &mut Batch,
+    ) -> Result<()> {
+        let r = crate::memory::catch(|| self.compute_update_unguarded(scan, params, batch));
+        if r.as_ref()
+            .is_err_and(|e| e.kind() == crate::ErrorKind::OutOfMemory)
+        {
+            *batch = Batch::new();
+        }
+        r
+    }
+
+    /// [`Updater::compute_update_into`], unwinding when memory runs out.
+    fn compute_update_unguarded(
         &mut self,
         scan: &Scan,
         params: &UpdateParams,

@@ -8,6 +8,16 @@
 //! worked, and each step woke sleeping threads. In a team the caller starts its share at once,
 //! a worker that is still spinning starts its share within a fraction of a microsecond, and the
 //! caller waits for the last one by spinning, on a core that has no other work.
+//!
+//! Spinning pays only on cores that are free. Where other processes compete for the cores (a
+//! robot's other nodes), a spinning thread burns the time slice that the competitor or its own
+//! teammate needed, and a preempted member holds up the whole step. So the team watches for
+//! that: a member that was preempted (an involuntary context switch, from `getrusage`) during
+//! its share or its spin marks the machine busy, and for [`BUSY_HOLD`] afterwards no member
+//! spins: idle workers sleep at once, and the caller sleeps until the last share is done, woken
+//! by the member that finishes it. `OCTOBATCH_WAIT_POLICY` overrides this, as OpenMP's
+//! `OMP_WAIT_POLICY` does: `active` always spins (where threads <= cores), `passive` never does,
+//! `auto` (the default) adapts.
 
 use std::any::Any;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
@@ -22,6 +32,52 @@ use crate::error::{Error, Result};
 /// gaps between the steps of a batch, and between scans handed in one after another, are far
 /// shorter.
 const SPIN: Duration = Duration::from_micros(200);
+
+/// How long after a member was preempted no member spins (in the `auto` wait policy).
+const BUSY_HOLD: Duration = Duration::from_millis(250);
+
+/// Whether waiting members spin: OpenMP's `OMP_WAIT_POLICY`, from `OCTOBATCH_WAIT_POLICY`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum WaitPolicy {
+    /// Spin, unless a member was preempted lately.
+    Auto,
+    /// Spin (where there are no more members than cores).
+    Active,
+    /// Never spin: sleep at once.
+    Passive,
+}
+
+impl WaitPolicy {
+    /// The policy that `OCTOBATCH_WAIT_POLICY` names (`auto`, `active` or `passive`, in any case;
+    /// anything else, or nothing, is `auto`). Read once per process.
+    fn from_env() -> WaitPolicy {
+        static POLICY: std::sync::OnceLock<WaitPolicy> = std::sync::OnceLock::new();
+        *POLICY.get_or_init(|| {
+            let value = std::env::var("OCTOBATCH_WAIT_POLICY").unwrap_or_default();
+            match value.to_ascii_lowercase().as_str() {
+                "active" => WaitPolicy::Active,
+                "passive" => WaitPolicy::Passive,
+                _ => WaitPolicy::Auto,
+            }
+        })
+    }
+}
+
+/// The involuntary context switches of the calling thread so far (0 where the system does not
+/// count them per thread).
+fn preemptions() -> u64 {
+    // Not under Miri, which cannot call getrusage (scripts/sanitizers.sh).
+    #[cfg(all(target_os = "linux", not(miri)))]
+    {
+        let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+        // SAFETY: `usage` is valid for writes of a `rusage`; RUSAGE_THREAD asks for this thread.
+        if unsafe { libc::getrusage(libc::RUSAGE_THREAD, usage.as_mut_ptr()) } == 0 {
+            // SAFETY: getrusage filled it in.
+            return unsafe { usage.assume_init() }.ru_nivcsw as u64;
+        }
+    }
+    0
+}
 
 /// A job for every member: called once with each member's index.
 type Job<'a> = &'a (dyn Fn(usize) + Sync);
@@ -52,8 +108,19 @@ struct Shared {
     wake: Condvar,
     /// The first panic of a worker during the current job.
     panic: Mutex<Option<Box<dyn Any + Send>>>,
-    /// Whether waiting members spin (not when there are more members than cores).
+    /// Whether waiting members may spin (not when there are more members than cores, nor
+    /// under the passive policy).
     spin: bool,
+    /// Whether preemptions stop the spinning for a while (the auto policy).
+    adapt: bool,
+    /// When the team was made, the time base of `busy_until`.
+    epoch: Instant,
+    /// Until when (nanoseconds after `epoch`) no member spins, since one was preempted.
+    busy_until: AtomicU64,
+    /// Set while the caller sleeps on `finished` for the last share.
+    caller_asleep: AtomicBool,
+    /// What the member that finishes the last share signals, when the caller sleeps.
+    finished: Condvar,
     /// Set while [`Team::run`] runs (a nested call is refused).
     running: AtomicBool,
 }
@@ -77,6 +144,8 @@ pub(super) struct Team {
     workers: Vec<JoinHandle<()>>,
     /// The process that made the team.
     pid: u32,
+    /// The caller's preemptions at the end of its last share.
+    preempted: AtomicU64,
 }
 
 impl std::fmt::Debug for Team {
@@ -99,6 +168,7 @@ impl Team {
     pub fn new(threads: usize) -> Result<Team> {
         let threads = threads.max(1);
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let policy = WaitPolicy::from_env();
         let shared = Arc::new(Shared {
             job: Mutex::new(None),
             generation: AtomicU64::new(0),
@@ -109,13 +179,19 @@ impl Team {
             lock: Mutex::new(()),
             wake: Condvar::new(),
             panic: Mutex::new(None),
-            spin: threads <= cores,
+            spin: threads <= cores && policy != WaitPolicy::Passive,
+            adapt: policy == WaitPolicy::Auto,
+            epoch: Instant::now(),
+            busy_until: AtomicU64::new(0),
+            caller_asleep: AtomicBool::new(false),
+            finished: Condvar::new(),
             running: AtomicBool::new(false),
         });
         let mut team = Team {
             shared,
             workers: Vec::with_capacity(threads - 1),
             pid: std::process::id(),
+            preempted: AtomicU64::new(preemptions()),
         };
         for member in 1..threads {
             let shared = Arc::clone(&team.shared);
@@ -167,13 +243,27 @@ impl Team {
             shared.wake.notify_all();
         }
         let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
+        let now = preemptions();
+        if now != self.preempted.swap(now, Ordering::Relaxed) {
+            shared.note_busy();
+        }
         let started = Instant::now();
+        let spin = shared.may_spin();
         while shared.pending.load(Ordering::Acquire) > 0 {
-            if shared.spin && started.elapsed() < SPIN {
+            if spin && started.elapsed() < SPIN {
                 std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
+                continue;
             }
+            // Sleep until the member that finishes the last share wakes this thread.
+            let mut guard = lock(&shared.lock);
+            shared.caller_asleep.store(true, Ordering::SeqCst);
+            while shared.pending.load(Ordering::SeqCst) > 0 {
+                guard = shared
+                    .finished
+                    .wait(guard)
+                    .unwrap_or_else(|poisoned| poisoned.into_inner());
+            }
+            shared.caller_asleep.store(false, Ordering::SeqCst);
         }
         *lock(&shared.job) = None;
         let theirs = lock(&shared.panic).take();
@@ -208,7 +298,8 @@ impl Team {
         });
     }
 
-    /// Sets `out` to `f` of each of `input`, in chunks of at least `min` items.
+    /// Sets `out` to `f` of each of `input`, in chunks of at least `min` items. Unwinds with
+    /// [`crate::memory::OutOfMemory`] when `out` cannot hold `input.len()` items.
     pub fn map_into<A: Sync, B: Send + Copy + Default>(
         &self,
         input: &[A],
@@ -217,6 +308,7 @@ impl Team {
         f: impl Fn(&A) -> B + Sync,
     ) {
         out.clear();
+        crate::memory::reserve_or_unwind(out, input.len(), "a per-point array");
         out.resize(input.len(), B::default());
         let size = input.len().div_ceil(4 * self.threads()).max(min).max(1);
         let mut chunks: Vec<&mut [B]> = out.chunks_mut(size).collect();
@@ -246,6 +338,35 @@ impl Drop for Team {
     }
 }
 
+impl Shared {
+    /// Whether a waiting member spins now: where the team may spin at all, and (under the auto
+    /// policy) no member was preempted within [`BUSY_HOLD`].
+    fn may_spin(&self) -> bool {
+        self.spin
+            && !(self.adapt
+                && (self.epoch.elapsed().as_nanos() as u64)
+                    < self.busy_until.load(Ordering::Relaxed))
+    }
+
+    /// Records that a member was preempted: the cores are taken by other work.
+    fn note_busy(&self) {
+        if self.adapt {
+            let until = (self.epoch.elapsed() + BUSY_HOLD).as_nanos() as u64;
+            self.busy_until.fetch_max(until, Ordering::Relaxed);
+        }
+    }
+
+    /// Counts one share done; the member that finishes the last one wakes a sleeping caller.
+    fn share_done(&self) {
+        if self.pending.fetch_sub(1, Ordering::SeqCst) == 1
+            && self.caller_asleep.load(Ordering::SeqCst)
+        {
+            let _guard = lock(&self.lock);
+            self.finished.notify_one();
+        }
+    }
+}
+
 /// The items of [`Team::for_each_mut`], each handed out once.
 struct Items<T>(*mut T, usize);
 
@@ -268,6 +389,7 @@ impl<T> Items<T> {
 /// The loop of worker `member`: wait for a job, run it, report it done.
 fn work(shared: &Shared, member: usize) {
     let mut seen = 0;
+    let mut preempted = preemptions();
     while let Some(generation) = next_job(shared, seen) {
         seen = generation;
         let job = lock(&shared.job).expect("a job comes with its generation");
@@ -276,7 +398,12 @@ fn work(shared: &Shared, member: usize) {
         if let Err(payload) = catch_unwind(AssertUnwindSafe(|| job(member))) {
             lock(&shared.panic).get_or_insert(payload);
         }
-        shared.pending.fetch_sub(1, Ordering::Release);
+        // Preempted during its share or its spin before it: the cores are busy.
+        let now = preemptions();
+        if now != std::mem::replace(&mut preempted, now) {
+            shared.note_busy();
+        }
+        shared.share_done();
     }
 }
 
@@ -292,7 +419,7 @@ fn next_job(shared: &Shared, seen: u64) -> Option<u64> {
         if generation != seen {
             return Some(generation);
         }
-        if shared.spin && !shared.rest.load(Ordering::Relaxed) && started.elapsed() < SPIN {
+        if !shared.rest.load(Ordering::Relaxed) && started.elapsed() < SPIN && shared.may_spin() {
             std::hint::spin_loop();
             continue;
         }
@@ -386,6 +513,36 @@ mod tests {
             calls.fetch_add(1, Ordering::Relaxed);
         });
         assert_eq!(calls.load(Ordering::Relaxed), 3);
+    }
+
+    #[test]
+    fn a_preemption_stops_the_spinning_and_the_caller_sleeps_for_a_slow_share() {
+        let team = Team::new(3).unwrap();
+        let spins = team.shared.may_spin();
+        team.shared.note_busy();
+        if team.shared.adapt {
+            assert!(
+                !team.shared.may_spin(),
+                "no spinning right after a preemption"
+            );
+        } else {
+            assert_eq!(
+                team.shared.may_spin(),
+                spins,
+                "the fixed policies do not adapt"
+            );
+        }
+        for _ in 0..3 {
+            let done = AtomicUsize::new(0);
+            team.run(&|m| {
+                if m == 2 {
+                    // Far longer than SPIN: the caller goes to sleep and is woken.
+                    std::thread::sleep(SPIN * 10);
+                }
+                done.fetch_add(1, Ordering::Relaxed);
+            });
+            assert_eq!(done.load(Ordering::Relaxed), 3);
+        }
     }
 
     #[test]

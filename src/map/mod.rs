@@ -34,6 +34,7 @@ mod update;
 pub use iter::{Leaf, Leaves};
 pub use query::{NodeInfo, RayHit};
 
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::time::Instant;
 
 use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater, MAX_THREADS};
@@ -398,19 +399,38 @@ impl Map {
     /// OctoMap's `updateNode(key, log_odds_update, lazy_eval)`: adds `log_odds_update` to the
     /// cell `key`, clamped, unless the cell already sits at the bound the update pushes towards.
     /// Returns the cell's log-odds afterwards.
+    ///
+    /// # Panics
+    /// When memory for new nodes runs out, it unwinds with a payload that the C ABI reports as
+    /// `OB_OUT_OF_MEMORY`, after clearing the map (see [`Map::clear_on_unwind`]).
     pub fn update_node(&mut self, key: OcTreeKey, log_odds_update: f32, lazy_eval: bool) -> f32 {
-        let mode = if lazy_eval { Mode::Lazy } else { Mode::Eager };
-        let bounds = self.bounds();
-        let detect = self.change_detection.then_some(&self.changes);
-        let mut w = update::Walker::new(&mut self.arena, (0, 0), 0, false, bounds, mode, detect);
-        let v = w.update(key, key.morton(), log_odds_update);
-        w.finish();
-        let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
-        self.size = (self.size as i64 + delta) as usize;
-        for (k, created) in records {
-            update::record_change(&mut self.changes, k, created);
+        self.clear_on_unwind(|map| {
+            let mode = if lazy_eval { Mode::Lazy } else { Mode::Eager };
+            let bounds = map.bounds();
+            let detect = map.change_detection.then_some(&map.changes);
+            let mut w = update::Walker::new(&mut map.arena, (0, 0), 0, false, bounds, mode, detect);
+            let v = w.update(key, key.morton(), log_odds_update);
+            w.finish();
+            let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
+            map.size = (map.size as i64 + delta) as usize;
+            for (k, created) in records {
+                update::record_change(&mut map.changes, k, created);
+            }
+            v
+        })
+    }
+
+    /// Runs the update `f` on the map. When it unwinds part-way (out of memory for new nodes,
+    /// see [`crate::memory`], or a bug), the nodes may be half-updated: the map is cleared, so
+    /// that it is consistent and usable, before the unwinding goes on.
+    fn clear_on_unwind<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
+        match catch_unwind(AssertUnwindSafe(|| f(self))) {
+            Ok(r) => r,
+            Err(payload) => {
+                self.clear();
+                resume_unwind(payload)
+            }
         }
-        v
     }
 
     /// OctoMap's `updateNode(key, occupied, lazy_eval)`: a hit or a miss.
@@ -469,7 +489,8 @@ impl Map {
     }
 
     /// Batches `scan` with the map's [`Updater`] and applies the batch. On failure (a
-    /// non-finite origin, ...) the map is unchanged.
+    /// non-finite origin, ...) the map is unchanged, except when memory for its nodes runs out
+    /// ([`crate::ErrorKind::OutOfMemory`]): then it is cleared.
     pub fn insert_scan(
         &mut self,
         scan: &Scan,
@@ -510,7 +531,8 @@ impl Map {
 
     /// Applies a batch as OctoMap's `insertPointCloud` does: `updateNode(key, false)` for every
     /// free key, then `updateNode(key, true)` for every occupied key. Fails, the map unchanged,
-    /// when the batch was made at another resolution than the map's.
+    /// when the batch was made at another resolution than the map's; fails with
+    /// [`crate::ErrorKind::OutOfMemory`], the map cleared, when memory for its nodes runs out.
     pub fn apply_batch(&mut self, batch: &Batch, lazy_eval: bool) -> Result<()> {
         let r = batch.resolution();
         if r != 0.0 && r != self.resolution() {
@@ -520,14 +542,19 @@ impl Map {
             )));
         }
         let mode = self.batch_mode(lazy_eval);
-        self.apply_keys(batch.free(), batch.occupied(), mode);
-        Ok(())
+        crate::memory::catch(|| {
+            self.apply_keys(batch.free(), batch.occupied(), mode);
+            Ok(())
+        })
     }
 
     /// OctoMap's loop of `insertPointCloud` on any key lists: `updateNode(key, false)` for every
     /// free key in order, then `updateNode(key, true)` for every occupied key. Lists without
     /// repeated keys, and without keys in both, are applied as a batch (sorted into Morton order,
     /// in parallel): the order of distinct cells does not change the tree. Others go key by key.
+    ///
+    /// # Panics
+    /// As [`Map::update_node`], when memory for new nodes runs out (the map cleared).
     pub fn update_keys(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], lazy_eval: bool) {
         let sorted = |keys: &[OcTreeKey]| {
             let mut v = keys.to_vec();
@@ -563,13 +590,14 @@ impl Map {
         }
     }
 
-    /// How a batch is applied: key by key as OctoMap when the tree may hold a `-0.0` (whose sign
-    /// only OctoMap's order of operations reproduces), otherwise deferred or lazy.
+    /// How a batch is applied: lazily with `lazy_eval` (inner nodes are not touched, so no order
+    /// of operations shows); else key by key as OctoMap when the tree may hold a `-0.0` (whose
+    /// sign in the inner nodes only OctoMap's order of operations reproduces), otherwise deferred.
     pub(crate) fn batch_mode(&self, lazy_eval: bool) -> Mode {
-        if self.negative_zero {
-            Mode::Eager
-        } else if lazy_eval {
+        if lazy_eval {
             Mode::Lazy
+        } else if self.negative_zero {
+            Mode::Eager
         } else {
             Mode::Deferred
         }
@@ -577,6 +605,11 @@ impl Map {
 
     /// Applies free and occupied keys (each ascending in Morton order, disjoint) in `mode`.
     pub(crate) fn apply_keys(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], mode: Mode) {
+        self.clear_on_unwind(|map| map.apply_keys_unguarded(free, occupied, mode))
+    }
+
+    /// [`Map::apply_keys`] without the clearing on an unwinding.
+    fn apply_keys_unguarded(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], mode: Mode) {
         let start = Instant::now();
         if self.threads > 1 && self.pool.is_none() {
             self.pool = parallel::JoinedPool::new(self.threads);

@@ -184,6 +184,11 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
 
 #[test]
 fn batches_equal_the_key_by_key_reference_for_every_thread_count() {
+    if cfg!(miri) {
+        // Small enough for Miri (scripts/sanitizers.sh): a few batches across the depth-1
+        // split, still split into parallel tasks.
+        return run_sequence(1, 32768 - 3, 6, 4);
+    }
     // Across the depth-1 split (all eight octants), then inside one octant.
     run_sequence(1, 32768 - 6, 12, 40);
     run_sequence(2, 32768 + 40, 9, 40);
@@ -191,6 +196,8 @@ fn batches_equal_the_key_by_key_reference_for_every_thread_count() {
 }
 
 #[test]
+// Too slow for Miri (scripts/sanitizers.sh), which runs the parallel apply in the test above.
+#[cfg_attr(miri, ignore)]
 fn parallel_apply_handles_pruned_tops() {
     // Saturate a cube so that it prunes into big leaves, then update parts of it.
     let mut rng = Rng(99);
@@ -256,4 +263,23 @@ fn negative_zero_maps_apply_batches_key_by_key() {
     m.apply_keys(&free, &[], mode);
     reference_apply(&mut reference, &free, &[], false);
     check_same("negative zero", &reference, &m);
+}
+
+#[test]
+fn lazy_batches_stay_lazy_where_the_map_may_hold_negative_zero() {
+    // A -0.0 parameter makes the map apply eager batches key by key; lazy ones must still leave
+    // the inner nodes alone, as OctoMap's updateNode(key, ..., lazy_eval = true) does (found by
+    // the map_ops fuzz target).
+    for threads in [1, 2] {
+        let (mut batched, mut reference) = (map(threads), map(1));
+        for m in [&mut batched, &mut reference] {
+            let mut occ = m.occupancy();
+            occ.prob_hit_log = -0.0;
+            m.set_occupancy(occ).unwrap();
+        }
+        let k = OcTreeKey::new(32768, 32768, 32768);
+        batched.update_keys(&[k], &[], true);
+        reference.update_node_occupied(k, false, true);
+        check_same("lazy batch on a -0.0 map", &reference, &batched);
+    }
 }

@@ -1,0 +1,1176 @@
+//! `c_abi`: the exported `ob_*` functions, called through their C signatures with fuzz-chosen
+//! handles, NULL or valid pointers, counts and values.
+
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::path::PathBuf;
+use std::ptr::{null, null_mut};
+
+use octobatch::batch::{BatchStats, ThreadStats};
+use octobatch::ffi::*;
+use octobatch::map::{Leaf, NodeInfo, Occupancy, Probabilities};
+use octobatch::OcTreeKey;
+
+use crate::input::Input;
+
+/// The most calls of one execution.
+pub const MAX_CALLS: usize = 64;
+
+/// Resolutions handed to `ob_updater_new` and `ob_map_new` (valid and invalid ones).
+const RESOLUTIONS: [f64; 12] = [
+    0.1,
+    0.05,
+    0.2,
+    1.0,
+    0.1,
+    0.0,
+    -1.0,
+    f64::NAN,
+    f64::INFINITY,
+    1e-300,
+    1e300,
+    -0.0,
+];
+
+/// Thread counts of `ob_options` (1025 is above `OB_MAX_THREADS`).
+const THREADS: [u32; 6] = [1, 1, 2, 0, 3, 1025];
+
+/// Floats for log-odds and thresholds.
+const FLOATS: [f32; 10] = [
+    0.85,
+    -0.4,
+    0.0,
+    -0.0,
+    2.0,
+    -2.0,
+    f32::NAN,
+    f32::INFINITY,
+    1e30,
+    -1e-30,
+];
+
+/// Doubles for probabilities and ranges.
+const DOUBLES: [f64; 12] = [
+    0.7,
+    0.4,
+    0.5,
+    0.12,
+    0.97,
+    0.0,
+    1.0,
+    -1.0,
+    f64::NAN,
+    f64::INFINITY,
+    2.5,
+    1e-300,
+];
+
+/// Depths (17 and more are invalid).
+const DEPTHS: [u32; 8] = [0, 16, 1, 15, 12, 8, 17, u32::MAX];
+
+/// The expanded size above which `ob_map_expand` is not called on a map.
+const MAX_EXPANDED_LEAVES: f64 = 50_000.0;
+
+/// Output values that no call writes: a call that fails must leave them so.
+const SENTINEL_F64: f64 = -12345.5;
+const SENTINEL_USIZE: usize = 0xdead_beef;
+
+/// The handles of one execution, freed at its end.
+struct Handles {
+    updaters: [*mut ob_updater; 2],
+    batches: [*mut ob_batch; 2],
+    rays: [*mut ob_key_ray; 2],
+    maps: [*mut ob_map; 2],
+    leaves: [*mut ob_leaves; 2],
+    bytes: [*mut ob_bytes; 2],
+}
+
+impl Drop for Handles {
+    fn drop(&mut self) {
+        // SAFETY: every handle is NULL or live and owned here.
+        unsafe {
+            self.updaters.iter().for_each(|&h| ob_updater_free(h));
+            self.batches.iter().for_each(|&h| ob_batch_free(h));
+            self.rays.iter().for_each(|&h| ob_key_ray_free(h));
+            self.maps.iter().for_each(|&h| ob_map_free(h));
+            self.leaves.iter().for_each(|&h| ob_leaves_free(h));
+            self.bytes.iter().for_each(|&h| ob_bytes_free(h));
+        }
+    }
+}
+
+/// A C string from the library: not NULL, NUL-terminated.
+///
+/// # Safety
+/// `s` must be NULL or a NUL-terminated string.
+unsafe fn c_str<'a>(s: *const c_char, what: &str) -> &'a str {
+    assert!(!s.is_null(), "{what} returned NULL");
+    CStr::from_ptr(s).to_str().expect("UTF-8")
+}
+
+/// Checks a returned status: never `OB_PANIC`; a failure names itself in the last message.
+fn check(status: ob_status, what: &str) -> bool {
+    // SAFETY: the library returns static or thread-local strings.
+    let message = unsafe { c_str(ob_last_error_message(), "ob_last_error_message") };
+    assert!(status != ob_status::OB_PANIC, "{what} panicked: {message}");
+    // SAFETY: as above.
+    let name = unsafe { c_str(ob_status_str(status as c_int), "ob_status_str") };
+    assert!(
+        name.starts_with("OB_") && name != "OB_UNKNOWN_STATUS",
+        "{what}: {name}"
+    );
+    if status != ob_status::OB_OK {
+        assert!(
+            !message.is_empty(),
+            "{what} failed with {name} and no message"
+        );
+    }
+    status == ob_status::OB_OK
+}
+
+/// Asserts that a failed call left an output alone.
+fn unchanged<T: PartialEq + std::fmt::Debug>(ok: bool, value: T, sentinel: T, what: &str) {
+    if !ok {
+        assert_eq!(value, sentinel, "{what} wrote an output and failed");
+    }
+}
+
+/// A pointer to `v` or NULL.
+fn opt<T>(valid: bool, v: &mut T) -> *mut T {
+    if valid {
+        v
+    } else {
+        null_mut()
+    }
+}
+
+/// A const pointer to `v` or NULL.
+fn opt_const<T>(valid: bool, v: &T) -> *const T {
+    if valid {
+        v
+    } else {
+        null()
+    }
+}
+
+/// Points for the C calls: bounded coordinates (far ones become out of the key range), NaN and
+/// the other special values, at most 16.
+fn points(input: &mut Input) -> Vec<f32> {
+    let n = input.below(17);
+    let mut v = Vec::with_capacity(3 * n);
+    for _ in 0..3 * n {
+        let c = input.coordinate(0.1, 48.0, true);
+        v.push(if c.is_finite() && c.abs() > 64.0 {
+            1e9f32.copysign(c)
+        } else {
+            c
+        });
+    }
+    v
+}
+
+/// With `discretize`, OctoMap's unchecked `coordToKey` wraps an end point outside the key range
+/// into it, and its ray may cross the whole range (65536 cells): such points become NaN, and
+/// discretize is dropped at resolutions below 1 cm (where every point but 0 is outside), so that
+/// an execution stays short. Returns whether to discretize.
+fn bound_discretize(discretize: bool, resolution: f64, xyz: &mut [f32]) -> bool {
+    if !discretize || resolution.is_nan() || resolution < 0.01 {
+        return false;
+    }
+    for c in xyz {
+        if c.is_nan() || c.abs() >= 1e8 {
+            *c = f32::NAN;
+        }
+    }
+    true
+}
+
+fn point(input: &mut Input) -> [f32; 3] {
+    let mut p = [0f32; 3];
+    for c in &mut p {
+        let v = input.coordinate(0.1, 48.0, true);
+        *c = if v.is_finite() && v.abs() > 64.0 {
+            1e9f32.copysign(v)
+        } else {
+            v
+        };
+    }
+    p
+}
+
+fn key(input: &mut Input) -> OcTreeKey {
+    if input.bool() {
+        let b = input.u16();
+        let c = |s: u16| 32760 + ((b >> s) & 15);
+        OcTreeKey::new(c(0), c(4), c(8))
+    } else {
+        OcTreeKey::new(input.u16(), input.u16(), input.u16())
+    }
+}
+
+fn options(input: &mut Input) -> ob_options {
+    ob_options {
+        threads: input.pick(&THREADS),
+        method: match input.u8() {
+            250 => 5,
+            251 => u32::MAX,
+            m => (m % 5) as u32,
+        },
+        strict: input.u8() == 7,
+    }
+}
+
+fn pose(input: &mut Input) -> ob_pose {
+    let q = |input: &mut Input| match input.u8() {
+        255 => f32::NAN,
+        b => (b as i8) as f32 / 100.0,
+    };
+    ob_pose {
+        translation: point(input),
+        rotation: [q(input), q(input), q(input), q(input)],
+    }
+}
+
+fn params(input: &mut Input) -> ob_update_params {
+    ob_update_params {
+        maxrange: match input.u8() {
+            0..=127 => -1.0,
+            128 => f64::NAN,
+            m => (m - 128) as f64 / 10.0,
+        },
+        discretize: input.bool(),
+        use_bbx_limit: input.bool(),
+        bbx_min: point(input),
+        bbx_max: point(input),
+    }
+}
+
+/// Called by `ob_map_for_each_leaf`: counts leaves and their expanded size; stops after `stop`.
+struct LeafCount {
+    leaves: usize,
+    expanded: f64,
+    stop: usize,
+}
+
+unsafe extern "C" fn count_leaf(leaf: *const Leaf, user: *mut c_void) -> bool {
+    let count = &mut *user.cast::<LeafCount>();
+    let leaf = &*leaf;
+    assert!(leaf.depth <= 16, "leaf depth {}", leaf.depth);
+    count.leaves += 1;
+    count.expanded += 8f64.powi(16 - leaf.depth as i32);
+    count.leaves < count.stop
+}
+
+/// The leaves `ob_map_expand` would leave in `map` (through `ob_map_for_each_leaf`).
+unsafe fn expanded_leaves(map: *const ob_map) -> f64 {
+    let mut count = LeafCount {
+        leaves: 0,
+        expanded: 0.0,
+        stop: usize::MAX,
+    };
+    let mut completed = false;
+    let s = ob_map_for_each_leaf(
+        map,
+        0,
+        null(),
+        null(),
+        Some(count_leaf),
+        (&mut count as *mut LeafCount).cast(),
+        &mut completed,
+    );
+    assert!(check(s, "ob_map_for_each_leaf") && completed);
+    count.expanded
+}
+
+/// The scratch directory of this process (files are written there).
+fn scratch() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("octobatch-fuzz-{}", std::process::id()));
+    let _ = std::fs::create_dir_all(&dir);
+    dir
+}
+
+fn c_path(p: PathBuf) -> CString {
+    CString::new(p.into_os_string().into_encoded_bytes()).expect("path without NUL")
+}
+
+/// `c_abi`: up to [`MAX_CALLS`] calls of the exported functions, each picked by a byte, with
+/// handles from two slots per type (or NULL), outputs NULL or valid, counts that match their
+/// buffers (or huge ones with NULL), NaN and infinite floats, invalid resolutions, methods,
+/// thread counts and depths, fuzz bytes as `.bt`/`.ot` buffers, and files in a scratch directory
+/// (or in one that does not exist). Every call must return a status other than `OB_PANIC`, name
+/// its failure in `ob_last_error_message`, and leave its outputs alone when it fails; key views
+/// must be readable for their length. Every handle is freed at the end.
+pub fn c_abi(data: &[u8]) {
+    let mut input = Input::new(data);
+    let mut h = Handles {
+        updaters: [null_mut(); 2],
+        batches: [null_mut(); 2],
+        rays: [null_mut(); 2],
+        maps: [null_mut(); 2],
+        leaves: [null_mut(); 2],
+        bytes: [null_mut(); 2],
+    };
+    let dir = scratch();
+    let file = dir.join("tree");
+    let _ = std::fs::remove_file(&file);
+    let paths = [
+        c_path(file),
+        c_path(dir.join("missing").join("tree")),
+        CString::default(),
+    ];
+    for _ in 0..MAX_CALLS {
+        if input.is_empty() {
+            break;
+        }
+        let op = input.u8();
+        let slot = (op >> 7) as usize;
+        // SAFETY: every pointer handed over is NULL, a live handle of its type, or points to a
+        // local value of the type and size the function reads or writes.
+        unsafe { call(op & 127, slot, &mut input, &mut h, &paths) };
+    }
+}
+
+/// Replaces the handle in `slot` by `new` (freeing the old one) when a creating call succeeded.
+fn keep<T>(ok: bool, slot: &mut *mut T, new: *mut T, free: unsafe extern "C" fn(*mut T)) {
+    if ok {
+        assert!(!new.is_null(), "a created handle is NULL");
+        // SAFETY: `slot` holds NULL or a live handle owned here.
+        unsafe { free(*slot) };
+        *slot = new;
+    } else {
+        assert!(new.is_null(), "a failed call created a handle");
+    }
+}
+
+/// Reads a key view: NULL only when empty, every key readable.
+unsafe fn read_view(keys: *const OcTreeKey, n: usize) -> u64 {
+    if n == 0 {
+        return 0;
+    }
+    assert!(!keys.is_null(), "a view of {n} keys is NULL");
+    std::slice::from_raw_parts(keys, n)
+        .iter()
+        .map(|k| k.morton())
+        .fold(0, u64::wrapping_add)
+}
+
+unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CString; 3]) {
+    let valid = input.u8();
+    // Bits of `valid` choose which pointers are valid: bit 0 the handle, the others outputs.
+    let v = |bit: u32| valid & (1 << bit) != 0 || valid == 0xff;
+    let updater = if v(0) { h.updaters[s] } else { null_mut() };
+    let batch = if v(0) { h.batches[s] } else { null_mut() };
+    let map = if v(0) { h.maps[s] } else { null_mut() };
+    let other_batch = if v(1) { h.batches[1 - s] } else { null_mut() };
+    let path = |input: &mut Input| -> *const c_char {
+        match input.below(4) {
+            3 => null(),
+            i => paths[i].as_ptr(),
+        }
+    };
+    match op % 84 {
+        // --- globals ---------------------------------------------------------------------
+        0 => {
+            let code = input.u8() as i8 as c_int;
+            c_str(ob_status_str(code), "ob_status_str");
+            c_str(ob_version_string(), "ob_version_string");
+            let o = ob_options_default();
+            assert_eq!((o.threads, o.method, o.strict), (0, OB_METHOD_AUTO, false));
+            let p = ob_update_params_default();
+            assert!(p.maxrange < 0.0 && !p.discretize && !p.use_bbx_limit);
+        }
+        // --- updater ---------------------------------------------------------------------
+        1 | 2 => {
+            let res = input.pick(&RESOLUTIONS);
+            let o = options(input);
+            let mut out = null_mut();
+            let ok = check(
+                ob_updater_new(res, opt_const(v(1), &o), opt(v(2), &mut out)),
+                "ob_updater_new",
+            );
+            keep(ok, &mut h.updaters[s], out, ob_updater_free);
+        }
+        3 => {
+            ob_updater_free(h.updaters[s]);
+            h.updaters[s] = null_mut();
+        }
+        4 => {
+            let mut out = SENTINEL_F64;
+            let ok = check(
+                ob_updater_resolution(updater, opt(v(1), &mut out)),
+                "resolution",
+            );
+            unchanged(ok, out, SENTINEL_F64, "ob_updater_resolution");
+        }
+        5..=8 => {
+            let mut xyz = points(input);
+            let n = xyz.len() / 3;
+            let origin = point(input);
+            let frame = pose(input);
+            let mut p = params(input);
+            let mut res = f64::NAN;
+            if !updater.is_null() {
+                assert!(check(
+                    ob_updater_resolution(updater, &mut res),
+                    "resolution"
+                ));
+            }
+            p.discretize = bound_discretize(p.discretize, res, &mut xyz);
+            // NULL or the points, with their count, or a count no memory holds (checked
+            // before any read).
+            let (ptr, count) = match input.below(8) {
+                0 => (null(), n),
+                1 => (null(), usize::MAX / 2),
+                2 => (xyz.as_ptr(), usize::MAX / 4),
+                _ if n == 0 && v(5) => (null(), 0),
+                _ => (xyz.as_ptr(), n),
+            };
+            let target = if v(4) { other_batch } else { batch };
+            let ok = check(
+                ob_updater_compute_update(
+                    updater,
+                    ptr,
+                    count,
+                    opt_const(v(1), &origin).cast(),
+                    opt_const(v(2), &frame),
+                    opt_const(v(3), &p),
+                    target,
+                ),
+                "ob_updater_compute_update",
+            );
+            if ok {
+                let (mut keys, mut n) = (null(), 0usize);
+                assert!(check(ob_batch_free_keys(target, &mut keys, &mut n), "view"));
+                read_view(keys, n);
+            }
+        }
+        9 => {
+            let p = point(input);
+            let mut out = OcTreeKey::new(1, 2, 3);
+            let ok = check(
+                ob_updater_coord_to_key(updater, opt_const(v(1), &p).cast(), opt(v(2), &mut out)),
+                "ob_updater_coord_to_key",
+            );
+            unchanged(ok, out, OcTreeKey::new(1, 2, 3), "ob_updater_coord_to_key");
+        }
+        10 => {
+            let mut out = [SENTINEL_F64 as f32; 3];
+            let k = key(input);
+            let ok = check(
+                ob_updater_key_to_coord(updater, k, opt(v(1), &mut out).cast()),
+                "ob_updater_key_to_coord",
+            );
+            unchanged(ok, out, [SENTINEL_F64 as f32; 3], "ob_updater_key_to_coord");
+        }
+        11 | 12 => {
+            let (o, e) = (point(input), point(input));
+            let ray = if v(3) { h.rays[s] } else { null_mut() };
+            check(
+                ob_updater_compute_ray_keys(
+                    updater,
+                    opt_const(v(1), &o).cast(),
+                    opt_const(v(2), &e).cast(),
+                    ray,
+                ),
+                "ob_updater_compute_ray_keys",
+            );
+        }
+        13 => {
+            let mut out = SENTINEL_USIZE;
+            let ok = check(ob_updater_threads(updater, opt(v(1), &mut out)), "threads");
+            unchanged(ok, out, SENTINEL_USIZE, "ob_updater_threads");
+        }
+        14 => {
+            let thread = input.below(5);
+            let (mut b, mut rays, mut work) = ([7f32; 4], SENTINEL_USIZE, 7u64);
+            let ok = check(
+                ob_updater_distribution(
+                    updater,
+                    thread,
+                    opt(v(1), &mut b).cast(),
+                    opt(v(2), &mut rays),
+                    opt(v(3), &mut work),
+                ),
+                "ob_updater_distribution",
+            );
+            unchanged(
+                ok,
+                (b, rays, work),
+                ([7f32; 4], SENTINEL_USIZE, 7),
+                "distribution",
+            );
+        }
+        // --- batch -----------------------------------------------------------------------
+        15 => {
+            let mut out = null_mut();
+            let ok = check(ob_batch_new(opt(v(1), &mut out)), "ob_batch_new");
+            keep(ok, &mut h.batches[s], out, ob_batch_free);
+        }
+        16 => {
+            ob_batch_free(h.batches[s]);
+            h.batches[s] = null_mut();
+        }
+        17 | 18 => {
+            let (mut keys, mut n) = (null(), SENTINEL_USIZE);
+            let f = if op % 84 == 17 {
+                ob_batch_free_keys
+            } else {
+                ob_batch_occupied_keys
+            };
+            let ok = check(
+                f(batch, opt(v(1), &mut keys), opt(v(2), &mut n)),
+                "batch keys",
+            );
+            unchanged(ok, n, SENTINEL_USIZE, "batch keys");
+            if ok {
+                read_view(keys, n);
+            }
+        }
+        19 => {
+            let mut out = BatchStats {
+                points: 77,
+                ..BatchStats::default()
+            };
+            let ok = check(ob_batch_get_stats(batch, opt(v(1), &mut out)), "stats");
+            unchanged(ok, out.points, 77, "ob_batch_get_stats");
+        }
+        20 => {
+            let mut out = SENTINEL_F64;
+            let ok = check(
+                ob_batch_resolution(batch, opt(v(1), &mut out)),
+                "resolution",
+            );
+            unchanged(ok, out, SENTINEL_F64, "ob_batch_resolution");
+        }
+        21 => {
+            let mut n = SENTINEL_USIZE;
+            let ok = check(
+                ob_batch_thread_count(batch, opt(v(1), &mut n)),
+                "thread count",
+            );
+            unchanged(ok, n, SENTINEL_USIZE, "ob_batch_thread_count");
+            let mut t = ThreadStats {
+                rays: 77,
+                ..ThreadStats::default()
+            };
+            let index = if input.bool() {
+                usize::MAX
+            } else {
+                input.below(4)
+            };
+            let ok = check(
+                ob_batch_thread_stats(batch, index, opt(v(2), &mut t)),
+                "ob_batch_thread_stats",
+            );
+            unchanged(ok, t.rays, 77, "ob_batch_thread_stats");
+        }
+        // --- key ray ---------------------------------------------------------------------
+        22 => {
+            let mut out = null_mut();
+            let ok = check(ob_key_ray_new(opt(v(1), &mut out)), "ob_key_ray_new");
+            keep(ok, &mut h.rays[s], out, ob_key_ray_free);
+        }
+        23 => {
+            ob_key_ray_free(h.rays[s]);
+            h.rays[s] = null_mut();
+        }
+        24 => {
+            let ray = if v(0) { h.rays[s] } else { null_mut() };
+            let (mut keys, mut n) = (null(), SENTINEL_USIZE);
+            let ok = check(
+                ob_key_ray_keys(ray, opt(v(1), &mut keys), opt(v(2), &mut n)),
+                "ob_key_ray_keys",
+            );
+            unchanged(ok, n, SENTINEL_USIZE, "ob_key_ray_keys");
+            if ok {
+                read_view(keys, n);
+            }
+        }
+        // --- map: lifetime and parameters --------------------------------------------------
+        25 | 26 => {
+            let res = input.pick(&RESOLUTIONS);
+            let o = options(input);
+            let mut out = null_mut();
+            let ok = check(
+                ob_map_new(res, opt_const(v(1), &o), opt(v(2), &mut out)),
+                "ob_map_new",
+            );
+            keep(ok, &mut h.maps[s], out, ob_map_free);
+        }
+        27 => {
+            ob_map_free(h.maps[s]);
+            h.maps[s] = null_mut();
+        }
+        28 => {
+            let (mut r, mut t) = (SENTINEL_F64, SENTINEL_USIZE);
+            let ok = check(
+                ob_map_resolution(map, opt(v(1), &mut r)),
+                "ob_map_resolution",
+            );
+            unchanged(ok, r, SENTINEL_F64, "ob_map_resolution");
+            let ok = check(ob_map_threads(map, opt(v(2), &mut t)), "ob_map_threads");
+            unchanged(ok, t, SENTINEL_USIZE, "ob_map_threads");
+        }
+        29 => {
+            let mut o = Occupancy {
+                prob_hit_log: 77.0,
+                prob_miss_log: 0.0,
+                occupancy_thres_log: 0.0,
+                clamping_thres_min_log: 0.0,
+                clamping_thres_max_log: 0.0,
+            };
+            let ok = check(
+                ob_map_get_occupancy(map, opt(v(1), &mut o)),
+                "get_occupancy",
+            );
+            unchanged(ok, o.prob_hit_log, 77.0, "ob_map_get_occupancy");
+            let mut p = Probabilities {
+                hit: SENTINEL_F64,
+                ..Probabilities::default()
+            };
+            let ok = check(
+                ob_map_get_probabilities(map, opt(v(2), &mut p)),
+                "probabilities",
+            );
+            unchanged(ok, p.hit, SENTINEL_F64, "ob_map_get_probabilities");
+        }
+        30 => {
+            let o = Occupancy {
+                prob_hit_log: input.pick(&FLOATS),
+                prob_miss_log: input.pick(&FLOATS),
+                occupancy_thres_log: input.pick(&FLOATS),
+                clamping_thres_min_log: input.pick(&FLOATS),
+                clamping_thres_max_log: input.pick(&FLOATS),
+            };
+            check(
+                ob_map_set_occupancy(map, opt_const(v(1), &o)),
+                "ob_map_set_occupancy",
+            );
+        }
+        31..=35 => {
+            let p = input.pick(&DOUBLES);
+            let f = [
+                ob_map_set_prob_hit,
+                ob_map_set_prob_miss,
+                ob_map_set_occupancy_thres,
+                ob_map_set_clamping_thres_min,
+                ob_map_set_clamping_thres_max,
+            ][(op % 84 - 31) as usize];
+            check(f(map, p), "a probability setter");
+        }
+        36 => {
+            let l = input.pick(&FLOATS);
+            let (mut a, mut b) = (true, true);
+            let ok = check(
+                ob_map_is_node_occupied(map, l, opt(v(1), &mut a)),
+                "occupied",
+            );
+            unchanged(ok, a, true, "ob_map_is_node_occupied");
+            let ok = check(
+                ob_map_is_node_at_threshold(map, l, opt(v(2), &mut b)),
+                "at thres",
+            );
+            unchanged(ok, b, true, "ob_map_is_node_at_threshold");
+        }
+        // --- map: updates ----------------------------------------------------------------
+        37 | 38 => {
+            let (k, u, lazy) = (key(input), input.pick(&FLOATS), input.bool());
+            let mut out = 77f32;
+            let ok = check(
+                ob_map_update_node(map, k, u, lazy, opt(v(1), &mut out)),
+                "ob_map_update_node",
+            );
+            unchanged(ok, out, 77.0, "ob_map_update_node");
+        }
+        39 | 40 => {
+            let (k, hit, lazy) = (key(input), input.bool(), input.bool());
+            let mut out = 77f32;
+            let ok = check(
+                ob_map_update_node_occupied(map, k, hit, lazy, opt(v(1), &mut out)),
+                "ob_map_update_node_occupied",
+            );
+            unchanged(ok, out, 77.0, "ob_map_update_node_occupied");
+        }
+        41 => {
+            let (p, u, lazy) = (point(input), input.pick(&FLOATS), input.bool());
+            let mut out = 77f32;
+            let ok = check(
+                ob_map_update_node_point(
+                    map,
+                    opt_const(v(1), &p).cast(),
+                    u,
+                    lazy,
+                    opt(v(2), &mut out),
+                ),
+                "ob_map_update_node_point",
+            );
+            unchanged(ok, out, 77.0, "ob_map_update_node_point");
+        }
+        42 => {
+            let (p, hit, lazy) = (point(input), input.bool(), input.bool());
+            let mut out = 77f32;
+            let ok = check(
+                ob_map_update_node_point_occupied(
+                    map,
+                    opt_const(v(1), &p).cast(),
+                    hit,
+                    lazy,
+                    opt(v(2), &mut out),
+                ),
+                "ob_map_update_node_point_occupied",
+            );
+            unchanged(ok, out, 77.0, "ob_map_update_node_point_occupied");
+        }
+        43..=46 => {
+            let mut xyz = points(input);
+            let n = xyz.len() / 3;
+            let origin = point(input);
+            let frame = pose(input);
+            let maxrange = match input.u8() {
+                0..=127 => -1.0,
+                128 => f64::NAN,
+                m => (m - 128) as f64 / 10.0,
+            };
+            let (lazy, discretize) = (input.bool(), input.bool());
+            let mut res = f64::NAN;
+            if !map.is_null() {
+                assert!(check(ob_map_resolution(map, &mut res), "resolution"));
+            }
+            let discretize = bound_discretize(discretize, res, &mut xyz);
+            let count = if input.u8() == 0 { usize::MAX / 8 } else { n };
+            check(
+                ob_map_insert_point_cloud(
+                    map,
+                    if count == n && (n > 0 || v(4)) {
+                        xyz.as_ptr()
+                    } else {
+                        null()
+                    },
+                    count,
+                    opt_const(v(1), &origin).cast(),
+                    opt_const(v(2), &frame),
+                    maxrange,
+                    lazy,
+                    discretize,
+                ),
+                "ob_map_insert_point_cloud",
+            );
+            let mut stats = BatchStats {
+                points: 77,
+                ..BatchStats::default()
+            };
+            let (mut secs, mut tasks) = (SENTINEL_F64, SENTINEL_USIZE);
+            let ok = check(
+                ob_map_last_insert_stats(
+                    map,
+                    opt(v(3), &mut stats),
+                    opt(v(5), &mut secs),
+                    opt(v(6), &mut tasks),
+                ),
+                "ob_map_last_insert_stats",
+            );
+            unchanged(
+                ok,
+                (stats.points, secs, tasks),
+                (77, SENTINEL_F64, SENTINEL_USIZE),
+                "stats",
+            );
+        }
+        47 => {
+            let b = if v(1) {
+                h.batches[input.below(2)]
+            } else {
+                null_mut()
+            };
+            check(
+                ob_map_apply_batch(map, b, input.bool()),
+                "ob_map_apply_batch",
+            );
+        }
+        48 | 49 => {
+            // Keys from fuzz bytes, or a batch's views.
+            let nf = input.below(24);
+            let no = input.below(12);
+            let f: Vec<OcTreeKey> = (0..nf).map(|_| key(input)).collect();
+            let o: Vec<OcTreeKey> = (0..no).map(|_| key(input)).collect();
+            let (mut fp, mut fnn) = (f.as_ptr(), nf);
+            let (mut op_, mut on) = (o.as_ptr(), no);
+            if v(2) && !h.batches[s].is_null() {
+                assert!(check(
+                    ob_batch_free_keys(h.batches[s], &mut fp, &mut fnn),
+                    "view"
+                ));
+                assert!(check(
+                    ob_batch_occupied_keys(h.batches[s], &mut op_, &mut on),
+                    "view"
+                ));
+            }
+            if !v(3) && fnn == 0 {
+                fp = null();
+            }
+            if input.u8() == 0 {
+                // A count that no memory holds, with its pointer.
+                on = usize::MAX / 3;
+            }
+            check(
+                ob_map_update_keys(map, fp, fnn, op_, on, input.bool()),
+                "ob_map_update_keys",
+            );
+        }
+        // --- map: whole-tree operations --------------------------------------------------
+        50 => {
+            check(ob_map_update_inner_occupancy(map), "update_inner_occupancy");
+        }
+        51 => {
+            check(ob_map_prune(map), "ob_map_prune");
+        }
+        52 => {
+            if !map.is_null() && expanded_leaves(map) > MAX_EXPANDED_LEAVES {
+                check(ob_map_expand(null_mut()), "ob_map_expand");
+            } else {
+                check(ob_map_expand(map), "ob_map_expand");
+            }
+        }
+        53 => {
+            check(ob_map_to_max_likelihood(map), "ob_map_to_max_likelihood");
+        }
+        54 => {
+            check(ob_map_clear(map), "ob_map_clear");
+        }
+        55 => {
+            check(ob_map_reset_change_detection(map), "reset_change_detection");
+        }
+        // --- map: queries ----------------------------------------------------------------
+        56 => {
+            let (k, depth) = (key(input), input.pick(&DEPTHS));
+            let (mut found, mut node) = (
+                true,
+                NodeInfo {
+                    log_odds: 77.0,
+                    depth: 77,
+                },
+            );
+            let ok = check(
+                ob_map_search(map, k, depth, opt(v(1), &mut found), opt(v(2), &mut node)),
+                "ob_map_search",
+            );
+            unchanged(ok, (found, node.depth), (true, 77), "ob_map_search");
+            if ok && found {
+                assert!(node.depth <= 16);
+            }
+        }
+        57 => {
+            let (p, depth) = (point(input), input.pick(&DEPTHS));
+            let (mut found, mut node) = (
+                true,
+                NodeInfo {
+                    log_odds: 77.0,
+                    depth: 77,
+                },
+            );
+            let ok = check(
+                ob_map_search_point(
+                    map,
+                    opt_const(v(3), &p).cast(),
+                    depth,
+                    opt(v(1), &mut found),
+                    opt(v(2), &mut node),
+                ),
+                "ob_map_search_point",
+            );
+            unchanged(ok, (found, node.depth), (true, 77), "ob_map_search_point");
+        }
+        58 => {
+            let (o, d) = (point(input), point(input));
+            let ignore = input.bool();
+            // A ray that ignores unknown cells runs to the key range's end without a range.
+            let range = match (input.below(4), ignore) {
+                (0, false) => -1.0,
+                (1, false) => f64::NAN,
+                (b, _) => b as f64 * 2.0 + 1.0,
+            };
+            let (mut hit, mut end_set, mut end) = (true, true, [7f32; 3]);
+            let ok = check(
+                ob_map_cast_ray(
+                    map,
+                    opt_const(v(1), &o).cast(),
+                    opt_const(v(2), &d).cast(),
+                    ignore,
+                    range,
+                    opt(v(3), &mut hit),
+                    opt(v(4), &mut end_set),
+                    opt(v(5), &mut end).cast(),
+                ),
+                "ob_map_cast_ray",
+            );
+            unchanged(
+                ok,
+                (hit, end_set, end),
+                (true, true, [7.0; 3]),
+                "ob_map_cast_ray",
+            );
+        }
+        59 => {
+            let mut n = [SENTINEL_USIZE; 4];
+            let fs = [
+                ob_map_size,
+                ob_map_num_leaf_nodes,
+                ob_map_memory_usage,
+                ob_map_num_changes_detected,
+            ];
+            for (i, f) in fs.iter().enumerate() {
+                let ok = check(f(map, opt(v(i as u32 + 1), &mut n[i])), "a map count");
+                unchanged(ok, n[i], SENTINEL_USIZE, "a map count");
+            }
+            let mut vol = SENTINEL_F64;
+            let ok = check(ob_map_volume(map, opt(v(5), &mut vol)), "ob_map_volume");
+            unchanged(ok, vol, SENTINEL_F64, "ob_map_volume");
+            let mut on = true;
+            let ok = check(
+                ob_map_change_detection_enabled(map, opt(v(6), &mut on)),
+                "cd",
+            );
+            unchanged(ok, on, true, "ob_map_change_detection_enabled");
+        }
+        60 => {
+            for (i, f) in [ob_map_metric_min, ob_map_metric_max, ob_map_metric_size]
+                .iter()
+                .enumerate()
+            {
+                let mut out = [SENTINEL_F64; 3];
+                let ok = check(f(map, opt(v(i as u32 + 1), &mut out).cast()), "metric");
+                unchanged(ok, out, [SENTINEL_F64; 3], "a metric extent");
+            }
+        }
+        61 => {
+            let p = point(input);
+            let mut out = OcTreeKey::new(1, 2, 3);
+            let ok = check(
+                ob_map_coord_to_key(map, opt_const(v(1), &p).cast(), opt(v(2), &mut out)),
+                "ob_map_coord_to_key",
+            );
+            unchanged(ok, out, OcTreeKey::new(1, 2, 3), "ob_map_coord_to_key");
+        }
+        62 => {
+            let (k, depth) = (key(input), input.pick(&DEPTHS));
+            let mut out = [SENTINEL_F64; 3];
+            let ok = check(
+                ob_map_key_to_coord(map, k, depth, opt(v(1), &mut out).cast()),
+                "ob_map_key_to_coord",
+            );
+            unchanged(ok, out, [SENTINEL_F64; 3], "ob_map_key_to_coord");
+        }
+        // --- map: bounding box and change detection --------------------------------------
+        63 | 64 => {
+            let p = point(input);
+            let f = if op % 84 == 63 {
+                ob_map_set_bbx_min
+            } else {
+                ob_map_set_bbx_max
+            };
+            check(f(map, opt_const(v(1), &p).cast()), "ob_map_set_bbx");
+            check(
+                ob_map_use_bbx_limit(map, input.bool()),
+                "ob_map_use_bbx_limit",
+            );
+        }
+        65 => {
+            let (mut min, mut max, mut on) = ([7f32; 3], [7f32; 3], true);
+            let ok = check(
+                ob_map_get_bbx(
+                    map,
+                    opt(v(1), &mut min).cast(),
+                    opt(v(2), &mut max).cast(),
+                    opt(v(3), &mut on),
+                ),
+                "ob_map_get_bbx",
+            );
+            unchanged(
+                ok,
+                (min, max, on),
+                ([7.0; 3], [7.0; 3], true),
+                "ob_map_get_bbx",
+            );
+            let p = point(input);
+            let mut inside = true;
+            let ok = check(
+                ob_map_in_bbx(map, opt_const(v(4), &p).cast(), opt(v(5), &mut inside)),
+                "ob_map_in_bbx",
+            );
+            unchanged(ok, inside, true, "ob_map_in_bbx");
+        }
+        66 => {
+            check(
+                ob_map_enable_change_detection(map, input.bool()),
+                "change detection",
+            );
+        }
+        67 => {
+            let mut keys = [ob_changed_key {
+                key: OcTreeKey::new(1, 2, 3),
+                is_new: false,
+            }; 8];
+            let capacity = input.below(9);
+            let mut n = SENTINEL_USIZE;
+            let out = if v(1) { keys.as_mut_ptr() } else { null_mut() };
+            let ok = check(
+                ob_map_changed_keys(map, out, capacity, opt(v(2), &mut n)),
+                "ob_map_changed_keys",
+            );
+            unchanged(ok, n, SENTINEL_USIZE, "ob_map_changed_keys");
+        }
+        // --- map: leaves -----------------------------------------------------------------
+        68 => {
+            let depth = input.pick(&DEPTHS);
+            let (lo, hi) = (key(input), key(input));
+            let mut count = LeafCount {
+                leaves: 0,
+                expanded: 0.0,
+                stop: input.below(64) + 1,
+            };
+            let mut completed = true;
+            let both = v(1);
+            let ok = check(
+                ob_map_for_each_leaf(
+                    map,
+                    depth,
+                    if both { &lo } else { null() },
+                    if both || v(2) { &hi } else { null() },
+                    if v(3) { Some(count_leaf) } else { None },
+                    (&mut count as *mut LeafCount).cast(),
+                    opt(v(4), &mut completed),
+                ),
+                "ob_map_for_each_leaf",
+            );
+            unchanged(ok, count.leaves, 0, "ob_map_for_each_leaf");
+        }
+        69 => {
+            let depth = input.pick(&DEPTHS);
+            let (lo, hi) = (key(input), key(input));
+            let bbx = v(1);
+            let mut out = null_mut();
+            let ok = check(
+                ob_map_leaves(
+                    map,
+                    depth,
+                    if bbx { &lo } else { null() },
+                    if bbx { &hi } else { null() },
+                    opt(v(2), &mut out),
+                ),
+                "ob_map_leaves",
+            );
+            keep(ok, &mut h.leaves[s], out, ob_leaves_free);
+        }
+        70 => {
+            let l = if v(0) { h.leaves[s] } else { null_mut() };
+            let (mut data, mut n) = (null(), SENTINEL_USIZE);
+            let ok = check(
+                ob_leaves_view(l, opt(v(1), &mut data), opt(v(2), &mut n)),
+                "ob_leaves_view",
+            );
+            unchanged(ok, n, SENTINEL_USIZE, "ob_leaves_view");
+            if ok && n > 0 {
+                assert!(!data.is_null());
+                let leaves = std::slice::from_raw_parts(data, n);
+                assert!(leaves.iter().all(|l| l.depth <= 16));
+            }
+        }
+        71 => {
+            ob_leaves_free(h.leaves[s]);
+            h.leaves[s] = null_mut();
+        }
+        // --- map: files ------------------------------------------------------------------
+        72 => {
+            check(ob_map_write_binary(map, path(input)), "ob_map_write_binary");
+        }
+        73 => {
+            check(
+                ob_map_write_binary_const(map, path(input)),
+                "write_binary_const",
+            );
+        }
+        74 => {
+            check(ob_map_write(map, path(input)), "ob_map_write");
+        }
+        75 => {
+            check(ob_map_read_binary(map, path(input)), "ob_map_read_binary");
+        }
+        76 => {
+            let o = options(input);
+            let mut out = null_mut();
+            let ok = check(
+                ob_map_read(path(input), opt_const(v(1), &o), opt(v(2), &mut out)),
+                "ob_map_read",
+            );
+            keep(ok, &mut h.maps[s], out, ob_map_free);
+        }
+        77 => {
+            let mut out = null_mut();
+            let o = opt(v(1), &mut out);
+            let status = match input.below(3) {
+                0 => ob_map_write_binary_buffer(map, o),
+                1 => ob_map_write_binary_const_buffer(map, o),
+                _ => ob_map_write_buffer(map, o),
+            };
+            let ok = check(status, "a write buffer");
+            keep(ok, &mut h.bytes[s], out, ob_bytes_free);
+        }
+        78 | 79 => {
+            // Fuzz bytes, or a buffer the library wrote, as a .bt.
+            let n = input.u8() as usize * 8;
+            let blob = input.bytes(n).to_vec();
+            let (mut data, mut len) = (blob.as_ptr(), blob.len());
+            if v(2) && !h.bytes[s].is_null() {
+                assert!(check(
+                    ob_bytes_view(h.bytes[s], &mut data, &mut len),
+                    "view"
+                ));
+            }
+            if v(3) {
+                data = null();
+            }
+            check(
+                ob_map_read_binary_buffer(map, data, len),
+                "read_binary_buffer",
+            );
+        }
+        80 | 81 => {
+            let n = input.u8() as usize * 8;
+            let blob = input.bytes(n).to_vec();
+            let (mut data, mut len) = (blob.as_ptr(), blob.len());
+            if v(2) && !h.bytes[s].is_null() {
+                assert!(check(
+                    ob_bytes_view(h.bytes[s], &mut data, &mut len),
+                    "view"
+                ));
+            }
+            if v(3) {
+                data = null();
+            }
+            let o = options(input);
+            let mut out = null_mut();
+            let ok = check(
+                ob_map_read_buffer(data, len, opt_const(v(4), &o), opt(v(5), &mut out)),
+                "ob_map_read_buffer",
+            );
+            keep(ok, &mut h.maps[s], out, ob_map_free);
+        }
+        82 => {
+            let b = if v(0) { h.bytes[s] } else { null_mut() };
+            let (mut data, mut n) = (null(), SENTINEL_USIZE);
+            let ok = check(
+                ob_bytes_view(b, opt(v(1), &mut data), opt(v(2), &mut n)),
+                "view",
+            );
+            unchanged(ok, n, SENTINEL_USIZE, "ob_bytes_view");
+            if ok && n > 0 {
+                assert!(!data.is_null());
+                let bytes = std::slice::from_raw_parts(data, n);
+                assert!(bytes.starts_with(b"# Octomap OcTree"), "a tree file");
+            }
+        }
+        _ => {
+            ob_bytes_free(h.bytes[s]);
+            h.bytes[s] = null_mut();
+        }
+    }
+}
