@@ -14,7 +14,8 @@ endif()
 
 option(OCTOBATCH_BUILD_TESTS "Build the C++ tests against liboctomap" ON)
 option(OCTOBATCH_BUILD_EXAMPLES "Build the example programs" ON)
-set(OCTOBATCH_SANITIZE "" CACHE STRING "Sanitizer for the C++ tests and examples (e.g. address)")
+set(OCTOBATCH_SANITIZE "" CACHE STRING
+  "Sanitizer for the C++ tests and examples: address, undefined or thread (any -fsanitize= list)")
 
 include(GNUInstallDirs)
 
@@ -113,6 +114,10 @@ install(FILES "${CMAKE_BINARY_DIR}/octobatch.pc" DESTINATION "${CMAKE_INSTALL_LI
 set(OCTOBATCH_WARNINGS -Wall -Wextra -Werror)
 if(OCTOBATCH_SANITIZE)
   set(OCTOBATCH_SANITIZE_FLAGS -fsanitize=${OCTOBATCH_SANITIZE} -fno-omit-frame-pointer)
+  if(OCTOBATCH_SANITIZE MATCHES "undefined")
+    # A finding stops the program with a failing exit code instead of a message only.
+    list(APPEND OCTOBATCH_SANITIZE_FLAGS -fno-sanitize-recover=undefined)
+  endif()
 endif()
 set(OCTOMAP_DATA_DIR "/usr/share/doc/liboctomap-dev/examples/data" CACHE PATH "Debian's OctoMap example data")
 

@@ -1,5 +1,6 @@
 # C++ tests against Debian's liboctomap, run by ctest. Data-driven tests find Debian's example
-# data in OCTOMAP_DATA_DIR or skip (exit code 77) with a message naming liboctomap-dev.
+# data in OCTOMAP_DATA_DIR or skip their part that needs it (exit code 77, which ctest reports as
+# Skipped) with a message naming liboctomap-dev; under CI=true they fail instead (common.hpp).
 
 # octobatch_test(name source...): a test program registered with ctest.
 function(octobatch_test name)
@@ -50,6 +51,15 @@ if(OCTOBATCH_SANITIZE MATCHES "address")
   add_test(NAME asan_canary COMMAND asan_canary)
   set_tests_properties(asan_canary PROPERTIES PASS_REGULAR_EXPRESSION "AddressSanitizer: heap-buffer-overflow")
 endif()
+# Under OCTOBATCH_SANITIZE=undefined: a deliberate signed overflow that must be reported, and stop
+# the program (-fno-sanitize-recover), proving that UBSan reaches the test programs.
+if(OCTOBATCH_SANITIZE MATCHES "undefined")
+  octobatch_program(ubsan_canary ubsan_canary.cpp)
+  add_test(NAME ubsan_canary COMMAND ubsan_canary)
+  set_tests_properties(ubsan_canary PROPERTIES
+    PASS_REGULAR_EXPRESSION "runtime error: signed integer overflow"
+    FAIL_REGULAR_EXPRESSION "the overflow was not detected")
+endif()
 octobatch_test(test_map_exact test_map_exact.cpp)
 
 # test_corridor: the corridor benchmark set, generated on first use into the build directory.
@@ -62,7 +72,7 @@ if(NOT OCTOBATCH_SANITIZE)
     COMMAND "${CMAKE_COMMAND}" "-DOCTOBATCH=${OCTOBATCH_CLI}" "-DREFERENCE=${CMAKE_BINARY_DIR}/corridor.graph"
             "-DDATA=${OCTOMAP_DATA_DIR}" "-DOUT=${CMAKE_CURRENT_BINARY_DIR}/corridor_cli.graph"
             -P "${CMAKE_CURRENT_SOURCE_DIR}/corridor_cli.cmake")
-  set_tests_properties(corridor_cli PROPERTIES DEPENDS test_corridor TIMEOUT 600 SKIP_REGULAR_EXPRESSION "skipped:")
+  set_tests_properties(corridor_cli PROPERTIES DEPENDS test_corridor TIMEOUT 600 SKIP_REGULAR_EXPRESSION "SKIPPED:")
 endif()
 octobatch_test(test_map_queries test_map_queries.cpp)
 octobatch_test(test_map_changes test_map_changes.cpp)
@@ -72,3 +82,9 @@ octobatch_test(test_apply_batch test_apply_batch.cpp)
 # Updater and Map handles used in a fork()ed child: the same results, no hang, a clean free.
 octobatch_test(test_fork test_fork.cpp)
 set_tests_properties(test_fork PROPERTIES TIMEOUT 300)
+# Running out of memory under RLIMIT_AS; not under a sanitizer, whose shadow memory needs far more
+# address space than any such limit allows.
+if(NOT OCTOBATCH_SANITIZE)
+  octobatch_test(test_out_of_memory test_out_of_memory.cpp)
+  set_tests_properties(test_out_of_memory PROPERTIES TIMEOUT 600)
+endif()

@@ -2,7 +2,9 @@
 // counting, a seeded RNG, loading the example data, key-batch and tree comparison.
 //
 // No test framework: a test counts failures with CHECK / test::fail, prints one summary line and
-// returns test::result() (0 = pass, 1 = fail); test::kSkip (77) tells ctest the data is missing.
+// returns test::result(): 0 = pass, 1 = fail, test::kSkip (77, ctest's SKIP_RETURN_CODE) when a
+// part was left out with test::skip because its data is missing. Under CI=true a skip is a
+// failure instead, so that a CI run cannot pass with its data-driven half left out.
 #ifndef OCTOBATCH_CPP_TESTS_COMMON_HPP
 #define OCTOBATCH_CPP_TESTS_COMMON_HPP
 
@@ -13,6 +15,7 @@
 #include <octomap/Pointcloud.h>
 #include <octomap/ScanGraph.h>
 
+#include <cerrno>  // program_invocation_short_name (glibc)
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -67,9 +70,6 @@ inline void fail(const std::string& message) {
   if (n == maxPrinted()) std::fprintf(stderr, "FAIL: (further failures are counted, not printed)\n");
 }
 
-/// 0 when nothing failed, 1 otherwise.
-inline int result() { return failureCount() == 0 ? 0 : 1; }
-
 /// Streams its arguments into a string: str("a ", 1, " b").
 template <class... A>
 std::string str(const A&... a) {
@@ -79,6 +79,45 @@ std::string str(const A&... a) {
   (void)expand{0, ((void)(s << a), 0)...};
   return s.str();
 }
+
+// --- skips -------------------------------------------------------------------------------------
+
+/// True under CI=true (or CI=1): nothing may be skipped.
+inline bool strict() {
+  const char* e = std::getenv("CI");
+  return e && (std::strcmp(e, "true") == 0 || std::strcmp(e, "TRUE") == 0 || std::strcmp(e, "1") == 0);
+}
+
+inline long& skipCount() {
+  static long n = 0;
+  return n;
+}
+
+/// Leaves out `what` because `why` (data or a tool missing): prints "SKIPPED: <program>: <what>
+/// (<why>)", also appended to the file $OCTOBATCH_SKIP_LOG names (where scripts/test.sh counts
+/// them), and makes result() kSkip; under CI=true it is a failure instead.
+inline void skip(const std::string& what, const std::string& why) {
+  if (strict()) {
+    fail(str(program_invocation_short_name, ": ", what, " cannot run: ", why,
+             " (CI=true: a missing prerequisite fails the test instead of skipping it)"));
+    return;
+  }
+  ++skipCount();
+  const std::string line = str("SKIPPED: ", program_invocation_short_name, ": ", what, " (", why, ")");
+  std::printf("%s\n", line.c_str());
+  std::fflush(stdout);
+  if (const char* log = std::getenv("OCTOBATCH_SKIP_LOG")) {
+    if (FILE* f = std::fopen(log, "a")) {
+      std::fprintf(f, "%s\n", line.c_str());
+      std::fclose(f);
+    } else {
+      fail(str("cannot append to OCTOBATCH_SKIP_LOG=", log));
+    }
+  }
+}
+
+/// The exit code: 1 when something failed, else kSkip when something was skipped, else 0.
+inline int result() { return failureCount() != 0 ? 1 : skipCount() != 0 ? kSkip : 0; }
 
 #define CHECK(cond)                                                                       \
   do {                                                                                    \
@@ -204,13 +243,12 @@ inline std::string dataPath(const std::string& name) { return std::string(OCTOMA
 
 inline bool fileExists(const std::string& path) { return std::ifstream(path.c_str()).good(); }
 
-/// True when all files exist; otherwise prints which is missing and the package to install.
-inline bool haveData(const std::vector<std::string>& names) {
+/// True when all files exist; otherwise skips `what` (see skip) naming the missing file and the
+/// package to install, and returns false.
+inline bool haveData(const std::vector<std::string>& names, const std::string& what = "the tests on Debian's data") {
   for (const std::string& n : names) {
     if (!fileExists(dataPath(n))) {
-      std::printf("SKIP: %s not found; install the Debian package liboctomap-dev (its example data "
-                  "lives in %s)\n",
-                  dataPath(n).c_str(), OCTOMAP_DATA_DIR);
+      skip(what, str(dataPath(n), " not found; install the Debian package liboctomap-dev"));
       return false;
     }
   }

@@ -2,12 +2,23 @@
 # for byte as the C++ generator (test_corridor, cpp_tests/bench/corridor.hpp) wrote REFERENCE.
 # Usage: cmake -DOCTOBATCH=<octobatch> -DREFERENCE=<corridor.graph> -DDATA=<data dir>
 #              -DOUT=<scratch .graph> -P corridor_cli.cmake
+# A missing prerequisite skips the test (ctest's SKIP_REGULAR_EXPRESSION "SKIPPED:"), the line also
+# appended to $ENV{OCTOBATCH_SKIP_LOG}; under CI=true it fails the test instead.
+function(skip why)
+  if("$ENV{CI}" MATCHES "^(true|TRUE|1)$")
+    message(FATAL_ERROR "corridor_cli cannot run: ${why} (CI=true: a missing prerequisite fails the test)")
+  endif()
+  if(DEFINED ENV{OCTOBATCH_SKIP_LOG})
+    file(APPEND "$ENV{OCTOBATCH_SKIP_LOG}" "SKIPPED: corridor_cli (${why})\n")
+  endif()
+  message("SKIPPED: corridor_cli (${why})")
+endfunction()
 if(NOT EXISTS "${DATA}/geb079.bt" OR NOT EXISTS "${DATA}/scan.dat.bz2")
-  message("skipped: ${DATA}/geb079.bt or scan.dat.bz2 not found (install liboctomap-dev)")
+  skip("${DATA}/geb079.bt or scan.dat.bz2 not found; install the Debian package liboctomap-dev")
   return()
 endif()
 if(NOT EXISTS "${REFERENCE}")
-  message("skipped: ${REFERENCE} not found (test_corridor writes it)")
+  skip("${REFERENCE} not found; test_corridor writes it")
   return()
 endif()
 execute_process(

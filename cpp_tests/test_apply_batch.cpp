@@ -464,7 +464,7 @@ extern "C" std::time_t time(std::time_t* out) noexcept {
 }
 
 int main() {
-  if (!test::haveData({"scan.dat.bz2", "geb079.bt", "spherical_scan.graph"})) return test::kSkip;
+  if (!test::haveData({"scan.dat.bz2", "geb079.bt", "spherical_scan.graph"})) return test::result();
   test::Stopwatch clock;
   octomap::Pointcloud scan_dat;
   if (!test::loadScanDat(scan_dat)) return 1;

@@ -188,6 +188,7 @@ void test_status_str() {
       {OB_IO, "OB_IO"},
       {OB_FORMAT, "OB_FORMAT"},
       {OB_PANIC, "OB_PANIC"},
+      {OB_OUT_OF_MEMORY, "OB_OUT_OF_MEMORY"},
   };
   for (const auto& n : names) {
     const char* s = ob_status_str(n.code);
@@ -195,8 +196,8 @@ void test_status_str() {
   }
   // The codes are fixed by the ABI.
   CHECK(OB_OK == 0 && OB_NULL_ARGUMENT == 1 && OB_INVALID_ARGUMENT == 2 && OB_OUT_OF_RANGE == 3 &&
-        OB_IO == 4 && OB_FORMAT == 5 && OB_PANIC == 6);
-  for (int unknown : {-1, 7, 99, 1000, std::numeric_limits<int>::max(), std::numeric_limits<int>::min()}) {
+        OB_IO == 4 && OB_FORMAT == 5 && OB_PANIC == 6 && OB_OUT_OF_MEMORY == 7);
+  for (int unknown : {-1, 8, 99, 1000, std::numeric_limits<int>::max(), std::numeric_limits<int>::min()}) {
     const char* s = ob_status_str(unknown);
     CHECK(s != nullptr && std::strcmp(s, "OB_UNKNOWN_STATUS") == 0);
   }

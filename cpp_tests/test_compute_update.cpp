@@ -342,7 +342,7 @@ std::vector<Scene> edgeScenes(double res, const point3d& o, const std::string& o
 }  // namespace
 
 int main() {
-  if (!test::haveData({"scan.dat.bz2", "spherical_scan.graph", "geb079.bt"})) return test::kSkip;
+  if (!test::haveData({"scan.dat.bz2", "spherical_scan.graph", "geb079.bt"})) return test::result();
   test::Stopwatch clock;
   test::QuietCerr quiet;
   test::selfTestMorton();

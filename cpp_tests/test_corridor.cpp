@@ -8,7 +8,7 @@
 #include <cstdio>
 
 int main() {
-  if (!test::haveData({"scan.dat.bz2", "geb079.bt"})) return test::kSkip;
+  if (!test::haveData({"scan.dat.bz2", "geb079.bt"})) return test::result();
   test::Stopwatch clock;
   std::unique_ptr<octomap::ScanGraph> graph;
   {

@@ -168,7 +168,7 @@ void resolutionMismatch(const octomap::Pointcloud& cloud) {
 }  // namespace
 
 int main() {
-  if (!test::haveData({"scan.dat.bz2", "spherical_scan.graph", "geb079.bt"})) return test::kSkip;
+  if (!test::haveData({"scan.dat.bz2", "spherical_scan.graph", "geb079.bt"})) return test::result();
   test::Stopwatch clock;
   test::QuietCerr quiet;
 

@@ -98,7 +98,7 @@ void run(const test::Variant& v, const octomap::OcTree* start, const octomap::Po
 }  // namespace
 
 int main() {
-  if (!test::haveData({"geb079.bt", "scan.dat.bz2"})) return test::kSkip;
+  if (!test::haveData({"geb079.bt", "scan.dat.bz2"})) return test::result();
   test::Stopwatch w;
   octomap::OcTree geb(0.1);
   octomap::Pointcloud scan;

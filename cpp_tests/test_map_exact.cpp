@@ -303,7 +303,7 @@ int main() {
   timed("sphere", sphere);
   timed("single updates", singleUpdates);
   timed("key lists", keyLists);
-  if (test::haveData({"scan.dat.bz2", "spherical_scan.graph", "geb079.bt"})) {
+  if (test::haveData({"scan.dat.bz2", "spherical_scan.graph", "geb079.bt"}, "scan.dat, spherical_scan.graph and the corridor")) {
     octomap::Pointcloud scan;
     octomap::ScanGraph g;
     octomap::OcTree geb079(0.1);

@@ -344,7 +344,7 @@ int main() {
   octomapToMap(empty, "empty tree");
   octobatch::Map none(0.1);
   mapToOctomap(none, "empty map");
-  if (test::haveData({"geb079.bt"})) {
+  if (test::haveData({"geb079.bt"}, "geb079.bt read and written")) {
     octomap::OcTree geb(0.1);
     {
       maptest::QuietStderr quiet;

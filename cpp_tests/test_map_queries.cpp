@@ -253,7 +253,7 @@ void all(const std::string& what, octomap::OcTree& tree, const octobatch::Map& m
 }  // namespace
 
 int main() {
-  if (!test::haveData({"geb079.bt", "scan.dat.bz2"})) return test::kSkip;
+  if (!test::haveData({"geb079.bt", "scan.dat.bz2"})) return test::result();
   test::Stopwatch w;
   test::QuietCerr quiet;
   Totals t;
@@ -267,7 +267,9 @@ int main() {
   }
   // A map grown by scans into geb079.bt: new, expanded and pruned nodes.
   octomap::Pointcloud scan;
-  if (test::loadScanDat(scan)) {
+  if (!test::loadScanDat(scan)) {
+    test::fail("reading scan.dat.bz2 failed");
+  } else {
     const octomap::Pointcloud pattern = test::subsample(scan, 16);
     octomap::OcTree grown(geb);
     octobatch::Map map = octobatch::Map::fromOcTree(geb);

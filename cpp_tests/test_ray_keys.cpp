@@ -5,7 +5,9 @@
 // ends at the edge of the key range and out of it).
 //
 // OctoMap's KeyRay is a fixed buffer of 100000 keys that overflows silently in release builds, so
-// every ray is kept under 50000 cells.
+// every ray is kept under 50000 cells; except in longRays, which gives OctoMap's computeRayKeys a
+// larger buffer to compare rays of over 100,000 cells (octobatch has no cap), and the batches of
+// such rays.
 #include "common.hpp"
 
 #include <octomap/OcTree.h>
@@ -99,6 +101,91 @@ bool compareRay(PerResolution& r, const point3d& origin, const point3d& end, oct
 }
 
 float snap(double v, double res) { return float(std::round(v / res) * res); }
+
+// --- rays of over 100,000 cells ----------------------------------------------------------------
+
+// OctoMap's KeyRay keeps its 100000 keys in a private std::vector, which computeRayKeys fills
+// without a bound in release builds. To run OctoMap's own computeRayKeys (its template, compiled
+// here from liboctomap-dev's headers with NDEBUG) on longer rays, the test enlarges that vector:
+// an explicit instantiation may name a private member, and this one hands the test a pointer to
+// it. (Debian's liboctomap.so is built with assertions, so its copy of computeRayKeys aborts at
+// 100,000 keys; this program's own instantiation is the one it calls.)
+template <class Tag, typename Tag::type Member>
+struct Expose {
+  friend typename Tag::type exposed(Tag) { return Member; }
+};
+struct KeyRayKeys {
+  using type = std::vector<octomap::OcTreeKey> octomap::KeyRay::*;
+  friend type exposed(KeyRayKeys);
+};
+template struct Expose<KeyRayKeys, &octomap::KeyRay::ray>;
+
+long keyDistance(const octomap::OcTree& tree, const point3d& a, const point3d& b) {
+  const octomap::OcTreeKey ka = tree.coordToKey(a), kb = tree.coordToKey(b);
+  long cells = 0;
+  for (int i = 0; i < 3; ++i) cells += std::labs(long(ka[i]) - long(kb[i]));
+  return cells;
+}
+
+// Rays of 100,000 to 190,000 cells at 0.001 m and 0.002 m (a 161 m ray), fixed and seeded random
+// ones: computeRayKeys gives OctoMap's keys, and every method's computeUpdate of the ray's one
+// point gives OctoMap's free cells (the ray's keys) and occupied cell. Returns the rays compared.
+long longRays(Counts& c) {
+#ifndef NDEBUG
+  (void)c;
+  test::skip("rays of over 100,000 cells", "built without NDEBUG: OctoMap's header asserts that a KeyRay stays "
+                                           "under 100,000 keys");
+  return 0;
+#else
+  octomap::KeyRay expected;
+  (expected.*exposed(KeyRayKeys())).resize(400000);
+  octobatch::KeyRay got;
+  test::Rng rng(100000);
+  long compared = 0;
+  for (double res : {0.001, 0.002}) {
+    PerResolution r;
+    r.res = res;
+    r.tree.reset(new octomap::OcTree(res));
+    for (const test::Variant& v : kVariants) r.updaters.emplace_back(new octobatch::Updater(res, v.options));
+    const std::vector<test::Variant> variants = test::allVariants();
+    std::vector<std::unique_ptr<octobatch::Updater>> batchers;
+    for (const test::Variant& v : variants) batchers.emplace_back(new octobatch::Updater(res, v.options));
+    std::vector<std::array<point3d, 2>> rays;
+    if (res == 0.001) rays.push_back({point3d(-30.5f, -30.2f, -30.1f), point3d(30.3f, 30.4f, 30.6f)});
+    else rays.push_back({point3d(-60.1f, -50.3f, -20.2f), point3d(60.2f, 50.1f, 19.7f)});
+    const double reach = 30000 * res;  // within the key range of +-32768 cells
+    while (rays.size() < (test::light() ? 2u : 4u)) {
+      const point3d a(float(rng.uniform(-reach, reach)), float(rng.uniform(-reach, reach)),
+                      float(rng.uniform(-reach, reach)));
+      const point3d b(float(rng.uniform(-reach, reach)), float(rng.uniform(-reach, reach)),
+                      float(rng.uniform(-reach, reach)));
+      if (keyDistance(*r.tree, a, b) > 100000) rays.push_back({a, b});
+    }
+    for (const auto& ray : rays) {
+      const long cells = keyDistance(*r.tree, ray[0], ray[1]);
+      if (!compareRay(r, ray[0], ray[1], expected, got, c, "long")) continue;
+      ++compared;
+      CHECK_MSG(expected.size() > 100000, "res ", res, ": a ray of only ", expected.size(), " keys");
+      CHECK_MSG(long(expected.size()) <= cells + 8, "res ", res, ": ", expected.size(), " keys for ", cells, " cells");
+      // The batch of the ray's one point: free = the ray's keys less the end's, occupied = the end's.
+      const octomap::OcTreeKey end = r.tree->coordToKey(ray[1]);
+      octomap::KeySet free_cells(expected.begin(), expected.end()), occupied_cells;
+      free_cells.erase(end);
+      occupied_cells.insert(end);
+      octomap::Pointcloud cloud;
+      cloud.push_back(ray[1]);
+      for (size_t v = 0; v < variants.size(); ++v) {
+        const octobatch::Batch b = batchers[v]->computeUpdate(cloud, ray[0], -1.0);
+        const std::string what = test::str("long ray [", variants[v].name, "] res ", res, " from ",
+                                           test::pointStr(ray[0]), " to ", test::pointStr(ray[1]));
+        test::compareKeySet(what + " free", b.free(), free_cells);
+        test::compareKeySet(what + " occupied", b.occupied(), occupied_cells);
+      }
+    }
+  }
+  return compared;
+#endif
+}
 
 // Hand-picked hard cases at resolution `res`.
 std::vector<std::array<point3d, 2>> hardCases(double res) {
@@ -298,6 +385,10 @@ int main() {
     compareRay(r, ray[0], ray[1], expected, got, c, "random");
   }
 
+  test::Stopwatch long_clock;
+  const long long_rays = longRays(c);
+  const double long_seconds = long_clock.seconds();
+
   // Both outcomes were exercised.
   CHECK_MSG(hard_out_of_range > 0, "no hard case was out of range");
   CHECK_MSG(c.out_of_range > hard_out_of_range, "no random ray was out of range");
@@ -307,5 +398,8 @@ int main() {
               "%ld OctoMap keys) x %zu variants = %ld comparisons, %ld mismatches, %.1f s (hard cases %.2f s)\n",
               c.rays, c.hard, random, c.out_of_range, c.empty, c.keys, kVariants.size(), c.compared, c.mismatches,
               clock.seconds(), hard_seconds);
+  std::printf("ray_keys: %ld rays of over 100,000 cells equal to OctoMap's, and their batches in %zu variants, "
+              "%.1f s\n",
+              long_rays, test::allVariants().size(), long_seconds);
   return test::result();
 }

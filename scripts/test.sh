@@ -3,13 +3,16 @@
 #   1. cargo fmt --check
 #   2. cargo clippy --all-targets -- -D warnings
 #   3. cargo test --release
+#   3b. cargo test of the unit and integration tests in a debug build (overflow checks, debug_assert!)
 #   4. CMake Release build (C/C++ tests, examples) + ctest, including the consumer test of the
 #      installed package
-#   5. the Rust ScanGraph reader on the corridor set that ctest generated with OctoMap
+#   5. the Rust ScanGraph reader on the corridor set that ctest generated with OctoMap (the Rust
+#      tests that need it, which a plain cargo test ignores)
 #   6. the scalar path that CPUs without AVX2 run (OCTOBATCH_SCALAR=1): the methods' Rust tests
 #      and the C++ batch exactness test against OctoMap
 #   7. CMake AddressSanitizer build (RelWithDebInfo) + ctest
-# and prints how long each stage took. The CMake builds live in $OCTOBATCH_BUILD_ROOT (default
+# and prints how long each stage took, and how many tests skipped a part for missing data or tools
+# (under CI=true such a test fails instead). The CMake builds live in $OCTOBATCH_BUILD_ROOT (default
 # build-ci/) and use cargo's target dir of stage 3, so the crate is not compiled again for them.
 # Environment: OCTOBATCH_BUILD_ROOT, JOBS (default: the number of cores), CARGO_TARGET_DIR.
 set -euo pipefail
@@ -21,6 +24,10 @@ source scripts/setup.sh
 jobs=${JOBS:-$(nproc)}
 build_root=${OCTOBATCH_BUILD_ROOT:-$repo/build-ci}
 target_dir=${CARGO_TARGET_DIR:-$repo/target}
+# Tests that skip a part for missing data or tools append a line here (tests/common/mod.rs,
+# cpp_tests/common.hpp); the summary counts them.
+export OCTOBATCH_SKIP_LOG=${OCTOBATCH_SKIP_LOG:-$build_root/skipped.txt}
+mkdir -p "$(dirname "$OCTOBATCH_SKIP_LOG")" && : >"$OCTOBATCH_SKIP_LOG"
 
 timings=()
 current=""
@@ -35,6 +42,11 @@ summary() {
   fi
   ((${#timings[@]})) && printf '%s\n' "${timings[@]}"
   printf '%-40s %4ds\n' "total" $((SECONDS - total_start))
+  local skips=${OCTOBATCH_SKIP_LOG:-}
+  if [[ -n $skips && -f $skips ]]; then
+    echo "=== skipped for missing data or tools: $(grep -c '^SKIPPED:' "$skips") (CI=true fails them instead)"
+    grep '^SKIPPED:' "$skips" || true
+  fi
 }
 trap summary EXIT
 
@@ -61,9 +73,16 @@ cmake_build_and_test() {
 stage "cargo fmt --check" cargo fmt --check
 stage "cargo clippy" cargo clippy --all-targets -- -D warnings
 stage "cargo test --release" cargo test --release
+# debug_tests: the unit and integration tests in a debug build, for its overflow checks and
+# debug_assert!s (with line tables only and the bzip2 decoder optimised, to keep the stage short).
+debug_tests() {
+  cargo test --lib --bins --tests --config 'profile.dev.debug="line-tables-only"' \
+    --config 'profile.dev.package.libbz2-rs-sys.opt-level=3'
+}
+stage "cargo test (debug build)" debug_tests
 stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release
-stage "ScanGraph reader on the corridor set" env \
-  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --release --test graph
+stage "Rust tests on the corridor set of ctest" env \
+  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --release --test graph --test cli -- --ignored
 # scalar_tests: the tests of the batches with the AVX2 code switched off, as on ARM boards.
 scalar_tests() {
   OCTOBATCH_SCALAR=1 cargo test --release --test methods

@@ -1,8 +1,12 @@
 //! The `octobatch` command line, run as a user runs it: help, one-line errors, and the jobs of
 //! OctoMap's tools checked against Debian's own: `graph2tree` writes byte-identical files on
 //! spherical_scan.graph and on the corridor set, `corridor` the C++ generator's set (see
-//! cpp_tests/bench), `compare` and `info` agree with what graph2tree wrote, and the pictures
-//! are PNGs. Tests that need Debian's data or tools skip with a message naming the package.
+//! cpp_tests/bench), `info` prints the statistics that Debian's `graph2tree` prints about the
+//! maps it wrote, `compare` the leaf count and KL divergence of Debian's `compare_octrees`, and
+//! the pictures are PNGs. Tests that need Debian's data or tools skip with a message naming the
+//! package (tests/common), and fail under CI=true.
+
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -10,28 +14,13 @@ use std::process::{Command, Output};
 use octobatch::io::{ScanGraph, ScanNode};
 use octobatch::Pose;
 
-const DATA: &str = "/usr/share/doc/liboctomap-dev/examples/data";
+use common::debian_data as data;
+
+/// Debian's graph2tree (octomap-tools), where tests call it after `graph2tree_installed`.
 const GRAPH2TREE: &str = "/usr/bin/graph2tree";
 
-fn data(name: &str) -> Option<PathBuf> {
-    let p = Path::new(DATA).join(name);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!(
-            "skipped: {} not found (install liboctomap-dev)",
-            p.display()
-        );
-        None
-    }
-}
-
 fn graph2tree_installed() -> bool {
-    let ok = Path::new(GRAPH2TREE).exists();
-    if !ok {
-        eprintln!("skipped: {GRAPH2TREE} not found (install octomap-tools)");
-    }
-    ok
+    common::debian_tool("graph2tree").is_some()
 }
 
 /// A fresh scratch directory for one test.
@@ -87,7 +76,80 @@ fn map_files(bt: &Path) -> [PathBuf; 3] {
     [bt.to_path_buf(), with(".ot"), with("_ml.ot")]
 }
 
-/// Runs Debian's graph2tree and ours with the same flags; asserts the files are identical.
+/// What Debian's graph2tree prints about a tree it built ("Tree size: N nodes (L leafs).",
+/// "Memory: M byte", "Size: X x Y x Z m^3").
+#[derive(Clone, Copy, Debug)]
+struct Graph2treeStats {
+    nodes: u64,
+    leaves: u64,
+    memory: u64,
+    size: [f64; 3],
+}
+
+/// The statistics in graph2tree's output of its pruned tree (written to `.ot`) and of its pruned
+/// max-likelihood tree (written to `.bt` and `_ml.ot`).
+fn graph2tree_stats(out: &str) -> [Graph2treeStats; 2] {
+    let section = |title: &str| -> Graph2treeStats {
+        let at = out
+            .find(title)
+            .unwrap_or_else(|| panic!("graph2tree printed no '{title}': {out}"));
+        let mut lines = out[at..].lines();
+        let mut field = |prefix: &str| -> String {
+            let line = lines
+                .find(|l| l.starts_with(prefix))
+                .unwrap_or_else(|| panic!("no '{prefix}' after '{title}': {out}"));
+            line[prefix.len()..].to_string()
+        };
+        let tree = field("Tree size: ");
+        let words: Vec<&str> = tree.split_whitespace().collect();
+        let memory = field("Memory: ");
+        let size = field("Size: ");
+        let size: Vec<f64> = size
+            .trim_end_matches("m^3")
+            .split(" x ")
+            .map(|v| v.trim().parse().unwrap())
+            .collect();
+        Graph2treeStats {
+            nodes: words[0].parse().unwrap(),
+            leaves: words[2].trim_start_matches('(').parse().unwrap(),
+            memory: memory.split_whitespace().next().unwrap().parse().unwrap(),
+            size: [size[0], size[1], size[2]],
+        }
+    };
+    [
+        section("Pruned tree (lossless compression)"),
+        section("Pruned max-likelihood tree (lossy compression)"),
+    ]
+}
+
+/// Whether `ours` equals `theirs`, a number C++ printed with its default 6 significant digits.
+fn same_as_printed(ours: f64, theirs: f64) -> bool {
+    (ours - theirs).abs() <= 6e-6 * theirs.abs().max(ours.abs()) + 1e-12
+}
+
+/// Checks that `octobatch info` on each file graph2tree wrote for `bt` prints the statistics
+/// graph2tree printed of that tree: nodes, leaves, OctoMap's memoryUsage() and the metric size.
+fn assert_info_agrees_with_graph2tree(bt: &Path, stats: &[Graph2treeStats; 2]) {
+    let [bt, ot, ml] = map_files(bt);
+    for (file, st) in [(bt, stats[1]), (ot, stats[0]), (ml, stats[1])] {
+        let v = json(&["info", s(&file)]);
+        let what = format!("octobatch info {}: {v}\ngraph2tree: {st:?}", file.display());
+        assert_eq!(v["nodes"].as_u64(), Some(st.nodes), "{what}");
+        assert_eq!(v["leaves"].as_u64(), Some(st.leaves), "{what}");
+        assert_eq!(
+            v["octomap_memory_bytes"].as_u64(),
+            Some(st.memory),
+            "{what}"
+        );
+        for i in 0..3 {
+            let size = v["metric_max"][i].as_f64().unwrap() - v["metric_min"][i].as_f64().unwrap();
+            assert!(same_as_printed(size, st.size[i]), "size {i}: {what}");
+        }
+    }
+}
+
+/// Runs Debian's graph2tree and ours with the same flags; asserts the files are identical and
+/// that `octobatch info` on Debian's files prints what Debian's graph2tree printed about them.
 fn assert_graph2tree_identical(dir: &Path, input: &Path, flags: &[&str], ours_extra: &[&str]) {
     let (theirs, ours) = (dir.join("debian.bt"), dir.join("ours.bt"));
     let mut args = vec!["-i", s(input), "-o", s(&theirs)];
@@ -107,7 +169,7 @@ fn assert_graph2tree_identical(dir: &Path, input: &Path, flags: &[&str], ours_ex
         );
     }
     if flags.contains(&"-log") {
-        let logs = [theirs, ours]
+        let logs = [theirs.clone(), ours]
             .map(|p| std::fs::read_to_string(format!("{}.log", p.display())).unwrap());
         let input_line = |l: &str| l.replace(s(input), "INPUT");
         assert_eq!(
@@ -116,6 +178,65 @@ fn assert_graph2tree_identical(dir: &Path, input: &Path, flags: &[&str], ours_ex
             "{flags:?}: the -log files differ"
         );
     }
+    assert_info_agrees_with_graph2tree(&theirs, &graph2tree_stats(&stdout(&o)));
+}
+
+/// What Debian's compare_octrees reports on two `.ot` files: the leaf counts of the trees
+/// expanded to full depth (one count when they agree, both from its error when they do not) and
+/// the KL divergence (only when the counts agree).
+#[derive(Debug, PartialEq)]
+struct CompareOctrees {
+    leaves: [u64; 2],
+    kld: Option<f64>,
+}
+
+fn compare_octrees(tool: &Path, a: &Path, b: &Path) -> CompareOctrees {
+    let o = Command::new(tool).args([a, b]).output().unwrap();
+    let (out, err) = (stdout(&o), stderr(&o));
+    let after = |text: &str, prefix: &str| {
+        text.lines()
+            .find_map(|l| l.split_once(prefix).map(|(_, v)| v.trim().to_string()))
+    };
+    if let Some(sizes) = after(&err, "Octrees have different size: ") {
+        let (x, y) = sizes.split_once("!=").unwrap();
+        assert_ne!(o.status.code(), Some(0), "{err}");
+        return CompareOctrees {
+            leaves: [x.trim().parse().unwrap(), y.trim().parse().unwrap()],
+            kld: None,
+        };
+    }
+    assert!(
+        o.status.success(),
+        "compare_octrees {a:?} {b:?}: {out}{err}"
+    );
+    let n: u64 = after(&out, "Expanded num. leafs: ")
+        .unwrap_or_else(|| panic!("{out}"))
+        .parse()
+        .unwrap();
+    let kld = after(&out, "KLD: ").map(|v| v.parse().unwrap());
+    assert!(kld.is_some(), "compare_octrees printed no KLD: {out}{err}");
+    CompareOctrees {
+        leaves: [n, n],
+        kld,
+    }
+}
+
+/// Checks `octobatch compare a b` against Debian's compare_octrees: the same cells known to each
+/// map at full depth and, where compare_octrees gets that far, the same KL divergence. Returns
+/// octobatch's report.
+fn assert_compare_agrees(tool: &Path, a: &Path, b: &Path) -> serde_json::Value {
+    let theirs = compare_octrees(tool, a, b);
+    let o = octobatch(&["--json", "compare", s(a), s(b)]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("compare {a:?} {b:?}: {e}: {}", stderr(&o)));
+    let what = format!("compare {a:?} {b:?}: {v}\ncompare_octrees: {theirs:?}");
+    let cells = [v["cells"][0].as_u64(), v["cells"][1].as_u64()];
+    assert_eq!(cells, theirs.leaves.map(Some), "{what}");
+    if let Some(kld) = theirs.kld {
+        assert!(same_as_printed(v["kld"].as_f64().unwrap(), kld), "{what}");
+    }
+    assert_eq!(o.status.success(), v["equal"] == true, "{what}");
+    v
 }
 
 #[test]
@@ -326,8 +447,9 @@ fn graph2tree_compare_reports_identical_files_and_speed() {
     );
 }
 
-/// Scans of the corridor set to use: all 66 in optimised builds, a few otherwise.
-const CORRIDOR_SCANS: &str = if cfg!(debug_assertions) { "4" } else { "66" };
+/// Scans of the corridor set to use: all 66 in optimised builds, two in debug builds (where
+/// casting them takes about 5 s a scan).
+const CORRIDOR_SCANS: &str = if cfg!(debug_assertions) { "2" } else { "66" };
 
 #[test]
 fn corridor_set_graph2tree_is_byte_identical_to_debian() {
@@ -358,20 +480,47 @@ fn corridor_set_graph2tree_is_byte_identical_to_debian() {
         "most rays hit the corridor"
     );
     assert_eq!(read.nodes[1].pose.translation, [-3.55, 0.0, 1.0]);
-    if let Ok(reference) = std::env::var("OCTOBATCH_CORRIDOR_GRAPH") {
-        let reference = ScanGraph::read(reference).unwrap();
-        assert_eq!(
-            read.nodes[..],
-            reference.nodes[..read.nodes.len()],
-            "equal to the C++ generator's"
-        );
-    }
     assert_graph2tree_identical(&dir, &graph, &["-res", "0.1"], &[]);
     assert_graph2tree_identical(
         &dir,
         &graph,
         &["-res", "0.05", "-n", "3"],
         &["--threads", "2"],
+    );
+}
+
+/// The Rust generator's first scans equal those of the C++ generator's corridor set (ctest's
+/// corridor_cli compares all 66 byte for byte). Ignored by a plain `cargo test`, since ctest
+/// makes the set: scripts/test.sh runs it after ctest with `OCTOBATCH_CORRIDOR_GRAPH` set.
+#[test]
+#[ignore = "needs OCTOBATCH_CORRIDOR_GRAPH (the corridor.graph that ctest writes)"]
+fn corridor_set_equals_the_cpp_generators() {
+    let Some(reference) = common::corridor_graph() else {
+        return;
+    };
+    let (Some(map), Some(pattern)) = (data("geb079.bt"), data("scan.dat.bz2")) else {
+        return;
+    };
+    let graph = scratch("corridor-reference").join("corridor.graph");
+    ok(&[
+        "--quiet",
+        "corridor",
+        "-o",
+        s(&graph),
+        "--map",
+        s(&map),
+        "--pattern",
+        s(&pattern),
+        "--scans",
+        "6",
+    ]);
+    let read = ScanGraph::read(&graph).unwrap();
+    let reference = ScanGraph::read(&reference).unwrap();
+    assert_eq!(read.nodes.len(), 6);
+    assert_eq!(
+        read.nodes[..],
+        reference.nodes[..6],
+        "equal to the C++ generator's"
     );
 }
 
@@ -439,16 +588,21 @@ fn a_point_cloud_file_is_a_graph_of_one_scan() {
     assert_graph2tree_identical(&dir, &graph, &[], &[]);
 }
 
+/// Runs Debian's graph2tree; returns what it printed about its trees.
+fn debian_graph2tree(input: &Path, bt: &Path, flags: &[&str]) -> [Graph2treeStats; 2] {
+    let mut args = vec!["-i", s(input), "-o", s(bt)];
+    args.extend_from_slice(flags);
+    let o = Command::new(GRAPH2TREE).args(&args).output().unwrap();
+    assert!(o.status.success(), "graph2tree {args:?}: {}", stderr(&o));
+    graph2tree_stats(&stdout(&o))
+}
+
 #[test]
-fn info_and_compare_describe_the_maps_graph2tree_wrote() {
-    let Some(graph) = data("spherical_scan.graph") else {
+fn info_prints_the_statistics_of_debians_graph2tree() {
+    let (Some(graph), true) = (data("spherical_scan.graph"), graph2tree_installed()) else {
         return;
     };
     let dir = scratch("info");
-    let bt = dir.join("map.bt");
-    let built = json(&["graph2tree", "-i", s(&graph), "-o", s(&bt)]);
-    let [bt, ot, ml] = map_files(&bt);
-
     let g = json(&["info", s(&graph)]);
     assert_eq!(
         (
@@ -456,67 +610,106 @@ fn info_and_compare_describe_the_maps_graph2tree_wrote() {
             g["scans"].as_u64(),
             g["points"].as_u64()
         ),
-        (Some("graph"), Some(1), Some(10201))
+        (Some("graph"), Some(1), Some(10201)),
+        "graph2tree read 10201 data points in 1 node"
     );
     let r = g["ranges"]["mean"].as_f64().unwrap();
     assert!(
         (r - 4.01).abs() < 0.01,
         "spherical scan: 4 m ranges, got {r}"
     );
-
-    let m = json(&["info", s(&ot)]);
-    assert_eq!(m["nodes"], built["pruned"]["nodes"]);
-    assert_eq!(m["leaves"], built["pruned"]["leaves"]);
-    assert_eq!(
-        m["octomap_memory_bytes"],
-        built["pruned"]["octomap_memory_bytes"]
-    );
+    let flags: [&[&str]; 4] = [
+        &[],
+        &["-res", "0.05", "-m", "2"],
+        &[
+            "-res",
+            "0.2",
+            "-clamping",
+            "0.3",
+            "0.8",
+            "-sensor",
+            "0.4",
+            "0.9",
+        ],
+        &["-discretize", "-compressML"],
+    ];
+    for (i, flags) in flags.into_iter().enumerate() {
+        let bt = dir.join(format!("map{i}.bt"));
+        let stats = debian_graph2tree(&graph, &bt, flags);
+        assert_info_agrees_with_graph2tree(&bt, &stats);
+    }
+    let bt = dir.join("map0.bt");
     let b = json(&["info", s(&bt)]);
-    assert_eq!(b["nodes"], built["max_likelihood"]["nodes"]);
     assert!(b["occupied_leaves"].as_u64().unwrap() > 0 && b["free_leaves"].as_u64().unwrap() > 0);
     assert!(stdout(&ok(&["info", s(&bt)])).contains("resolution: 0.1 m"));
+    let quiet = ok(&["--quiet", "info", s(&graph)]);
+    assert!(quiet.stdout.is_empty() && quiet.stderr.is_empty());
+}
 
-    // The .bt and the max-likelihood .ot hold the same map; the log-odds .ot does not.
-    let same = octobatch(&["--json", "compare", s(&bt), s(&ml)]);
-    assert!(same.status.success(), "{}", stdout(&same));
-    let v: serde_json::Value = serde_json::from_slice(&same.stdout).unwrap();
+#[test]
+fn compare_agrees_with_debians_compare_octrees() {
+    let (Some(graph), Some(geb), true, Some(tool)) = (
+        data("spherical_scan.graph"),
+        data("geb079.bt"),
+        graph2tree_installed(),
+        common::debian_tool("compare_octrees"),
+    ) else {
+        return;
+    };
+    let dir = scratch("compare");
+    // Maps from Debian's graph2tree (compare_octrees reads .ot files only).
+    let build = |name: &str, flags: &[&str]| {
+        let bt = dir.join(name);
+        debian_graph2tree(&graph, &bt, flags);
+        map_files(&bt)
+    };
+    let [bt, ot, ml] = build("map.bt", &[]);
+    let [_, sensor, _] = build("sensor.bt", &["-sensor", "0.45", "0.8"]);
+    let [_, coarse, _] = build("coarse.bt", &["-m", "2"]);
+
+    // The max-likelihood tree keeps occupancy, not log-odds: the same cells, a positive KLD,
+    // which compare_octrees sums in the first map's direction.
+    let v = assert_compare_agrees(&tool, &ot, &ml);
+    assert_eq!(v["equal"], false);
+    assert_eq!(v["occupancy_differs"]["leaves"], 0, "{v}");
+    assert!(v["log_odds_differ"]["leaves"].as_u64().unwrap() > 0);
+    assert!(v["largest_difference"]["log_odds"].as_f64().unwrap() > 0.0);
+    let back = assert_compare_agrees(&tool, &ml, &ot);
+    assert_ne!(back["kld"], v["kld"]);
+    // Another sensor model: the same cells, other log-odds.
+    let v = assert_compare_agrees(&tool, &ot, &sensor);
+    assert!(v["kld"].as_f64().unwrap() > 0.0, "{v}");
+    assert_compare_agrees(&tool, &sensor, &ml);
+    // Equal maps: KLD 0.
+    let v = assert_compare_agrees(&tool, &ml, &ml);
     assert_eq!(
         (v["equal"].as_bool(), v["kld"].as_f64()),
         (Some(true), Some(0.0))
     );
-    let differ = octobatch(&["--json", "compare", s(&ot), s(&ml)]);
-    assert_eq!(differ.status.code(), Some(1));
-    let v: serde_json::Value = serde_json::from_slice(&differ.stdout).unwrap();
-    assert_eq!(v["equal"], false);
-    assert_eq!(
-        v["occupancy_differs"]["leaves"], 0,
-        "max likelihood keeps occupancy"
-    );
-    assert!(v["log_odds_differ"]["leaves"].as_u64().unwrap() > 0);
-    assert!(v["kld"].as_f64().unwrap() > 0.0);
-    assert!(v["largest_difference"]["log_odds"].as_f64().unwrap() > 0.0);
-
-    // A map built from fewer points knows fewer cells.
-    let coarse = dir.join("coarse.bt");
-    ok(&[
-        "--quiet",
-        "graph2tree",
-        "-i",
-        s(&graph),
-        "-o",
-        s(&coarse),
-        "-m",
-        "2",
-    ]);
-    let v: serde_json::Value =
-        serde_json::from_slice(&octobatch(&["--json", "compare", s(&bt), s(&coarse)]).stdout)
-            .unwrap();
-    assert_eq!(v["equal"], false);
+    // A map of fewer points knows fewer cells: compare_octrees stops at the different sizes.
+    let v = assert_compare_agrees(&tool, &ot, &coarse);
     assert!(v["cells_only_first"].as_u64().unwrap() > 0, "{v}");
-    assert!(stdout(&octobatch(&["compare", s(&bt), s(&coarse)])).contains("different"));
+    assert!(stdout(&octobatch(&["compare", s(&ot), s(&coarse)])).contains("different"));
+    // The .bt and the max-likelihood .ot hold the same map.
+    let v = json(&["compare", s(&bt), s(&ml)]);
+    assert_eq!(
+        (v["equal"].as_bool(), v["kld"].as_f64()),
+        (Some(true), Some(0.0))
+    );
 
-    let quiet = ok(&["--quiet", "info", s(&graph)]);
-    assert!(quiet.stdout.is_empty() && quiet.stderr.is_empty());
+    // geb079.bt as a .ot (Debian's convert_octree), 1.1 million cells at full depth.
+    let Some(convert) = common::debian_tool("convert_octree") else {
+        return;
+    };
+    let geb_ot = dir.join("geb079.ot");
+    let o = Command::new(convert)
+        .arg(&geb)
+        .arg(&geb_ot)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "convert_octree: {}", stderr(&o));
+    let v = assert_compare_agrees(&tool, &geb_ot, &geb_ot);
+    assert!(v["cells"][0].as_u64().unwrap() > 1_000_000, "{v}");
 }
 
 /// Width and height of a PNG file (its IHDR chunk), after checking the signature.

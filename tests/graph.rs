@@ -1,50 +1,53 @@
 //! ScanGraph files: Debian's spherical_scan.graph and the corridor set, both written by OctoMap,
 //! read back and written again byte for byte; corrupt files fail with a format error.
 
+mod common;
+
 use octobatch::io::ScanGraph;
 use octobatch::ErrorKind;
 
-const SPHERICAL: &str = "/usr/share/doc/liboctomap-dev/examples/data/spherical_scan.graph";
-
-fn octomap_written() -> Vec<(String, Vec<u8>)> {
-    let mut files = Vec::new();
-    for path in [
-        SPHERICAL.to_string(),
-        std::env::var("OCTOBATCH_CORRIDOR_GRAPH").unwrap_or_default(),
-    ] {
-        if let Ok(bytes) = std::fs::read(&path) {
-            files.push((path, bytes));
-        }
+/// Reads an OctoMap-written graph and checks it, and that it is written back byte for byte.
+fn reads_and_writes_back_identically(path: &std::path::Path) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let path = path.display();
+    let graph = ScanGraph::from_bytes(&bytes).unwrap_or_else(|e| panic!("{path}: {e}"));
+    assert!(!graph.nodes.is_empty(), "{path} has nodes");
+    for node in &graph.nodes {
+        let q = node.pose.rotation;
+        let norm = q.iter().map(|v| v * v).sum::<f32>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-3, "{path}: unit quaternion");
+        assert!(node.points.iter().all(|p| p.iter().all(|c| c.is_finite())));
     }
-    if files.is_empty() {
-        eprintln!("skipped: {SPHERICAL} not found (install liboctomap-dev)");
-    }
-    files
+    assert!(
+        graph.to_bytes() == bytes,
+        "{path}: written back byte for byte"
+    );
 }
 
 #[test]
-fn octomap_graphs_read_and_write_back_identically() {
-    for (path, bytes) in octomap_written() {
-        let graph = ScanGraph::from_bytes(&bytes).unwrap_or_else(|e| panic!("{path}: {e}"));
-        assert!(!graph.nodes.is_empty(), "{path} has nodes");
-        for node in &graph.nodes {
-            let q = node.pose.rotation;
-            let norm = q.iter().map(|v| v * v).sum::<f32>().sqrt();
-            assert!((norm - 1.0).abs() < 1e-3, "{path}: unit quaternion");
-            assert!(node.points.iter().all(|p| p.iter().all(|c| c.is_finite())));
-        }
-        assert!(
-            graph.to_bytes() == bytes,
-            "{path}: written back byte for byte"
-        );
+fn spherical_scan_graph_reads_and_writes_back_identically() {
+    if let Some(path) = common::debian_data("spherical_scan.graph") {
+        reads_and_writes_back_identically(&path);
+    }
+}
+
+/// The corridor set as OctoMap's ScanGraph::writeBinary wrote it (66 scans). Ignored by a plain
+/// `cargo test`, since ctest makes the set: scripts/test.sh runs it after ctest with
+/// `OCTOBATCH_CORRIDOR_GRAPH` set (`-- --ignored`).
+#[test]
+#[ignore = "needs OCTOBATCH_CORRIDOR_GRAPH (the corridor.graph that ctest writes)"]
+fn corridor_graph_reads_and_writes_back_identically() {
+    if let Some(path) = common::corridor_graph() {
+        reads_and_writes_back_identically(&path);
     }
 }
 
 #[test]
 fn corrupt_graphs_fail_with_offsets() {
-    let Some((_, bytes)) = octomap_written().into_iter().next() else {
+    let Some(path) = common::debian_data("spherical_scan.graph") else {
         return;
     };
+    let bytes = std::fs::read(path).unwrap();
     let bytes = &bytes[..bytes.len().min(4000)];
     for len in [0, 3, 4, 7, 40, 1000, bytes.len() - 1] {
         let e = ScanGraph::from_bytes(&bytes[..len]).unwrap_err();

@@ -2,6 +2,8 @@
 //! same Morton order: on real scans, on random scans (a property test), with `maxrange`, a
 //! bounding box and `discretize`, and on degenerate inputs.
 
+mod common;
+
 use octobatch::{Batch, BoundingBox, Method, Options, Point3, Scan, UpdateParams, Updater};
 use proptest::prelude::*;
 
@@ -58,17 +60,18 @@ fn check_all(resolution: f64, scan: &Scan, params: &UpdateParams, threads: &[usi
     }
 }
 
-/// Debian's scan.dat, if installed.
+/// Debian's scan.dat (every fourth point in debug builds, which run these tests for their
+/// overflow checks and `debug_assert!`s), or None after `common::skip` when it is not installed.
 fn real_scan() -> Option<Vec<Point3>> {
-    let path = "/usr/share/doc/liboctomap-dev/examples/data/scan.dat.bz2";
+    let step = if cfg!(debug_assertions) { 4 } else { 1 };
+    let path = common::debian_data("scan.dat.bz2")?;
     let out = std::process::Command::new("bzip2")
-        .args(["-dc", path])
+        .arg("-dc")
+        .arg(&path)
         .output()
-        .ok()?;
-    if !out.status.success() {
-        return None;
-    }
-    let text = String::from_utf8(out.stdout).ok()?;
+        .expect("runs bzip2 (install the Debian package bzip2)");
+    assert!(out.status.success(), "bzip2 -dc {}", path.display());
+    let text = String::from_utf8(out.stdout).expect("scan.dat is text");
     Some(
         text.lines()
             .filter_map(|l| {
@@ -78,19 +81,29 @@ fn real_scan() -> Option<Vec<Point3>> {
                     .collect();
                 (v.len() == 3).then(|| [v[0], v[1], v[2]])
             })
+            .step_by(step)
             .collect(),
     )
+}
+
+/// Thread counts of the real-scan checks: fewer in debug builds.
+fn scan_threads<'a>(release: &'a [usize], debug: &'a [usize]) -> &'a [usize] {
+    if cfg!(debug_assertions) {
+        debug
+    } else {
+        release
+    }
 }
 
 #[test]
 fn real_scan_batches_equal_serial() {
     let Some(points) = real_scan() else {
-        eprintln!("skipped: scan.dat.bz2 not found (install liboctomap-dev)");
         return;
     };
     let scan = Scan::new(&points, [0.0; 3]);
     for resolution in [0.1, 0.6] {
-        check_all(resolution, &scan, &UpdateParams::default(), &[1, 2, 3, 8]);
+        let threads = scan_threads(&[1, 2, 3, 8], &[1, 3]);
+        check_all(resolution, &scan, &UpdateParams::default(), threads);
     }
     let params = UpdateParams {
         maxrange: 4.0,
@@ -100,18 +113,22 @@ fn real_scan_batches_equal_serial() {
             max: [7.0, 3.0, 2.0],
         }),
     };
-    check_all(0.2, &scan, &params, &[1, 2, 7]);
+    check_all(0.2, &scan, &params, scan_threads(&[1, 2, 7], &[2]));
 }
 
 #[test]
 fn cross_thread_duplicates_are_the_keys_of_several_threads() {
     use std::collections::{HashMap, HashSet};
     let Some(points) = real_scan() else {
-        eprintln!("skipped: scan.dat.bz2 not found (install liboctomap-dev)");
         return;
     };
     let origin = [0.0; 3];
-    for (resolution, threads) in [(0.1, 3), (0.2, 2), (0.05, 5)] {
+    let configs: &[(f64, usize)] = if cfg!(debug_assertions) {
+        &[(0.1, 3), (0.2, 2)]
+    } else {
+        &[(0.1, 3), (0.2, 2), (0.05, 5)]
+    };
+    for &(resolution, threads) in configs {
         let options = Options {
             threads,
             method: Method::KdBalanced,
@@ -290,4 +307,61 @@ fn discretize_wraps_out_of_range_points_as_octomap() {
         &[octobatch::OcTreeKey::new(7232, 32768, 32768)]
     );
     assert_eq!(b.free().len(), 25_536);
+}
+
+/// Rays of more than 100,000 cells, where OctoMap's `KeyRay` buffer ends (README: octobatch has no
+/// cap): a 105 m diagonal at 0.001 m (182,000 cells) and a 161 m ray at 0.002 m (130,000 cells).
+/// `compute_ray_keys` walks every cell, one axis step at a time from the origin's cell to the end's
+/// neighbour, and every method's batch is those cells (free) and the end's cell (occupied). The
+/// same rays are compared key for key with OctoMap's computeRayKeys in cpp_tests/test_ray_keys.cpp.
+#[test]
+fn rays_of_more_than_100000_cells() {
+    let rays: [(f64, Point3, Point3); 2] = [
+        (0.001, [-30.5, -30.2, -30.1], [30.3, 30.4, 30.6]),
+        (0.002, [-60.1, -50.3, -20.2], [60.2, 50.1, 19.7]),
+    ];
+    for (resolution, origin, end) in rays {
+        let keys = octobatch::KeyMath::new(resolution).unwrap();
+        let mut ray = Vec::new();
+        octobatch::compute_ray_keys(&keys, origin, end, &mut ray).unwrap();
+        let (ko, ke) = (keys.point_to_key(origin), keys.point_to_key(end));
+        let distance: u32 = (0..3).map(|i| ko.k[i].abs_diff(ke.k[i]) as u32).sum();
+        assert!(distance > 100_000, "{resolution}: {distance} cells");
+        assert_eq!(
+            ray.len(),
+            distance as usize,
+            "{resolution}: every cell once"
+        );
+        assert_eq!(ray[0], ko);
+        let steps = |a: octobatch::OcTreeKey, b: octobatch::OcTreeKey| -> u32 {
+            (0..3).map(|i| a.k[i].abs_diff(b.k[i]) as u32).sum()
+        };
+        assert!(
+            ray.windows(2).all(|w| steps(w[0], w[1]) == 1),
+            "{resolution}: one axis step at a time"
+        );
+        assert_eq!(
+            steps(*ray.last().unwrap(), ke),
+            1,
+            "{resolution}: ends beside the end's cell"
+        );
+
+        let scan = Scan::new(std::slice::from_ref(&end), origin);
+        let b = batch(
+            resolution,
+            Method::Serial,
+            1,
+            &scan,
+            &UpdateParams::default(),
+        );
+        ray.sort_by_key(|k| k.morton());
+        assert_eq!(
+            b.free(),
+            &ray[..],
+            "{resolution}: the batch's free cells are the ray's"
+        );
+        assert_eq!(b.occupied(), &[ke]);
+        assert_eq!(b.stats().traversed_cells, distance as u64);
+        check_all(resolution, &scan, &UpdateParams::default(), &[1, 2, 3, 8]);
+    }
 }

@@ -2,12 +2,12 @@
 //! clouds, NaN points, viewpoints) and text point clouds, plain and bzip2-compressed. Every
 //! fixture is made here, by hand, byte by byte.
 
+mod common;
+
 use std::io::Write;
 
 use octobatch::io::{parse_pcd, read_cloud, read_pcd, CloudFormat, PcdData};
 use octobatch::ErrorKind;
-
-const SCAN_DAT: &str = "/usr/share/doc/liboctomap-dev/examples/data/scan.dat.bz2";
 
 /// A PCD header as PCL's `PCDWriter::generateHeader` writes it; `columns` holds the FIELDS,
 /// SIZE, TYPE and COUNT lines' values.
@@ -257,11 +257,10 @@ fn files_are_told_apart_by_name_and_content() {
 
 #[test]
 fn debian_scan_dat_reads_through_bzip2() {
-    if !std::path::Path::new(SCAN_DAT).exists() {
-        eprintln!("skipped: {SCAN_DAT} not found (install liboctomap-dev)");
+    let Some(scan_dat) = common::debian_data("scan.dat.bz2") else {
         return;
-    }
-    let cloud = read_cloud(SCAN_DAT).unwrap();
+    };
+    let cloud = read_cloud(scan_dat).unwrap();
     assert_eq!(cloud.points.len(), 88206);
     assert_eq!(cloud.points[0], [-0.0434742, -4.82982, 0.499645]);
 }

@@ -5,13 +5,19 @@
 // as a ratio to OctoMap measured in the same run; the drop-in with applyBatch and with updateNode
 // per key, into OcTree, ColorOcTree and OcTreeStamped; applyBatch alone against updateNode per key
 // in Morton and in KeySet order; the peak memory of the drop-in and of OctoMap at one resolution.
-// Raw numbers go to a CSV file. Every time is the median of --repeats runs.
+// Raw numbers go to a CSV file. Every time is the median of --repeats runs. Before anything is
+// timed, every method's batches and trees are checked once against OctoMap's computeUpdate and
+// insert; a difference stops the run with a message naming the method, data set and scan.
 //
 // Usage: octobatch_bench [--datasets corridor,scan,spherical] [--resolutions 0.05,0.1,0.2,0.6]
 //                        [--threads 1,2,4,8,16,32] [--repeats 3] [--scans N]
 //                        [--breakdown 0.6] [--csv bench.csv] [--graph corridor.graph]
 //                        [--methods serial,shared,kd_midpoint,kd_balanced,auto] [--rss 0.05]
-//                        [--no-insert]
+//                        [--no-insert] [--busy N]
+//
+// --busy N runs N competing processes that spin for the whole run (0: one per core): the
+// "busy machine" mode, in which a robot's other work takes the cores. The peak memory (--rss) is
+// measured before they start.
 #include "bench_util.hpp"
 #include "corridor.hpp"
 
@@ -27,6 +33,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <iostream>
@@ -34,6 +41,7 @@
 #include <memory>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -102,10 +110,9 @@ struct Row {
   double fps() const { return phases.total > 0 ? scans / phases.total : 0; }
 };
 
-/// OctoMap's insertPointCloud over a dataset into a new tree of type TREE.
+/// OctoMap's insertPointCloud over a dataset into `tree`.
 template <class TREE>
-Phases octomapInsert(const Dataset& d, double res) {
-  TREE tree(res);
+Phases octomapInsertInto(TREE& tree, const Dataset& d) {
   Phases p;
   for (const Scan& s : d.scans) {
     octomap::KeySet free_cells, occupied_cells;
@@ -121,11 +128,17 @@ Phases octomapInsert(const Dataset& d, double res) {
   return p;
 }
 
-/// octobatch's drop-in over a dataset into a new tree of type TREE: the batch, then applyBatch
-/// (`per_key` false) or updateNode per key in the batch's order (`per_key` true).
+/// OctoMap's insertPointCloud over a dataset into a new tree of type TREE.
 template <class TREE>
-Phases dropIn(const Dataset& d, double res, octobatch::Updater& updater, bool per_key) {
+Phases octomapInsert(const Dataset& d, double res) {
   TREE tree(res);
+  return octomapInsertInto(tree, d);
+}
+
+/// octobatch's drop-in over a dataset into `tree`: the batch, then applyBatch (`per_key` false)
+/// or updateNode per key in the batch's order (`per_key` true).
+template <class TREE>
+Phases dropInInto(TREE& tree, const Dataset& d, octobatch::Updater& updater, bool per_key) {
   Phases p;
   octobatch::Batch batch;
   for (const Scan& s : d.scans) {
@@ -144,6 +157,63 @@ Phases dropIn(const Dataset& d, double res, octobatch::Updater& updater, bool pe
   }
   p.update = p.total - p.distribute - p.batch;
   return p;
+}
+
+/// octobatch's drop-in over a dataset into a new tree of type TREE (see dropInInto).
+template <class TREE>
+Phases dropIn(const Dataset& d, double res, octobatch::Updater& updater, bool per_key) {
+  TREE tree(res);
+  return dropInInto(tree, d, updater, per_key);
+}
+
+// --- checks against OctoMap before timing ----------------------------------------------------
+
+std::string keyStr(const octomap::OcTreeKey& k) {
+  return "(" + std::to_string(k[0]) + ", " + std::to_string(k[1]) + ", " + std::to_string(k[2]) + ")";
+}
+
+/// Whether a batch's keys are exactly OctoMap's KeySet (the batch has no duplicates: its keys are
+/// in strictly ascending Morton order, which the tests check); "" or what differs.
+std::string sameKeys(octobatch::Span<octomap::OcTreeKey> got, const octomap::KeySet& expected) {
+  if (got.size() != expected.size())
+    return std::to_string(got.size()) + " keys, OctoMap's computeUpdate " + std::to_string(expected.size());
+  for (const octomap::OcTreeKey& k : got)
+    if (!expected.count(k)) return "key " + keyStr(k) + " is not in OctoMap's computeUpdate";
+  return "";
+}
+
+/// What a node holds beside its log-odds that the comparison checks: a ColorOcTree's colour. (An
+/// OcTreeStamped's time stamps are the second each update ran, so two trees built one after the
+/// other differ in them; the tests fake the clock to compare them.)
+bool sameExtras(const octomap::OcTreeNode&, const octomap::OcTreeNode&) { return true; }
+bool sameExtras(const octomap::ColorOcTreeNode& a, const octomap::ColorOcTreeNode& b) {
+  return a.getColor() == b.getColor();
+}
+
+/// Whether `actual` is `expected` (OctoMap's tree): size() and every node in iteration order,
+/// inner ones included (key, depth, log-odds bit for bit, colour); "" or the first difference.
+template <class TREE>
+std::string sameTree(const TREE& expected, const TREE& actual) {
+  if (expected.size() != actual.size())
+    return std::to_string(actual.size()) + " nodes, OctoMap's tree " + std::to_string(expected.size());
+  auto a = expected.begin_tree(), ae = expected.end_tree();
+  auto b = actual.begin_tree(), be = actual.end_tree();
+  for (size_t i = 0; a != ae && b != be; ++a, ++b, ++i) {
+    const float va = a->getLogOdds(), vb = b->getLogOdds();
+    if (!(a.getKey() == b.getKey()) || a.getDepth() != b.getDepth() || std::memcmp(&va, &vb, sizeof va) != 0 ||
+        !sameExtras(*a, *b))
+      return "node " + std::to_string(i) + " differs: key " + keyStr(b.getKey()) + " depth " +
+             std::to_string(b.getDepth()) + " log-odds " + std::to_string(vb) + ", OctoMap's key " +
+             keyStr(a.getKey()) + " depth " + std::to_string(a.getDepth()) + " log-odds " + std::to_string(va);
+  }
+  if (a != ae || b != be) return "the node sequences differ in length";
+  return "";
+}
+
+/// Throws "<what>: <difference>, not OctoMap's result" when `difference` is not empty.
+void require(const std::string& difference, const std::string& what) {
+  if (!difference.empty())
+    throw std::runtime_error(what + ": " + difference + ": not OctoMap's result; nothing is timed");
 }
 
 /// The tree types of the drop-in rows: the kind of their rows and their name.
@@ -187,43 +257,47 @@ class Bench {
       all.push_back({"insert_color", "octomap", 1, [&] { return octomapInsert<octomap::ColorOcTree>(d, res); }});
       all.push_back({"insert_stamped", "octomap", 1, [&] { return octomapInsert<octomap::OcTreeStamped>(d, res); }});
     }
-    // One updater per method and thread count, kept for all rounds.
-    std::vector<std::unique_ptr<octobatch::Updater>> updaters;
+    // One updater per method and thread count, kept for all rounds, each checked against OctoMap
+    // once before anything is timed.
+    std::vector<Configured> updaters;
+    for (const Method& m : methods)
+      for (unsigned t : threads)
+        updaters.push_back({m, t, std::make_unique<octobatch::Updater>(res, octobatch::Options().threads(t).method(m.method))});
+    verify(d, res, updaters);
     std::vector<std::unique_ptr<octobatch::Batch>> batches;
-    for (const Method& m : methods) {
-      for (unsigned t : threads) {
-        updaters.push_back(std::make_unique<octobatch::Updater>(res, octobatch::Options().threads(t).method(m.method)));
-        batches.push_back(std::make_unique<octobatch::Batch>());
-        octobatch::Updater& updater = *updaters.back();
-        octobatch::Batch& batch = *batches.back();
-        all.push_back({"batch", m.name, t, [&d, &updater, &batch] {
-                         Phases p;
-                         for (const Scan& s : d.scans) {
-                           const auto start = Clock::now();
-                           updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
-                           p.total += since(start);
-                           const octobatch::BatchStats st = batch.stats();
-                           p.distribute += st.distribute_seconds;
-                         }
-                         p.batch = p.total - p.distribute;
-                         return p;
-                       }});
-        if (!insert) continue;
-        all.push_back({"insert", m.name, t, [&d, &updater, res] {
-                         return dropIn<octomap::OcTree>(d, res, updater, false);
-                       }});
-        if (m.method != octobatch::Method::Auto) continue;
-        // Today's drop-in before applyBatch (updateNode per key), and the other tree types.
-        all.push_back({"insert", "auto_per_key", t, [&d, &updater, res] {
-                         return dropIn<octomap::OcTree>(d, res, updater, true);
-                       }});
-        all.push_back({"insert_color", m.name, t, [&d, &updater, res] {
-                         return dropIn<octomap::ColorOcTree>(d, res, updater, false);
-                       }});
-        all.push_back({"insert_stamped", m.name, t, [&d, &updater, res] {
-                         return dropIn<octomap::OcTreeStamped>(d, res, updater, false);
-                       }});
-      }
+    for (const Configured& c : updaters) {
+      const Method& m = c.method;
+      const unsigned t = c.threads;
+      batches.push_back(std::make_unique<octobatch::Batch>());
+      octobatch::Updater& updater = *c.updater;
+      octobatch::Batch& batch = *batches.back();
+      all.push_back({"batch", m.name, t, [&d, &updater, &batch] {
+                       Phases p;
+                       for (const Scan& s : d.scans) {
+                         const auto start = Clock::now();
+                         updater.computeUpdate(s.cloud, s.origin, nullptr, batch);
+                         p.total += since(start);
+                         const octobatch::BatchStats st = batch.stats();
+                         p.distribute += st.distribute_seconds;
+                       }
+                       p.batch = p.total - p.distribute;
+                       return p;
+                     }});
+      if (!insert) continue;
+      all.push_back({"insert", m.name, t, [&d, &updater, res] {
+                       return dropIn<octomap::OcTree>(d, res, updater, false);
+                     }});
+      if (m.method != octobatch::Method::Auto) continue;
+      // Today's drop-in before applyBatch (updateNode per key), and the other tree types.
+      all.push_back({"insert", "auto_per_key", t, [&d, &updater, res] {
+                       return dropIn<octomap::OcTree>(d, res, updater, true);
+                     }});
+      all.push_back({"insert_color", m.name, t, [&d, &updater, res] {
+                       return dropIn<octomap::ColorOcTree>(d, res, updater, false);
+                     }});
+      all.push_back({"insert_stamped", m.name, t, [&d, &updater, res] {
+                       return dropIn<octomap::OcTreeStamped>(d, res, updater, false);
+                     }});
     }
     std::vector<std::vector<Phases>> runs(all.size());
     for (unsigned r = 0; r < repeats; ++r)
@@ -283,6 +357,74 @@ class Bench {
   }
 
  private:
+  /// An updater of one method and thread count.
+  struct Configured {
+    Method method;
+    unsigned threads;
+    std::unique_ptr<octobatch::Updater> updater;
+    std::string name() const { return method.name + " on " + std::to_string(threads) + " thread(s)"; }
+  };
+
+  /// Checks every measured result once against OctoMap's, before anything is timed, and throws
+  /// on the first difference: each updater's batch of every scan against OctoMap's
+  /// computeUpdate (the first updater's key for key, the others against the first's, since every
+  /// method and thread count gives the same batch in the same order), and with `insert` each
+  /// drop-in's tree against OctoMap's insert into the same tree type.
+  void verify(const Dataset& d, double res, const std::vector<Configured>& updaters) const {
+    std::ostringstream resolution;
+    resolution << res;
+    const std::string at = " (" + d.name + ", " + resolution.str() + " m)";
+    {
+      octomap::OcTree tree(res);
+      octobatch::Batch batch;
+      std::vector<octomap::OcTreeKey> free_keys, occupied_keys;
+      for (size_t i = 0; i < d.scans.size(); ++i) {
+        const Scan& s = d.scans[i];
+        octomap::KeySet free_cells, occupied_cells;
+        tree.computeUpdate(s.cloud, s.origin, free_cells, occupied_cells, -1);
+        for (size_t u = 0; u < updaters.size(); ++u) {
+          updaters[u].updater->computeUpdate(s.cloud, s.origin, nullptr, batch);
+          const std::string what = updaters[u].name() + at + ", scan " + std::to_string(i);
+          if (u == 0) {
+            require(sameKeys(batch.free(), free_cells), what + ", free keys");
+            require(sameKeys(batch.occupied(), occupied_cells), what + ", occupied keys");
+            free_keys.assign(batch.free().begin(), batch.free().end());
+            occupied_keys.assign(batch.occupied().begin(), batch.occupied().end());
+          } else {
+            const bool same =
+                batch.free().size() == free_keys.size() && batch.occupied().size() == occupied_keys.size() &&
+                std::equal(free_keys.begin(), free_keys.end(), batch.free().begin()) &&
+                std::equal(occupied_keys.begin(), occupied_keys.end(), batch.occupied().begin());
+            require(same ? "" : "the batch differs from " + updaters[0].name() + "'s", what);
+          }
+        }
+      }
+    }
+    if (!insert) return;
+    verifyTrees<octomap::OcTree>(d, res, updaters, "insert into an OcTree" + at, false);
+    verifyTrees<octomap::ColorOcTree>(d, res, updaters, "insert into a ColorOcTree" + at, true);
+    verifyTrees<octomap::OcTreeStamped>(d, res, updaters, "insert into an OcTreeStamped" + at, true);
+  }
+
+  /// The drop-in's trees of type TREE (every method's, or with `auto_only` those of Method::Auto)
+  /// and, into an OcTree, Auto's updateNode per key, against OctoMap's insert; throws on a difference.
+  template <class TREE>
+  void verifyTrees(const Dataset& d, double res, const std::vector<Configured>& updaters, const std::string& what,
+                   bool auto_only) const {
+    TREE expected(res);
+    octomapInsertInto(expected, d);
+    for (const Configured& c : updaters) {
+      const bool is_auto = c.method.method == octobatch::Method::Auto;
+      if (auto_only && !is_auto) continue;
+      for (bool per_key : {false, true}) {
+        if (per_key && (auto_only || !is_auto)) continue;
+        TREE tree(res);
+        dropInInto(tree, d, *c.updater, per_key);
+        require(sameTree(expected, tree), c.name() + (per_key ? ", updateNode per key, " : ", drop-in ") + what);
+      }
+    }
+  }
+
   /// One thing to time: what it is, and one run of it over a dataset.
   struct Measurement {
     std::string kind, method;
@@ -410,7 +552,8 @@ int main(int argc, char** argv) {
                                             {"graph", "corridor.graph"},
                                             {"methods", "serial,shared,kd_midpoint,kd_balanced,auto"},
                                             {"data", OCTOMAP_DATA_DIR},
-                                            {"rss", "0.05"}};
+                                            {"rss", "0.05"},
+                                            {"busy", "off"}};
   bool insert = true;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
@@ -422,7 +565,8 @@ int main(int argc, char** argv) {
       std::cerr << "usage: octobatch_bench [--datasets corridor,scan,spherical] [--resolutions 0.05,0.1,0.2,0.6]\n"
                    "  [--threads 1,2,4,8,16,32] [--repeats 3] [--scans N] [--breakdown 0.6] [--csv bench.csv]\n"
                    "  [--graph corridor.graph] [--methods serial,shared,kd_midpoint,kd_balanced,auto]\n"
-                   "  [--data DIR] [--rss RES (peak memory at RES, 0: off)] [--no-insert]\n";
+                   "  [--data DIR] [--rss RES (peak memory at RES, 0: off)] [--no-insert]\n"
+                   "  [--busy N (competing busy processes, 0: one per core)]\n";
       return 2;
     }
   }
@@ -478,6 +622,7 @@ int main(int argc, char** argv) {
                   d.name.c_str(), rss_res, octomap_kb / 1024.0, t, dropin_kb / 1024.0,
                   double(dropin_kb) / double(octomap_kb), base / 1024.0);
     }
+    const auto competitors = bench::Competitors::fromOption(opt["busy"]);
     for (const Dataset& d : datasets) {
       size_t points = 0;
       for (const Scan& s : d.scans) points += s.cloud.size();

@@ -2,12 +2,16 @@
 //
 // For each resolution: OcTree::insertPointCloud over every scan (OctoMap, serial) and
 // Map::insertPointCloud over the same scans on each thread count, end to end (medians of runs;
-// the Map's batching and applying shown apart), with a check that both trees are equal (.ot
-// bytes); memoryUsage() of both; then search and castRay on the finished maps and on geb079.bt
-// (random seeded queries, the same for both), as times and ratios to OctoMap.
+// the Map's batching and applying shown apart); memoryUsage() of both; then search and castRay
+// on the finished maps and on geb079.bt (random seeded queries, the same for both), as times and
+// ratios to OctoMap. Before each is timed, its result is checked once against OctoMap's (the
+// Map's .ot bytes, every query's answer), and a difference stops the run with a message.
 //
 //   bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3] [--scans N]
-//             [--queries 200000] [--graph corridor.graph] [--data DIR]
+//             [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N]
+//
+// --busy N runs N competing processes that spin for the whole run (0: one per core): the
+// "busy machine" mode, in which a robot's other work takes the cores.
 #include <octobatch/octomap.hpp>
 
 #include <octomap/OcTree.h>
@@ -20,6 +24,7 @@
 #include <map>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -81,6 +86,24 @@ double fastest(unsigned runs, F&& f) {
   return best;
 }
 
+/// Checks every query once on both before they are timed: the same search results and the same
+/// castRay answers and end points; throws on the first difference.
+void verifyQueries(const char* what, const octomap::OcTree& tree, const octobatch::Map& map, const Queries& q) {
+  for (size_t i = 0; i < q.points.size(); ++i) {
+    const octomap::OcTreeNode* n = tree.search(q.points[i]);
+    const auto m = map.search(q.points[i]);
+    if (bool(n) != bool(m) || (n && n->getLogOdds() != m.getLogOdds()))
+      throw std::runtime_error(std::string(what) + ": search query " + std::to_string(i) +
+                               " differs from OctoMap's; nothing is timed");
+    octomap::point3d eo, em;
+    const bool ho = tree.castRay(q.points[i], q.directions[i], eo, false, q.ranges[i]);
+    const bool hm = map.castRay(q.points[i], q.directions[i], em, false, q.ranges[i]);
+    if (ho != hm || !(eo == em))
+      throw std::runtime_error(std::string(what) + ": castRay query " + std::to_string(i) +
+                               " differs from OctoMap's; nothing is timed");
+  }
+}
+
 QueryTimes timeQueries(const octomap::OcTree& tree, const octobatch::Map& map, const Queries& q) {
   QueryTimes r;
   long found_o = 0, found_m = 0;
@@ -128,7 +151,8 @@ int main(int argc, char** argv) {
                                             {"scans", "1000000"},
                                             {"queries", "200000"},
                                             {"graph", "corridor.graph"},
-                                            {"data", OCTOMAP_DATA_DIR}};
+                                            {"data", OCTOMAP_DATA_DIR},
+                                            {"busy", "off"}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a.rfind("--", 0) == 0 && i + 1 < argc && opt.count(a.substr(2))) {
@@ -136,7 +160,7 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3] [--scans N]\n"
-                   "  [--queries 200000] [--graph corridor.graph] [--data DIR]\n");
+                   "  [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N (0: one per core)]\n");
       return 2;
     }
   }
@@ -157,6 +181,7 @@ int main(int argc, char** argv) {
     const size_t nq = std::strtoul(opt["queries"].c_str(), nullptr, 10);
     std::printf("octobatch %s Map benchmark: %u cores, corridor set %zu scans, %zu points, medians of %u runs\n",
                 octobatch::version(), std::thread::hardware_concurrency(), scans.size(), points, repeats);
+    const auto competitors = bench::Competitors::fromOption(opt["busy"]);
 
     for (const std::string& rs : split(opt["resolutions"])) {
       const double res = std::atof(rs.c_str());
@@ -175,6 +200,15 @@ int main(int argc, char** argv) {
       std::unique_ptr<octobatch::Map> last;
       for (const std::string& ts : split(opt["threads"])) {
         const unsigned threads = unsigned(std::atoi(ts.c_str()));
+        {
+          // Checked once against OctoMap's tree before it is timed.
+          octobatch::Map check(res, octobatch::Options().threads(threads));
+          for (const Scan& s : scans) check.insertPointCloud(s.cloud, s.origin);
+          if (check.writeToBuffer().str() != expected)
+            throw std::runtime_error("Map::insertPointCloud on " + std::to_string(threads) + " thread(s) at " + rs +
+                                     " m: the map's .ot bytes differ from OcTree::insertPointCloud's; nothing is "
+                                     "timed");
+        }
         std::vector<double> tm, ta, td, tb, tg;
         for (unsigned r = 0; r < repeats; ++r) {
           last.reset(new octobatch::Map(res, octobatch::Options().threads(threads)));
@@ -204,7 +238,11 @@ int main(int argc, char** argv) {
       if (last)
         std::printf("  memoryUsage: Map %.1f MB, OcTree %.1f MB (%.2fx)\n", last->memoryUsage() / 1e6,
                     tree->memoryUsage() / 1e6, double(last->memoryUsage()) / tree->memoryUsage());
-      if (last && nq) printQueries("queries on this map", timeQueries(*tree, *last, Queries(*tree, nq, 7)), nq);
+      if (last && nq) {
+        const Queries q(*tree, nq, 7);
+        verifyQueries("queries on this map", *tree, *last, q);
+        printQueries("queries on this map", timeQueries(*tree, *last, q), nq);
+      }
     }
     if (nq) {
       octomap::OcTree geb(0.1);
@@ -212,7 +250,9 @@ int main(int argc, char** argv) {
       octobatch::Map map(0.1);
       map.readBinary(data + "/geb079.bt");
       std::printf("\n");
-      printQueries("queries on geb079.bt", timeQueries(geb, map, Queries(geb, nq, 11)), nq);
+      const Queries q(geb, nq, 11);
+      verifyQueries("queries on geb079.bt", geb, map, q);
+      printQueries("queries on geb079.bt", timeQueries(geb, map, q), nq);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_map: %s\n", e.what());

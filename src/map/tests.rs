@@ -136,7 +136,13 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
     let mut rng = Rng(seed);
     let mut maps: Vec<(String, Map)> =
         vec![("reference".into(), map(1)), ("serial".into(), map(1))];
-    for (t, min) in [(2, 1), (3, 7), (5, 64), (8, 3)] {
+    // Under Miri (scripts/sanitizers.sh) one parallel map, in small tasks.
+    let parallel: &[(usize, usize)] = if cfg!(miri) {
+        &[(3, 4)]
+    } else {
+        &[(2, 1), (3, 7), (5, 64), (8, 3)]
+    };
+    for &(t, min) in parallel {
         let mut m = map(t);
         m.min_task_keys = min;
         maps.push((format!("{t} threads, tasks >= {min}"), m));
@@ -187,7 +193,7 @@ fn batches_equal_the_key_by_key_reference_for_every_thread_count() {
     if cfg!(miri) {
         // Small enough for Miri (scripts/sanitizers.sh): a few batches across the depth-1
         // split, still split into parallel tasks.
-        return run_sequence(1, 32768 - 3, 6, 4);
+        return run_sequence(1, 32768 - 3, 6, 3);
     }
     // Across the depth-1 split (all eight octants), then inside one octant.
     run_sequence(1, 32768 - 6, 12, 40);

@@ -155,6 +155,10 @@ pub fn run(args: &CompareArgs, out: &Output) -> Result<ExitCode> {
                 b.num_leaf_nodes()
             );
             s += &format!(
+                "  cells at full depth (compare_octrees' expanded leaves): {} and {}\n",
+                t.known[0], t.known[1]
+            );
+            s += &format!(
                 "  overlapping leaves compared: {}; log-odds differ in {} ({} cells), occupancy in {} ({} cells)\n",
                 t.pairs, t.value_differs.0, t.value_differs.1, t.occupancy_differs.0, t.occupancy_differs.1
             );
@@ -179,6 +183,7 @@ pub fn run(args: &CompareArgs, out: &Output) -> Result<ExitCode> {
                 "resolution": ra,
                 "nodes": [a.size(), b.size()],
                 "leaves": [a.num_leaf_nodes(), b.num_leaf_nodes()],
+                "cells": t.known,
                 "pairs": t.pairs,
                 "log_odds_differ": {"leaves": t.value_differs.0, "cells": t.value_differs.1},
                 "occupancy_differs": {"leaves": t.occupancy_differs.0, "cells": t.occupancy_differs.1},

@@ -1,0 +1,211 @@
+#!/usr/bin/env bash
+# Runs octobatch's tests under the sanitizers and Miri, each as a named step with its time:
+#   1. UBSan: CMake UndefinedBehaviorSanitizer build (RelWithDebInfo) of the C/C++ tests + ctest.
+#      UBSan instruments the C++ programs (and the OctoMap templates they instantiate); the Rust
+#      library linked into them is the normal release build, which UBSan needs nothing from.
+#   2. TSan: the Rust tests that run threads (the team of src/batch/team.rs, the parallel apply
+#      of src/map/parallel.rs, the methods on several threads, the C ABI on three threads) built
+#      with nightly's -Zsanitizer=thread and -Zbuild-std. Chosen over a TSan build of the C++
+#      tests, which would see only the C++ side: there the Rust library, where the threads and
+#      their synchronisation live, is not instrumented. -Zbuild-std (the rust-src component)
+#      instruments std as well; without it TSan reports false races inside std's own
+#      synchronisation, so the step is skipped without rust-src.
+#   3. Rust ASan: the library's unit tests and the integration tests built with nightly's
+#      -Zsanitizer=address (optimised, without LTO), as the C++ ASan build of scripts/test.sh
+#      does for the C++ side.
+#   4. Miri: the unit tests of the modules with `unsafe` (team, grid, merge, store, the parallel
+#      apply's map tests) and the C ABI test (tests/ffi.rs), on small inputs (`cfg!(miri)`),
+#      compiled with AVX2 enabled so that the AVX2 code of packet.rs and grid.rs is interpreted
+#      too. Two passes: Stacked Borrows, the strict model, for everything that does not run
+#      rayon; Tree Borrows without the leak check for what does (the map's parallel apply):
+#      crossbeam-epoch, under rayon, is known not to fit Stacked Borrows (crossbeam's own Miri
+#      runs use Tree Borrows) and keeps pointers as integers, which Miri's leak check cannot
+#      follow.
+# Each step first checks that its tools are there (nightly, the miri and rust-src components,
+# the sanitizer runtimes, by a tiny compile and run) and otherwise prints a visible
+#   SKIPPED: <step> (<reason>)
+# line and goes on with the next. A step that runs and fails fails the script, after the other
+# steps have run; the summary lists every step as passed, FAILED or SKIPPED.
+# Environment: OCTOBATCH_BUILD_ROOT (CMake builds, default build-ci/), JOBS (default: the number
+# of cores), CARGO_TARGET_DIR (the UBSan build uses its release library, as scripts/test.sh
+# leaves it; the sanitizer and Miri builds use subdirectories of it), OCTOBATCH_NIGHTLY (the
+# nightly toolchain's name, default nightly).
+set -euo pipefail
+
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$repo"
+source scripts/setup.sh
+
+jobs=${JOBS:-$(nproc)}
+build_root=${OCTOBATCH_BUILD_ROOT:-$repo/build-ci}
+target_dir=${CARGO_TARGET_DIR:-$repo/target}
+nightly=${OCTOBATCH_NIGHTLY:-nightly}
+host=x86_64-unknown-linux-gnu
+scratch=$(mktemp -d)
+
+timings=()
+failed=()
+total_start=$SECONDS
+summary() {
+  local rc=$?
+  rm -rf "$scratch"
+  echo
+  if ((${#failed[@]})); then
+    echo "=== FAILED: ${failed[*]}"
+    rc=1
+  elif ((rc != 0)); then
+    echo "=== FAILED (exit code $rc)"
+  else
+    echo "=== sanitizer and Miri steps done (see SKIPPED lines, if any)"
+  fi
+  ((${#timings[@]})) && printf '%s\n' "${timings[@]}"
+  printf '%-44s %5ds\n' "total" $((SECONDS - total_start))
+  exit "$rc"
+}
+trap summary EXIT
+
+# skip <name> <reason>: reports a step that cannot run here.
+skip() {
+  echo
+  echo "SKIPPED: $1 ($2)"
+  timings+=("$(printf '%-44s %6s' "$1" SKIPPED)")
+}
+
+# step <name> <command>...: runs one step under `set -e` in a subshell, records its time and
+# whether it passed; a failure is remembered and the script goes on with the next step.
+step() {
+  local name=$1 start=$SECONDS rc=0
+  shift
+  echo
+  echo "=== $name"
+  set +e
+  (
+    set -euo pipefail
+    "$@"
+  )
+  rc=$?
+  set -e
+  if ((rc == 0)); then
+    timings+=("$(printf '%-44s %5ds' "$name" $((SECONDS - start)))")
+  else
+    timings+=("$(printf '%-44s %5ds  FAILED (exit code %d)' "$name" $((SECONDS - start)) "$rc")")
+    failed+=("$name")
+  fi
+}
+
+# --- what is there ------------------------------------------------------------------------------
+
+have_nightly() { rustc "+$nightly" --version >/dev/null 2>&1; }
+# rust-src: the standard library's sources, for -Zbuild-std and Miri's sysroot.
+have_rust_src() {
+  local sysroot
+  sysroot=$(rustc "+$nightly" --print sysroot 2>/dev/null) &&
+    [[ -f $sysroot/lib/rustlib/src/rust/library/Cargo.lock ]]
+}
+have_miri() { cargo "+$nightly" miri --version >/dev/null 2>&1; }
+# gcc_sanitizer <name>: whether g++ builds and runs a program with -fsanitize=<name>.
+gcc_sanitizer() {
+  echo 'int main() { return 0; }' >"$scratch/probe.cpp"
+  g++ -fsanitize="$1" "$scratch/probe.cpp" -o "$scratch/probe-gcc-$1" >/dev/null 2>&1 &&
+    "$scratch/probe-gcc-$1" >/dev/null 2>&1
+}
+# rust_sanitizer <name>: whether nightly rustc builds and runs a program with -Zsanitizer=<name>
+# (its runtime is there). The probe links the uninstrumented std, which newer nightlies refuse
+# for some sanitizers unless told that the mismatch is meant; older ones do not know that flag.
+rust_sanitizer() {
+  echo 'fn main() {}' >"$scratch/probe.rs"
+  local flags
+  for flags in "-Cunsafe-allow-abi-mismatch=sanitizer" ""; do
+    # shellcheck disable=SC2086 # $flags: one flag or none
+    if rustc "+$nightly" -Zsanitizer="$1" $flags --target "$host" "$scratch/probe.rs" \
+      -o "$scratch/probe-rust-$1" >/dev/null 2>&1; then
+      "$scratch/probe-rust-$1" >/dev/null 2>&1
+      return
+    fi
+  done
+  return 1
+}
+
+# --- the steps ----------------------------------------------------------------------------------
+
+ubsan_cpp() {
+  local dir=$build_root/ubsan
+  cmake -S . -B "$dir" -DOCTOBATCH_CARGO_TARGET_DIR="$target_dir" \
+    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=undefined
+  cmake --build "$dir" -j "$jobs"
+  UBSAN_OPTIONS=print_stacktrace=1 ctest --test-dir "$dir" --output-on-failure -j "$jobs"
+}
+
+# The release profile without LTO and with many codegen units, so that the sanitized builds
+# compile in a fraction of the time; line tables for readable reports.
+fast_release=(
+  env CARGO_PROFILE_RELEASE_LTO=false CARGO_PROFILE_RELEASE_CODEGEN_UNITS=16
+  CARGO_PROFILE_RELEASE_DEBUG=line-tables-only
+)
+
+tsan_rust() {
+  local cargo=("${fast_release[@]}" RUSTFLAGS="-Zsanitizer=thread" RUSTDOCFLAGS="-Zsanitizer=thread"
+    TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1"
+    cargo "+$nightly" test -Zbuild-std --target "$host" --release -j "$jobs"
+    --target-dir "$target_dir/sanitize-thread")
+  "${cargo[@]}" --lib -- batch::team map::tests
+  "${cargo[@]}" --test ffi
+  # The methods on 1 to 16 threads: the team's every step (prepare, cast, merge) with real work.
+  "${cargo[@]}" --test methods -- repeated_calls degenerate_scans cross_thread_duplicates
+}
+
+asan_rust() {
+  local cargo=("${fast_release[@]}" RUSTFLAGS="-Zsanitizer=address" RUSTDOCFLAGS="-Zsanitizer=address"
+    ASAN_OPTIONS="detect_leaks=1"
+    cargo "+$nightly" test --target "$host" --release -j "$jobs"
+    --target-dir "$target_dir/sanitize-address")
+  "${cargo[@]}" --lib --tests
+}
+
+miri() {
+  # AVX2 and POPCNT on, for Miri's x86 intrinsics: the packets and the grid's AVX2 code run.
+  cargo "+$nightly" miri setup
+  local cargo=(env RUSTFLAGS="-Ctarget-feature=+avx2,+popcnt"
+    cargo "+$nightly" miri test --target-dir "$target_dir/miri")
+  "${cargo[@]}" --lib -- batch::team batch::grid batch::merge map::store
+  "${cargo[@]}" --test ffi -- batches_through bad_arguments
+  local rayon=(env MIRIFLAGS="-Zmiri-tree-borrows -Zmiri-ignore-leaks -Zmiri-permissive-provenance")
+  "${rayon[@]}" "${cargo[@]}" --lib -- map::tests
+  "${rayon[@]}" "${cargo[@]}" --test ffi -- a_map
+}
+
+# --- run them -----------------------------------------------------------------------------------
+
+if gcc_sanitizer undefined; then
+  step "UBSan: cmake build + ctest" ubsan_cpp
+else
+  skip "UBSan: cmake build + ctest" "g++ cannot build and run with -fsanitize=undefined (libubsan)"
+fi
+
+if ! have_nightly; then
+  skip "TSan: Rust tests of the team, apply, methods" "no $nightly toolchain (rustup toolchain install $nightly)"
+elif ! have_rust_src; then
+  skip "TSan: Rust tests of the team, apply, methods" "no rust-src for -Zbuild-std (rustup +$nightly component add rust-src)"
+elif ! rust_sanitizer thread; then
+  skip "TSan: Rust tests of the team, apply, methods" "rustc +$nightly -Zsanitizer=thread cannot build and run a program"
+else
+  step "TSan: Rust tests of the team, apply, methods" tsan_rust
+fi
+
+if ! have_nightly; then
+  skip "ASan: Rust unit and integration tests" "no $nightly toolchain (rustup toolchain install $nightly)"
+elif ! rust_sanitizer address; then
+  skip "ASan: Rust unit and integration tests" "rustc +$nightly -Zsanitizer=address cannot build and run a program"
+else
+  step "ASan: Rust unit and integration tests" asan_rust
+fi
+
+if ! have_nightly; then
+  skip "Miri: unsafe modules and the C ABI" "no $nightly toolchain (rustup toolchain install $nightly)"
+elif ! have_miri; then
+  skip "Miri: unsafe modules and the C ABI" "no miri component (rustup +$nightly component add miri rust-src)"
+elif ! have_rust_src; then
+  skip "Miri: unsafe modules and the C ABI" "no rust-src for Miri's sysroot (rustup +$nightly component add rust-src)"
+else
+  step "Miri: unsafe modules and the C ABI" miri
+fi
