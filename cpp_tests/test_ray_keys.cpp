@@ -110,6 +110,7 @@ float snap(double v, double res) { return float(std::round(v / res) * res); }
 // an explicit instantiation may name a private member, and this one hands the test a pointer to
 // it. (Debian's liboctomap.so is built with assertions, so its copy of computeRayKeys aborts at
 // 100,000 keys; this program's own instantiation is the one it calls.)
+#ifdef NDEBUG
 template <class Tag, typename Tag::type Member>
 struct Expose {
   friend typename Tag::type exposed(Tag) { return Member; }
@@ -126,6 +127,7 @@ long keyDistance(const octomap::OcTree& tree, const point3d& a, const point3d& b
   for (int i = 0; i < 3; ++i) cells += std::labs(long(ka[i]) - long(kb[i]));
   return cells;
 }
+#endif
 
 // Rays of 100,000 to 190,000 cells at 0.001 m and 0.002 m (a 161 m ray), fixed and seeded random
 // ones: computeRayKeys gives OctoMap's keys, and every method's computeUpdate of the ray's one
