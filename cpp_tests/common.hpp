@@ -15,6 +15,7 @@
 #include <octomap/Pointcloud.h>
 #include <octomap/ScanGraph.h>
 
+#include <algorithm>
 #include <cerrno>  // program_invocation_short_name (glibc)
 #include <chrono>
 #include <cmath>
@@ -421,22 +422,34 @@ inline long checkDisjoint(const std::string& what, octobatch::Span<octomap::OcTr
   return shared;
 }
 
-/// Compares octobatch's keys with OctoMap's KeySet: same size and every key present (and no
-/// duplicates among octobatch's). Returns the number of differing keys.
-inline long compareKeySet(const std::string& what, octobatch::Span<octomap::OcTreeKey> got,
-                          const octomap::KeySet& expected) {
-  // Fast path: strictly ascending (so no duplicates), same size, every key in OctoMap's set.
-  bool ascending = true;
-  for (size_t i = 1; i < got.size() && ascending; ++i) ascending = morton(got[i - 1]) < morton(got[i]);
-  if (ascending && got.size() == expected.size()) {
-    bool all = true;
-    for (const octomap::OcTreeKey& k : got)
-      if (!expected.count(k)) {
-        all = false;
-        break;
-      }
-    if (all) return 0;
+/// OctoMap's KeySet with its keys' Morton codes in ascending order: made once per reference
+/// set, it compares with many batches in one linear pass each (compareKeySet), where looking
+/// every key up in the hash set would take most of a test's time. Converts implicitly, so that a
+/// set compared once can be passed as it is.
+struct SortedKeys {
+  // NOLINTNEXTLINE(google-explicit-constructor): see above
+  SortedKeys(const octomap::KeySet& keys) : set(&keys) {
+    codes.reserve(keys.size());
+    for (const octomap::OcTreeKey& k : keys) codes.push_back(morton(k));
+    std::sort(codes.begin(), codes.end());
   }
+  const octomap::KeySet* set;        ///< the set itself, for the messages of a mismatch
+  std::vector<std::uint64_t> codes;  ///< its keys' Morton codes, ascending
+};
+
+/// Compares octobatch's keys with OctoMap's KeySet: the same keys, each once, in strictly
+/// ascending Morton order (the order of every batch). Returns the number of differing keys (1
+/// when only the order differs).
+inline long compareKeySet(const std::string& what, octobatch::Span<octomap::OcTreeKey> got,
+                          const SortedKeys& sorted) {
+  // Fast path: octobatch's keys in Morton order are exactly OctoMap's (so strictly ascending,
+  // without duplicates).
+  if (got.size() == sorted.codes.size()) {
+    size_t i = 0;
+    while (i < got.size() && morton(got[i]) == sorted.codes[i]) ++i;
+    if (i == got.size()) return 0;
+  }
+  const octomap::KeySet& expected = *sorted.set;
   long missing = 0, extra = 0, dup = 0;
   octomap::KeySet seen;
   for (const octomap::OcTreeKey& k : got) {
@@ -456,13 +469,49 @@ inline long compareKeySet(const std::string& what, octobatch::Span<octomap::OcTr
     fail(str(what, ": ", got.size(), " keys, OctoMap has ", expected.size()));
   if (missing + extra + dup > 9)
     fail(str(what, ": ", missing, " missing, ", extra, " extra, ", dup, " duplicate keys in all"));
+  if (missing + extra + dup == 0) {
+    // The same keys, in another order.
+    fail(str(what, ": OctoMap's keys, but not in strictly ascending Morton order"));
+    return 1;
+  }
   return missing + extra + dup;
 }
 
 // --- trees -------------------------------------------------------------------------------------
 
-/// Compares two trees: size, leaf count, every leaf (key, depth, log-odds bit for bit) in
-/// iteration order, every node (inner ones too) likewise, and OcTree::operator==. Returns the number of differences found.
+/// Whether two subtrees hold the same nodes: the same children everywhere, every log-odds bit for
+/// bit and `same(a, b)` for every pair of nodes. A direct recursive walk, many times faster than
+/// OctoMap's iterators; the comparisons below fall back to the iterators only to describe a
+/// difference.
+template <class TREE, class SAME>
+bool sameSubtrees(const TREE& ta, const typename TREE::NodeType* a, const TREE& tb, const typename TREE::NodeType* b,
+                  const SAME& same) {
+  const float va = a->getLogOdds(), vb = b->getLogOdds();
+  if (std::memcmp(&va, &vb, sizeof va) != 0 || !same(*a, *b)) return false;
+  for (unsigned i = 0; i < 8; ++i) {
+    const bool ca = ta.nodeChildExists(a, i);
+    if (ca != tb.nodeChildExists(b, i)) return false;
+    if (ca && !sameSubtrees(ta, ta.getNodeChild(a, i), tb, tb.getNodeChild(b, i), same)) return false;
+  }
+  return true;
+}
+
+/// Whether two trees hold the same nodes (sameSubtrees from the roots).
+template <class TREE, class SAME>
+bool sameNodes(const TREE& ta, const TREE& tb, const SAME& same) {
+  const typename TREE::NodeType *a = ta.getRoot(), *b = tb.getRoot();
+  if (!a || !b) return a == b;
+  return sameSubtrees(ta, a, tb, b, same);
+}
+
+/// Whether two trees hold the same nodes, log-odds bit for bit.
+inline bool sameNodes(const octomap::OcTree& a, const octomap::OcTree& b) {
+  return sameNodes(a, b, [](const octomap::OcTreeNode&, const octomap::OcTreeNode&) { return true; });
+}
+
+/// Compares two trees: size, leaf count and every node (inner ones too) with its log-odds bit for
+/// bit (sameNodes, which implies OcTree::operator==); where they differ, says where: the first
+/// differing leaves and nodes in iteration order, and operator==. Returns the number of differences found.
 inline long compareTrees(const std::string& what, const octomap::OcTree& expected, const octomap::OcTree& actual) {
   long bad = 0;
   auto report = [&](const std::string& m) {
@@ -471,6 +520,8 @@ inline long compareTrees(const std::string& what, const octomap::OcTree& expecte
   if (expected.size() != actual.size()) report(str("size() ", actual.size(), ", OctoMap ", expected.size()));
   if (expected.getNumLeafNodes() != actual.getNumLeafNodes())
     report(str("getNumLeafNodes() ", actual.getNumLeafNodes(), ", OctoMap ", expected.getNumLeafNodes()));
+  // Equal nodes (bit for bit, which implies operator==): done. Else the passes below say where.
+  if (bad == 0 && sameNodes(expected, actual)) return 0;
   auto a = expected.begin_leafs(), ae = expected.end_leafs();
   auto b = actual.begin_leafs(), be = actual.end_leafs();
   size_t i = 0;
@@ -499,6 +550,7 @@ inline long compareTrees(const std::string& what, const octomap::OcTree& expecte
   }
   if (bad == 0 && (ta != tae || tb != tbe)) report(str("node sequences differ in length (after ", j, " nodes)"));
   if (!(expected == actual)) report("operator== is false");
+  if (bad == 0) report("the nodes differ");
   if (bad > 5) fail(str(what, ": ", bad, " tree differences in all"));
   return bad;
 }

@@ -21,6 +21,7 @@
 #include <octomap/OcTree.h>
 #include <octomap/ScanGraph.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iterator>
 #include <limits>
@@ -118,6 +119,12 @@ class Runner {
     t.occupied_keys += long(occupied_cells.size());
     if (free_cells.empty() && occupied_cells.empty()) ++t.empty;  // e.g. box + maxrange: all rays dropped
 
+    const test::SortedKeys sorted_free(free_cells), sorted_occupied(occupied_cells);
+    // OctoMap's sets are disjoint, so a batch equal to them is too.
+    std::vector<std::uint64_t> both;
+    std::set_intersection(sorted_free.codes.begin(), sorted_free.codes.end(), sorted_occupied.codes.begin(),
+                          sorted_occupied.codes.end(), std::back_inserter(both));
+    CHECK_MSG(both.empty(), what, ": OctoMap has ", both.size(), " keys both free and occupied");
     for (size_t v = 0; v < kVariants.size(); ++v) {
       const std::string vwhat = "[" + kVariants[v].name + "] " + what;
       octobatch::Updater& u = updater(v, c.res);
@@ -137,18 +144,22 @@ class Runner {
       u.useBBXLimit(false);
       ++t.comparisons;
       if (!ok) continue;
-      compare(vwhat, cloud.size(), s.clean, free_cells, occupied_cells);
+      compare(vwhat, cloud.size(), s.clean, sorted_free, sorted_occupied);
     }
   }
 
   // Checks batch_ against OctoMap's sets.
-  void compare(const std::string& what, size_t points, bool clean, const octomap::KeySet& free_cells,
-               const octomap::KeySet& occupied_cells) {
-    test::compareKeySet(what + " free", batch_.free(), free_cells);
-    test::compareKeySet(what + " occupied", batch_.occupied(), occupied_cells);
-    test::checkMortonAscending(what + " free", batch_.free());
-    test::checkMortonAscending(what + " occupied", batch_.occupied());
-    test::checkDisjoint(what, batch_.free(), batch_.occupied());
+  void compare(const std::string& what, size_t points, bool clean, const test::SortedKeys& free_cells,
+               const test::SortedKeys& occupied_cells) {
+    const long differing = test::compareKeySet(what + " free", batch_.free(), free_cells) +
+                           test::compareKeySet(what + " occupied", batch_.occupied(), occupied_cells);
+    // Equal to OctoMap's sets in Morton order, the keys are strictly ascending and disjoint; else
+    // say whether they are.
+    if (differing) {
+      test::checkMortonAscending(what + " free", batch_.free());
+      test::checkMortonAscending(what + " occupied", batch_.occupied());
+      test::checkDisjoint(what, batch_.free(), batch_.occupied());
+    }
     octobatch::BatchStats st = batch_.stats();
     CHECK_MSG(st.free_keys == batch_.free().size(), what, ": stats.free_keys ", st.free_keys);
     CHECK_MSG(st.occupied_keys == batch_.occupied().size(), what, ": stats.occupied_keys ", st.occupied_keys);

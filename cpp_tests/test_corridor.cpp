@@ -29,12 +29,13 @@ int main() {
         octomap::OcTree tree(res);
         octomap::KeySet free_cells, occupied_cells;
         tree.computeUpdate(cloud, node->pose.trans(), free_cells, occupied_cells, maxrange);
+        const test::SortedKeys sorted_free(free_cells), sorted_occupied(occupied_cells);
         for (const test::Variant& v : variants) {
           octobatch::Updater updater(res, v.options);
           const octobatch::Batch b = updater.computeUpdate(cloud, node->pose.trans(), maxrange);
           const std::string what = test::str("[", v.name, "] corridor scan ", i, " res ", res, " maxrange ", maxrange);
-          test::compareKeySet(what + " free", b.free(), free_cells);
-          test::compareKeySet(what + " occupied", b.occupied(), occupied_cells);
+          test::compareKeySet(what + " free", b.free(), sorted_free);
+          test::compareKeySet(what + " occupied", b.occupied(), sorted_occupied);
           ++batches;
         }
       }

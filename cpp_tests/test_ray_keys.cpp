@@ -176,12 +176,13 @@ long longRays(Counts& c) {
       occupied_cells.insert(end);
       octomap::Pointcloud cloud;
       cloud.push_back(ray[1]);
+      const test::SortedKeys sorted_free(free_cells), sorted_occupied(occupied_cells);
       for (size_t v = 0; v < variants.size(); ++v) {
         const octobatch::Batch b = batchers[v]->computeUpdate(cloud, ray[0], -1.0);
         const std::string what = test::str("long ray [", variants[v].name, "] res ", res, " from ",
                                            test::pointStr(ray[0]), " to ", test::pointStr(ray[1]));
-        test::compareKeySet(what + " free", b.free(), free_cells);
-        test::compareKeySet(what + " occupied", b.occupied(), occupied_cells);
+        test::compareKeySet(what + " free", b.free(), sorted_free);
+        test::compareKeySet(what + " occupied", b.occupied(), sorted_occupied);
       }
     }
   }

@@ -26,6 +26,15 @@ inline std::string extras(const octomap::ColorOcTreeNode& n) {
 }
 inline std::string extras(const octomap::OcTreeNodeStamped& n) { return str(" stamp ", n.getTimestamp()); }
 
+/// Whether two nodes hold the same extras (colour or time stamp; an OcTreeNode has none).
+inline bool sameExtras(const octomap::OcTreeNode&, const octomap::OcTreeNode&) { return true; }
+inline bool sameExtras(const octomap::ColorOcTreeNode& a, const octomap::ColorOcTreeNode& b) {
+  return a.getColor() == b.getColor();
+}
+inline bool sameExtras(const octomap::OcTreeNodeStamped& a, const octomap::OcTreeNodeStamped& b) {
+  return a.getTimestamp() == b.getTimestamp();
+}
+
 /// The bytes of writeBinaryConst (.bt) or write (.ot).
 template <class TREE>
 std::string treeBytes(const TREE& tree, bool binary) {
@@ -57,10 +66,13 @@ long compareAnyTrees(const std::string& what, const TREE& expected, const TREE& 
   if (expected.size() != actual.size()) report(str("size() ", actual.size(), ", OctoMap ", expected.size()));
   if (actual.size() != actual.calcNumNodes())
     report(str("size() ", actual.size(), " but calcNumNodes() ", actual.calcNumNodes()));
+  using Node = typename TREE::NodeType;
+  const bool same = sameNodes(expected, actual, [](const Node& a, const Node& b) { return sameExtras(a, b); });
+  // Where the nodes differ, the first difference in iteration order.
   auto a = expected.begin_tree(), ae = expected.end_tree();
   auto b = actual.begin_tree(), be = actual.end_tree();
   size_t i = 0;
-  for (; a != ae && b != be; ++a, ++b, ++i) {
+  for (; !same && a != ae && b != be; ++a, ++b, ++i) {
     const float va = a->getLogOdds(), vb = b->getLogOdds();
     if (!(a.getKey() == b.getKey()) || a.getDepth() != b.getDepth() || std::memcmp(&va, &vb, sizeof va) != 0 ||
         extras(*a) != extras(*b)) {
@@ -69,7 +81,7 @@ long compareAnyTrees(const std::string& what, const TREE& expected, const TREE& 
       break;
     }
   }
-  if (bad == 0 && (a != ae || b != be)) report(str("node sequences differ in length (after ", i, " nodes)"));
+  if (!same && bad == 0) report(str("node sequences differ (after ", i, " nodes)"));
   if (treeBytes(expected, true) != treeBytes(actual, true)) report(".bt bytes differ");
   if (treeBytes(expected, false) != treeBytes(actual, false)) report(".ot bytes differ");
   if (expected.isChangeDetectionEnabled() != actual.isChangeDetectionEnabled()) report("change detection differs");

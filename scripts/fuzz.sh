@@ -8,7 +8,7 @@
 #   3. where `cargo +nightly` exists, runs every fuzz target for FUZZ_SECONDS (default 60),
 #      FUZZ_JOBS at a time (default: the number of cores), installing cargo-fuzz first when it is
 #      missing (cargo install cargo-fuzz --locked, about 3.5 minutes on a 2-core machine); else
-#      prints "SKIPPED: fuzzing (no nightly / cargo-fuzz)".
+#      prints "SKIPPED: fuzzing (<reason>)".
 # A crash stops the script with the target's log and the input, saved as
 # fuzz/artifacts/<target>/crash-*; `cargo +nightly fuzz run <target> <that file>` reproduces it.
 # Environment: FUZZ_SECONDS, FUZZ_JOBS, FUZZ_TARGETS (names, space-separated; default all),
@@ -31,14 +31,19 @@ echo "=== fuzz: replay of the corpora (stable)"
 cargo test --manifest-path fuzz/Cargo.toml --release --no-default-features
 echo "replay: $((SECONDS - start)) s so far"
 
-if ! cargo +nightly --version >/dev/null 2>&1; then
-  echo "SKIPPED: fuzzing (no nightly / cargo-fuzz)"
+# skipped <reason>: reports that the fuzzing cannot run here (counted in scripts/test.sh's
+# summary) and ends the script.
+skipped() {
+  echo "SKIPPED: fuzzing ($1)"
+  [[ -n ${OCTOBATCH_SKIP_LOG:-} ]] && echo "SKIPPED: fuzzing ($1)" >>"$OCTOBATCH_SKIP_LOG"
   exit 0
+}
+if ! cargo +nightly --version >/dev/null 2>&1; then
+  skipped "no nightly toolchain: rustup toolchain install nightly"
 fi
 if ! cargo fuzz --version >/dev/null 2>&1; then
   if [[ ${FUZZ_INSTALL:-1} == 0 ]]; then
-    echo "SKIPPED: fuzzing (no nightly / cargo-fuzz)"
-    exit 0
+    skipped "no cargo-fuzz, and FUZZ_INSTALL=0"
   fi
   echo "=== fuzz: cargo install cargo-fuzz --locked"
   install_start=$SECONDS

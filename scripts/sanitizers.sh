@@ -1,19 +1,17 @@
 #!/usr/bin/env bash
-# Runs octobatch's tests under the sanitizers and Miri, each as a named step with its time:
-#   1. UBSan: CMake UndefinedBehaviorSanitizer build (RelWithDebInfo) of the C/C++ tests + ctest.
-#      UBSan instruments the C++ programs (and the OctoMap templates they instantiate); the Rust
-#      library linked into them is the normal release build, which UBSan needs nothing from.
-#   2. TSan: the Rust tests that run threads (the team of src/batch/team.rs, the parallel apply
+# Runs octobatch's Rust tests under the sanitizers and Miri, each as a named step with its time
+# (the C/C++ tests run under AddressSanitizer and UndefinedBehaviorSanitizer in scripts/test.sh):
+#   1. TSan: the Rust tests that run threads (the team of src/batch/team.rs, the parallel apply
 #      of src/map/parallel.rs, the methods on several threads, the C ABI on three threads) built
 #      with nightly's -Zsanitizer=thread and -Zbuild-std. Chosen over a TSan build of the C++
 #      tests, which would see only the C++ side: there the Rust library, where the threads and
 #      their synchronisation live, is not instrumented. -Zbuild-std (the rust-src component)
 #      instruments std as well; without it TSan reports false races inside std's own
 #      synchronisation, so the step is skipped without rust-src.
-#   3. Rust ASan: the library's unit tests and the integration tests built with nightly's
+#   2. Rust ASan: the library's unit tests and the integration tests built with nightly's
 #      -Zsanitizer=address (optimised, without LTO), as the C++ ASan build of scripts/test.sh
 #      does for the C++ side.
-#   4. Miri: the unit tests of the modules with `unsafe` (team, grid, merge, store, the parallel
+#   3. Miri: the unit tests of the modules with `unsafe` (team, grid, merge, store, the parallel
 #      apply's map tests) and the C ABI test (tests/ffi.rs), on small inputs (`cfg!(miri)`),
 #      compiled with AVX2 enabled so that the AVX2 code of packet.rs and grid.rs is interpreted
 #      too. Two passes: Stacked Borrows, the strict model, for everything that does not run
@@ -26,10 +24,9 @@
 #   SKIPPED: <step> (<reason>)
 # line and goes on with the next. A step that runs and fails fails the script, after the other
 # steps have run; the summary lists every step as passed, FAILED or SKIPPED.
-# Environment: OCTOBATCH_BUILD_ROOT (CMake builds, default build-ci/), JOBS (default: the number
-# of cores), CARGO_TARGET_DIR (the UBSan build uses its release library, as scripts/test.sh
-# leaves it; the sanitizer and Miri builds use subdirectories of it), OCTOBATCH_NIGHTLY (the
-# nightly toolchain's name, default nightly).
+# Environment: JOBS (default: the number of cores), CARGO_TARGET_DIR (the sanitizer and Miri
+# builds use subdirectories of it), OCTOBATCH_NIGHTLY (the nightly toolchain's name, default
+# nightly).
 set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -37,7 +34,6 @@ cd "$repo"
 source scripts/setup.sh
 
 jobs=${JOBS:-$(nproc)}
-build_root=${OCTOBATCH_BUILD_ROOT:-$repo/build-ci}
 target_dir=${CARGO_TARGET_DIR:-$repo/target}
 nightly=${OCTOBATCH_NIGHTLY:-nightly}
 host=x86_64-unknown-linux-gnu
@@ -68,6 +64,8 @@ trap summary EXIT
 skip() {
   echo
   echo "SKIPPED: $1 ($2)"
+  # Counted in the summary of scripts/test.sh.
+  [[ -n ${OCTOBATCH_SKIP_LOG:-} ]] && echo "SKIPPED: $1 ($2)" >>"$OCTOBATCH_SKIP_LOG"
   timings+=("$(printf '%-44s %6s' "$1" SKIPPED)")
 }
 
@@ -103,12 +101,6 @@ have_rust_src() {
     [[ -f $sysroot/lib/rustlib/src/rust/library/Cargo.lock ]]
 }
 have_miri() { cargo "+$nightly" miri --version >/dev/null 2>&1; }
-# gcc_sanitizer <name>: whether g++ builds and runs a program with -fsanitize=<name>.
-gcc_sanitizer() {
-  echo 'int main() { return 0; }' >"$scratch/probe.cpp"
-  g++ -fsanitize="$1" "$scratch/probe.cpp" -o "$scratch/probe-gcc-$1" >/dev/null 2>&1 &&
-    "$scratch/probe-gcc-$1" >/dev/null 2>&1
-}
 # rust_sanitizer <name>: whether nightly rustc builds and runs a program with -Zsanitizer=<name>
 # (its runtime is there). The probe links the uninstrumented std, which newer nightlies refuse
 # for some sanitizers unless told that the mismatch is meant; older ones do not know that flag.
@@ -127,14 +119,6 @@ rust_sanitizer() {
 }
 
 # --- the steps ----------------------------------------------------------------------------------
-
-ubsan_cpp() {
-  local dir=$build_root/ubsan
-  cmake -S . -B "$dir" -DOCTOBATCH_CARGO_TARGET_DIR="$target_dir" \
-    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=undefined
-  cmake --build "$dir" -j "$jobs"
-  UBSAN_OPTIONS=print_stacktrace=1 ctest --test-dir "$dir" --output-on-failure -j "$jobs"
-}
 
 # The release profile without LTO and with many codegen units, so that the sanitized builds
 # compile in a fraction of the time; line tables for readable reports.
@@ -175,12 +159,6 @@ miri() {
 }
 
 # --- run them -----------------------------------------------------------------------------------
-
-if gcc_sanitizer undefined; then
-  step "UBSan: cmake build + ctest" ubsan_cpp
-else
-  skip "UBSan: cmake build + ctest" "g++ cannot build and run with -fsanitize=undefined (libubsan)"
-fi
 
 if ! have_nightly; then
   skip "TSan: Rust tests of the team, apply, methods" "no $nightly toolchain (rustup toolchain install $nightly)"

@@ -10,7 +10,13 @@
 #      tests that need it, which a plain cargo test ignores)
 #   6. the scalar path that CPUs without AVX2 run (OCTOBATCH_SCALAR=1): the methods' Rust tests
 #      and the C++ batch exactness test against OctoMap
-#   7. CMake AddressSanitizer build (RelWithDebInfo) + ctest
+#   7. CMake AddressSanitizer + UndefinedBehaviorSanitizer build (RelWithDebInfo) + ctest
+#   8. the Rust tests under ThreadSanitizer, AddressSanitizer and Miri (scripts/sanitizers.sh)
+#   9. the fuzz targets: their corpora replayed on stable, then each target fuzzed for
+#      FUZZ_SECONDS (default 60; scripts/fuzz.sh)
+# Steps 8 and 9 need nightly Rust (and its rust-src and miri components, and cargo-fuzz, which
+# scripts/fuzz.sh installs); where a tool is missing they print a SKIPPED line for what they
+# cannot run.
 # and prints how long each stage took, and how many tests skipped a part for missing data or tools
 # (under CI=true such a test fails instead). The CMake builds live in $OCTOBATCH_BUILD_ROOT (default
 # build-ci/) and use cargo's target dir of stage 3, so the crate is not compiled again for them.
@@ -44,7 +50,7 @@ summary() {
   printf '%-40s %4ds\n' "total" $((SECONDS - total_start))
   local skips=${OCTOBATCH_SKIP_LOG:-}
   if [[ -n $skips && -f $skips ]]; then
-    echo "=== skipped for missing data or tools: $(grep -c '^SKIPPED:' "$skips") (CI=true fails them instead)"
+    echo "=== skipped for missing data or tools: $(grep -c '^SKIPPED:' "$skips") (CI=true fails a test whose data is missing)"
     grep '^SKIPPED:' "$skips" || true
   fi
 }
@@ -89,5 +95,7 @@ scalar_tests() {
   OCTOBATCH_SCALAR=1 ctest --test-dir "$build_root/release" --output-on-failure -R '^test_compute_update$'
 }
 stage "scalar path (OCTOBATCH_SCALAR=1)" scalar_tests
-stage "cmake ASan build + ctest" cmake_build_and_test "$build_root/asan" \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address
+stage "cmake ASan + UBSan build + ctest" cmake_build_and_test "$build_root/sanitize" \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address,undefined
+stage "Rust tests under TSan, ASan and Miri" bash scripts/sanitizers.sh
+stage "fuzz: replay, then each target for ${FUZZ_SECONDS:-60} s" bash scripts/fuzz.sh

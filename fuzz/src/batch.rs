@@ -238,11 +238,12 @@ fn assert_same(b: &Batch, reference: &Batch, what: &str) {
 }
 
 /// `compute_update`: a scan decoded from the bytes ([`Case::decode`]) is batched by a new serial
-/// updater (the reference) and by kept updaters of every method with 1, 2 and 3 threads, each
-/// into a batch it filled before. Every one must succeed or fail as the reference does (with the
-/// same error kind, leaving its batch as it was) and give the reference's keys, in the same
-/// Morton order, and counts. The reference's keys must be strictly ascending and its free and
-/// occupied keys disjoint.
+/// updater (the reference) and by a kept updater of one method and thread count (1, 2 or 3),
+/// chosen by the input's length so that every variant gets inputs of every kind, into a batch
+/// it filled before. It must succeed or fail as the reference does (with the same error kind,
+/// leaving its batch as it was) and give the reference's keys, in the same Morton order, and
+/// counts. The reference's keys must be strictly ascending and its free and occupied keys
+/// disjoint. (One variant an execution, not all of them: five times as many executions.)
 pub fn compute_update(data: &[u8]) {
     let case = Case::decode(data);
     let res = RESOLUTIONS[case.resolution];
@@ -275,35 +276,36 @@ pub fn compute_update(data: &[u8]) {
         );
         assert_eq!(r.stats().points, case.points.len() as u64);
     }
+    let variant = data.len() % (Method::ALL.len() * THREADS.len());
+    let (method, threads) = (
+        Method::ALL[variant / THREADS.len()],
+        THREADS[variant % THREADS.len()],
+    );
     UPDATERS.with(|cell| {
         let mut updaters = cell.borrow_mut();
-        for method in Method::ALL {
-            for threads in THREADS {
-                let key = (case.resolution, case.strict, method, threads);
-                let (updater, batch) = updaters.entry(key).or_insert_with(|| {
-                    let u = Updater::new(res, options(method, threads)).expect("updater");
-                    (u, Batch::new())
-                });
-                let what = format!("{method:?} with {threads} threads");
-                let before = (batch.free().to_vec(), batch.occupied().to_vec());
-                let r = updater.compute_update_into(&scan, &case.params, batch);
-                updater.rest();
-                match (&r, &reference) {
-                    (Ok(()), Ok(reference)) => assert_same(batch, reference, &what),
-                    (Err(e), Err(f)) => {
-                        assert_eq!(e.kind(), f.kind(), "error of {what}: {e} / {f}");
-                        assert!(
-                            batch.free() == before.0 && batch.occupied() == before.1,
-                            "a failed update changed the batch of {what}"
-                        );
-                    }
-                    _ => panic!(
-                        "{what}: {:?}, the reference: {:?}",
-                        r.as_ref().err(),
-                        reference.as_ref().err()
-                    ),
-                }
+        let key = (case.resolution, case.strict, method, threads);
+        let (updater, batch) = updaters.entry(key).or_insert_with(|| {
+            let u = Updater::new(res, options(method, threads)).expect("updater");
+            (u, Batch::new())
+        });
+        let what = format!("{method:?} with {threads} threads");
+        let before = (batch.free().to_vec(), batch.occupied().to_vec());
+        let r = updater.compute_update_into(&scan, &case.params, batch);
+        updater.rest();
+        match (&r, &reference) {
+            (Ok(()), Ok(reference)) => assert_same(batch, reference, &what),
+            (Err(e), Err(f)) => {
+                assert_eq!(e.kind(), f.kind(), "error of {what}: {e} / {f}");
+                assert!(
+                    batch.free() == before.0 && batch.occupied() == before.1,
+                    "a failed update changed the batch of {what}"
+                );
             }
+            _ => panic!(
+                "{what}: {:?}, the reference: {:?}",
+                r.as_ref().err(),
+                reference.as_ref().err()
+            ),
         }
     });
 }

@@ -18,7 +18,7 @@
 //! | [`graph`] | `ScanGraph::from_bytes` (`.graph`) |
 //! | [`pcd`] | `parse_pcd` (PCD) |
 //! | [`text`] | `points_from_bytes_within` (text clouds, plain and bzip2) |
-//! | [`compute_update`] | every method and thread count against the serial method |
+//! | [`compute_update`] | a method and thread count (by the input's length) against the serial method |
 //! | [`map_ops`] | `Map` operation sequences against key-by-key `update_node` |
 //! | [`c_abi`] | the exported `ob_*` functions through their C signatures |
 

@@ -425,7 +425,13 @@ mod tests {
         let [one, two, three] = &grids;
         let rows = one.brick_rows();
         let mut scratch = Vec::new();
-        for pieces in [1, 2, 5, rows] {
+        // Under Miri one split of the rows.
+        let splits = if cfg!(miri) {
+            vec![5]
+        } else {
+            vec![1, 2, 5, rows]
+        };
+        for pieces in splits {
             let (mut bricks, mut twice) = (Vec::new(), 0);
             for p in 0..pieces {
                 let range = rows * p / pieces..rows * (p + 1) / pieces;

@@ -145,14 +145,19 @@ impl<'a> Tokens<'a> {
     }
 }
 
-/// Checks that a resolution read from a file is usable.
+/// The range of resolutions a file may give, in metres. Beyond it `1 / resolution` or the root's
+/// edge (65536 cells) would not be finite, and the resolution as a header writes it (six
+/// significant digits, as OctoMap's) could fall outside what the reader accepts: near the ends of
+/// the range a tree read could not be read back from its own file.
+const FILE_RESOLUTIONS: std::ops::RangeInclusive<f64> = 1e-300..=1e300;
+
+/// Checks that a resolution read from a file is usable (within [`FILE_RESOLUTIONS`]).
 fn check_resolution(res: f64, at: usize) -> Result<()> {
-    // Also the root's edge, 65536 cells, must be finite.
-    if res.is_finite() && res > 0.0 && (1.0 / res).is_finite() && (res * 65536.0).is_finite() {
+    if FILE_RESOLUTIONS.contains(&res) {
         Ok(())
     } else {
         Err(format_error(format!(
-            "header: resolution {res} is not a finite positive number (at byte offset {at})"
+            "header: resolution {res} is not a number from 1e-300 to 1e300 (at byte offset {at})"
         )))
     }
 }
@@ -697,7 +702,9 @@ mod tests {
             ("res 0.1", "res nan"),
             ("res 0.1", "res inf"),
             ("res 0.1", "res 1e-320"),
+            ("res 0.1", "res 9.99999e-301"),
             ("res 0.1", "res 1e306"),
+            ("res 0.1", "res 1.00001e300"),
             ("res 0.1", "res x"),
             ("id OcTree", "id OcTree\nres"),
             ("data\n", "# no data line\n"),

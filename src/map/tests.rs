@@ -138,7 +138,7 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
         vec![("reference".into(), map(1)), ("serial".into(), map(1))];
     // Under Miri (scripts/sanitizers.sh) one parallel map, in small tasks.
     let parallel: &[(usize, usize)] = if cfg!(miri) {
-        &[(3, 4)]
+        &[(3, 2)]
     } else {
         &[(2, 1), (3, 7), (5, 64), (8, 3)]
     };
@@ -193,7 +193,7 @@ fn batches_equal_the_key_by_key_reference_for_every_thread_count() {
     if cfg!(miri) {
         // Small enough for Miri (scripts/sanitizers.sh): a few batches across the depth-1
         // split, still split into parallel tasks.
-        return run_sequence(1, 32768 - 3, 6, 3);
+        return run_sequence(1, 32768 - 2, 4, 2);
     }
     // Across the depth-1 split (all eight octants), then inside one octant.
     run_sequence(1, 32768 - 6, 12, 40);
