@@ -48,6 +48,8 @@ octobatch_test(test_insert_pointcloud test_insert_pointcloud.cpp)
 # the sanitizer reaches the test programs.
 if(OCTOBATCH_SANITIZE MATCHES "address")
   octobatch_program(asan_canary asan_canary.cpp)
+  # Without UBSan, whose object-size check would stop the program first.
+  target_compile_options(asan_canary PRIVATE -fno-sanitize=undefined)
   add_test(NAME asan_canary COMMAND asan_canary)
   set_tests_properties(asan_canary PROPERTIES PASS_REGULAR_EXPRESSION "AddressSanitizer: heap-buffer-overflow")
 endif()

@@ -120,6 +120,10 @@ rust_sanitizer() {
 
 # --- the steps ----------------------------------------------------------------------------------
 
+# The library alone: the command-line tool's dependencies (the `cli` feature) are not compiled
+# again for every instrumented build.
+library=(--no-default-features)
+
 # The release profile without LTO and with many codegen units, so that the sanitized builds
 # compile in a fraction of the time; line tables for readable reports.
 fast_release=(
@@ -130,7 +134,7 @@ fast_release=(
 tsan_rust() {
   local cargo=("${fast_release[@]}" RUSTFLAGS="-Zsanitizer=thread" RUSTDOCFLAGS="-Zsanitizer=thread"
     TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1"
-    cargo "+$nightly" test -Zbuild-std --target "$host" --release -j "$jobs"
+    cargo "+$nightly" test -Zbuild-std --target "$host" --release -j "$jobs" "${library[@]}"
     --target-dir "$target_dir/sanitize-thread")
   "${cargo[@]}" --lib -- batch::team map::tests
   "${cargo[@]}" --test ffi
@@ -141,7 +145,7 @@ tsan_rust() {
 asan_rust() {
   local cargo=("${fast_release[@]}" RUSTFLAGS="-Zsanitizer=address" RUSTDOCFLAGS="-Zsanitizer=address"
     ASAN_OPTIONS="detect_leaks=1"
-    cargo "+$nightly" test --target "$host" --release -j "$jobs"
+    cargo "+$nightly" test --target "$host" --release -j "$jobs" "${library[@]}"
     --target-dir "$target_dir/sanitize-address")
   "${cargo[@]}" --lib --tests
 }
@@ -150,7 +154,7 @@ miri() {
   # AVX2 and POPCNT on, for Miri's x86 intrinsics: the packets and the grid's AVX2 code run.
   cargo "+$nightly" miri setup
   local cargo=(env RUSTFLAGS="-Ctarget-feature=+avx2,+popcnt"
-    cargo "+$nightly" miri test --target-dir "$target_dir/miri")
+    cargo "+$nightly" miri test "${library[@]}" --target-dir "$target_dir/miri")
   "${cargo[@]}" --lib -- batch::team batch::grid batch::merge map::store
   "${cargo[@]}" --test ffi -- batches_through bad_arguments
   local rayon=(env MIRIFLAGS="-Zmiri-tree-borrows -Zmiri-ignore-leaks -Zmiri-permissive-provenance")
