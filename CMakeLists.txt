@@ -21,12 +21,27 @@ include(GNUInstallDirs)
 
 find_program(CARGO_EXECUTABLE cargo HINTS "$ENV{CARGO_HOME}/bin" "$ENV{HOME}/.cargo/bin" REQUIRED)
 
-if(CMAKE_BUILD_TYPE STREQUAL "Debug")
-  set(OCTOBATCH_CARGO_PROFILE dev)
+option(OCTOBATCH_BUILD_TOOLS "Build (and install) the octobatch command-line tool beside the library" ON)
+set(OCTOBATCH_CARGO_PROFILE "" CACHE STRING
+  "cargo profile of the crate (empty: release, or dev where CMAKE_BUILD_TYPE is Debug)")
+if(NOT OCTOBATCH_CARGO_PROFILE)
+  if(CMAKE_BUILD_TYPE STREQUAL "Debug")
+    set(OCTOBATCH_CARGO_PROFILE dev)
+  else()
+    set(OCTOBATCH_CARGO_PROFILE release)
+  endif()
+endif()
+# cargo's output folder of the profile: target/debug for dev, else the profile's name.
+if(OCTOBATCH_CARGO_PROFILE STREQUAL "dev")
   set(OCTOBATCH_CARGO_DIR debug)
 else()
-  set(OCTOBATCH_CARGO_PROFILE release)
-  set(OCTOBATCH_CARGO_DIR release)
+  set(OCTOBATCH_CARGO_DIR ${OCTOBATCH_CARGO_PROFILE})
+endif()
+# The library alone leaves out the tool's own dependencies (the crate's default feature cli).
+if(OCTOBATCH_BUILD_TOOLS)
+  set(OCTOBATCH_CARGO_TARGETS --lib --bins)
+else()
+  set(OCTOBATCH_CARGO_TARGETS --lib --no-default-features)
 endif()
 
 # cargo's --target-dir. Each build tree has its own by default; scripts/test.sh points its builds
@@ -44,7 +59,7 @@ add_custom_command(
   # A byproduct, not an OUTPUT: as an OUTPUT (named octobatch, like the library target) CMake
   # reports a dependency cycle.
   BYPRODUCTS "${OCTOBATCH_CLI}"
-  COMMAND "${CARGO_EXECUTABLE}" build --lib --bins --profile ${OCTOBATCH_CARGO_PROFILE}
+  COMMAND "${CARGO_EXECUTABLE}" build ${OCTOBATCH_CARGO_TARGETS} --profile ${OCTOBATCH_CARGO_PROFILE}
           --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}"
   WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
   DEPENDS ${OCTOBATCH_RUST_SOURCES} "${CMAKE_SOURCE_DIR}/Cargo.toml" "${CMAKE_SOURCE_DIR}/build.rs"
@@ -78,7 +93,9 @@ add_library(octobatch::cxx ALIAS octobatch_cxx)
 
 # --- install ---------------------------------------------------------------------------------
 install(FILES "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}")
-install(PROGRAMS "${OCTOBATCH_CLI}" DESTINATION "${CMAKE_INSTALL_BINDIR}")
+if(OCTOBATCH_BUILD_TOOLS)
+  install(PROGRAMS "${OCTOBATCH_CLI}" DESTINATION "${CMAKE_INSTALL_BINDIR}")
+endif()
 install(DIRECTORY include/octobatch DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
 
 include(CMakePackageConfigHelpers)

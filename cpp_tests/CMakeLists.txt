@@ -69,7 +69,7 @@ octobatch_test(test_corridor test_corridor.cpp)
 target_compile_definitions(test_corridor PRIVATE OCTOBATCH_CORRIDOR_GRAPH="${CMAKE_BINARY_DIR}/corridor.graph")
 set_tests_properties(test_corridor PROPERTIES TIMEOUT 900)
 # corridor_cli: the command-line tool's Rust generator writes test_corridor's set byte for byte.
-if(NOT OCTOBATCH_SANITIZE)
+if(OCTOBATCH_BUILD_TOOLS AND NOT OCTOBATCH_SANITIZE)
   add_test(NAME corridor_cli
     COMMAND "${CMAKE_COMMAND}" "-DOCTOBATCH=${OCTOBATCH_CLI}" "-DREFERENCE=${CMAKE_BINARY_DIR}/corridor.graph"
             "-DDATA=${OCTOMAP_DATA_DIR}" "-DOUT=${CMAKE_CURRENT_BINARY_DIR}/corridor_cli.graph"

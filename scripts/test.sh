@@ -2,15 +2,16 @@
 # Runs every test of octobatch, in order, stopping at the first failure:
 #   1. cargo fmt --check
 #   2. cargo clippy --all-targets -- -D warnings
-#   3. cargo test --release
-#   3b. cargo test of the unit and integration tests in a debug build (overflow checks, debug_assert!)
+#   3. cargo test in the `ci` profile of Cargo.toml: optimised, with the checks of a debug build
+#      (overflow checks, debug_assert!s) on, without LTO
 #   4. CMake Release build (C/C++ tests, examples) + ctest, including the consumer test of the
-#      installed package
+#      installed package, against the crate built in the `ci` profile of step 3
 #   5. the Rust ScanGraph reader on the corridor set that ctest generated with OctoMap (the Rust
 #      tests that need it, which a plain cargo test ignores)
 #   6. the scalar path that CPUs without AVX2 run (OCTOBATCH_SCALAR=1): the methods' Rust tests
 #      and the C++ batch exactness test against OctoMap
-#   7. CMake AddressSanitizer + UndefinedBehaviorSanitizer build (RelWithDebInfo) + ctest
+#   7. CMake AddressSanitizer + UndefinedBehaviorSanitizer build (RelWithDebInfo) + ctest, against
+#      the library in the release profile that users build (LTO)
 #   8. the Rust tests under ThreadSanitizer, AddressSanitizer and Miri (scripts/sanitizers.sh)
 #   9. the fuzz targets: their corpora replayed on stable, then each target fuzzed for
 #      FUZZ_SECONDS (default 60; scripts/fuzz.sh)
@@ -19,7 +20,7 @@
 # cannot run.
 # and prints how long each stage took, and how many tests skipped a part for missing data or tools
 # (under CI=true such a test fails instead). The CMake builds live in $OCTOBATCH_BUILD_ROOT (default
-# build-ci/) and use cargo's target dir of stage 3, so the crate is not compiled again for them.
+# build-ci/) and share one release build of the crate in cargo's target dir.
 # Environment: OCTOBATCH_BUILD_ROOT, JOBS (default: the number of cores), CARGO_TARGET_DIR.
 set -euo pipefail
 
@@ -78,24 +79,26 @@ cmake_build_and_test() {
 
 stage "cargo fmt --check" cargo fmt --check
 stage "cargo clippy" cargo clippy --all-targets -- -D warnings
-stage "cargo test --release" cargo test --release
-# debug_tests: the unit and integration tests in a debug build, for its overflow checks and
-# debug_assert!s (with line tables only and the bzip2 decoder optimised, to keep the stage short).
-debug_tests() {
-  cargo test --lib --bins --tests --config 'profile.dev.debug="line-tables-only"' \
-    --config 'profile.dev.package.libbz2-rs-sys.opt-level=3'
-}
-stage "cargo test (debug build)" debug_tests
-stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release
+# One build for the Rust tests that is both fast to run and checked as a debug build is (the
+# `ci` profile); the release profile's LTO is for the CMake build of the library.
+stage "cargo test --profile ci" cargo test --profile ci
+# The C/C++ tests against the library and tool of the `ci` profile (the library's debug checks
+# on, nothing compiled again), then under the sanitizers against the release profile that users
+# build (LTO; the library alone, whose few dependencies compile quickly).
+stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release \
+  -DOCTOBATCH_CARGO_PROFILE=ci
 stage "Rust tests on the corridor set of ctest" env \
-  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --release --test graph --test cli -- --ignored
+  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --profile ci --test graph --test cli -- --ignored
 # scalar_tests: the tests of the batches with the AVX2 code switched off, as on ARM boards.
 scalar_tests() {
-  OCTOBATCH_SCALAR=1 cargo test --release --test methods
-  OCTOBATCH_SCALAR=1 ctest --test-dir "$build_root/release" --output-on-failure -R '^test_compute_update$'
+  OCTOBATCH_SCALAR=1 cargo test --profile ci --test methods
+  # The C++ exactness test in its light mode, as in the sanitizer build: every fourth scene, each
+  # with every method and thread count (the Rust tests above run the scalar path on all data).
+  OCTOBATCH_SCALAR=1 OCTOBATCH_TEST_LIGHT=1 ctest --test-dir "$build_root/release" \
+    --output-on-failure -R '^test_compute_update$'
 }
 stage "scalar path (OCTOBATCH_SCALAR=1)" scalar_tests
 stage "cmake ASan + UBSan build + ctest" cmake_build_and_test "$build_root/sanitize" \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address,undefined
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address,undefined -DOCTOBATCH_BUILD_TOOLS=OFF
 stage "Rust tests under TSan, ASan and Miri" bash scripts/sanitizers.sh
 stage "fuzz: replay, then each target for ${FUZZ_SECONDS:-60} s" bash scripts/fuzz.sh

@@ -447,9 +447,13 @@ fn graph2tree_compare_reports_identical_files_and_speed() {
     );
 }
 
-/// Scans of the corridor set to use: all 66 in optimised builds, two in debug builds (where
-/// casting them takes about 5 s a scan).
-const CORRIDOR_SCANS: &str = if cfg!(debug_assertions) { "2" } else { "66" };
+/// Scans of the corridor set to use: all 66 in optimised builds, two in unoptimised ones
+/// (where casting them takes about 5 s a scan).
+const CORRIDOR_SCANS: &str = if cfg!(octobatch_unoptimized) {
+    "2"
+} else {
+    "66"
+};
 
 #[test]
 fn corridor_set_graph2tree_is_byte_identical_to_debian() {

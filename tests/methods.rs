@@ -60,10 +60,10 @@ fn check_all(resolution: f64, scan: &Scan, params: &UpdateParams, threads: &[usi
     }
 }
 
-/// Debian's scan.dat (every fourth point in debug builds, which run these tests for their
-/// overflow checks and `debug_assert!`s), or None after `common::skip` when it is not installed.
+/// Debian's scan.dat (every fourth point in unoptimised builds), or None after `common::skip`
+/// when it is not installed.
 fn real_scan() -> Option<Vec<Point3>> {
-    let step = if cfg!(debug_assertions) { 4 } else { 1 };
+    let step = if cfg!(octobatch_unoptimized) { 4 } else { 1 };
     let path = common::debian_data("scan.dat.bz2")?;
     let out = std::process::Command::new("bzip2")
         .arg("-dc")
@@ -86,9 +86,9 @@ fn real_scan() -> Option<Vec<Point3>> {
     )
 }
 
-/// Thread counts of the real-scan checks: fewer in debug builds.
+/// Thread counts of the real-scan checks: fewer in unoptimised builds.
 fn scan_threads<'a>(release: &'a [usize], debug: &'a [usize]) -> &'a [usize] {
-    if cfg!(debug_assertions) {
+    if cfg!(octobatch_unoptimized) {
         debug
     } else {
         release
@@ -123,7 +123,7 @@ fn cross_thread_duplicates_are_the_keys_of_several_threads() {
         return;
     };
     let origin = [0.0; 3];
-    let configs: &[(f64, usize)] = if cfg!(debug_assertions) {
+    let configs: &[(f64, usize)] = if cfg!(octobatch_unoptimized) {
         &[(0.1, 3), (0.2, 2)]
     } else {
         &[(0.1, 3), (0.2, 2), (0.05, 5)]

@@ -52,6 +52,9 @@ class Competitors {
       const pid_t pid = fork();
       if (pid == 0) {
         prctl(PR_SET_PDEATHSIG, SIGKILL);
+        // A session of its own, as another service of a robot runs: with the scheduler's
+        // autogroups, processes of the benchmark's own session would share its CPU share.
+        setsid();
         volatile unsigned long spin = 0;
         for (;;) spin = spin + 1;
       }
@@ -75,7 +78,7 @@ class Competitors {
     const long n = std::atol(busy.c_str());
     const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
     auto c = std::make_unique<Competitors>(n > 0 ? static_cast<unsigned>(n) : cores);
-    std::printf("busy machine: %zu competing processes spin on the %u cores for the whole run\n", c->size(), cores);
+    std::printf("busy machine: %zu competing processes, each in a session of its own, spin on the %u cores for the whole run\n", c->size(), cores);
     return c;
   }
 

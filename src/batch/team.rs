@@ -36,6 +36,10 @@ const SPIN: Duration = Duration::from_micros(200);
 /// How long after a member was preempted no member spins (in the `auto` wait policy).
 const BUSY_HOLD: Duration = Duration::from_millis(250);
 
+/// The low bits of [`Shared::taken`] that count the shares taken (more than [`crate::batch::MAX_THREADS`]).
+const SLOT_BITS: u32 = 16;
+const SLOT_MASK: u64 = (1 << SLOT_BITS) - 1;
+
 /// Whether waiting members spin: OpenMP's `OMP_WAIT_POLICY`, from `OCTOBATCH_WAIT_POLICY`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum WaitPolicy {
@@ -95,8 +99,14 @@ struct Shared {
     job: Mutex<Option<JobRef>>,
     /// Bumped for every job.
     generation: AtomicU64,
-    /// Workers that have not finished the current job.
-    pending: AtomicUsize,
+    /// The shares of the current job that were taken: its generation in the high 48 bits and,
+    /// in the low [`SLOT_BITS`], the number of shares taken so far (from 1: share 0 is the
+    /// caller's). A worker takes the next share by incrementing it, if it is still the
+    /// current job's and some share is left; the caller closes it after its own share by
+    /// taking all the rest, which it then runs itself.
+    taken: AtomicU64,
+    /// Workers that have finished the share they took of the current job.
+    left: AtomicUsize,
     /// Workers asleep on `wake` (so that the caller signals only when someone sleeps).
     sleeping: AtomicUsize,
     /// Set when the team is dropped.
@@ -117,9 +127,9 @@ struct Shared {
     epoch: Instant,
     /// Until when (nanoseconds after `epoch`) no member spins, since one was preempted.
     busy_until: AtomicU64,
-    /// Set while the caller sleeps on `finished` for the last share.
+    /// Set while the caller sleeps on `finished` for the workers' shares.
     caller_asleep: AtomicBool,
-    /// What the member that finishes the last share signals, when the caller sleeps.
+    /// What a worker that finishes its share signals, when the caller sleeps.
     finished: Condvar,
     /// Set while [`Team::run`] runs (a nested call is refused).
     running: AtomicBool,
@@ -172,7 +182,8 @@ impl Team {
         let shared = Arc::new(Shared {
             job: Mutex::new(None),
             generation: AtomicU64::new(0),
-            pending: AtomicUsize::new(0),
+            taken: AtomicU64::new(0),
+            left: AtomicUsize::new(0),
             sleeping: AtomicUsize::new(0),
             stop: AtomicBool::new(false),
             rest: AtomicBool::new(false),
@@ -197,7 +208,7 @@ impl Team {
             let shared = Arc::clone(&team.shared);
             let worker = std::thread::Builder::new()
                 .name(format!("octobatch-{member}"))
-                .spawn(move || work(&shared, member))
+                .spawn(move || work(&shared, threads))
                 .map_err(|e| Error::invalid(format!("cannot start {threads} threads: {e}")))?;
             team.workers.push(worker);
         }
@@ -214,8 +225,15 @@ impl Team {
         std::process::id() != self.pid
     }
 
-    /// Calls `job(member)` once for every member, `job(0)` on this thread, and returns when all
-    /// calls have returned. A panic of any call is resumed here, after all of them returned.
+    /// Calls `job(share)` once for every share `0..threads`, `job(0)` on this thread, and returns
+    /// when all calls have returned. A panic of any call is resumed here, after all of them
+    /// returned.
+    ///
+    /// Each worker that is awake takes the next share; when the caller has done its own, it takes
+    /// every share that no worker has taken yet and runs it itself. So a worker that a busy
+    /// machine keeps from its core holds up the job only when it took a share before: the
+    /// caller never waits for a worker just to learn that it has nothing to do. The shares run
+    /// once each, but not each on a thread of its own.
     ///
     /// A job must not call `run` again: a nested run would hand the workers a new job while they
     /// still run this one. It panics instead (before touching the team).
@@ -232,32 +250,51 @@ impl Team {
         let _running = Running(&self.shared.running);
         let shared = &*self.shared;
         // SAFETY: only the lifetime is erased; this function does not return (nor unwind)
-        // before every worker has finished calling the job (`pending` is back to 0).
+        // before every worker that took a share has finished calling the job (`left` has
+        // reached the shares the workers took), and no worker takes one after the caller
+        // closed the job.
         let erased = unsafe { std::mem::transmute::<Job, Job<'static>>(job) };
         *lock(&shared.job) = Some(JobRef(erased));
         shared.rest.store(false, Ordering::Relaxed);
-        shared.pending.store(self.workers.len(), Ordering::SeqCst);
-        shared.generation.fetch_add(1, Ordering::SeqCst);
+        shared.left.store(0, Ordering::SeqCst);
+        let generation = shared.generation.load(Ordering::SeqCst) + 1;
+        shared
+            .taken
+            .store(generation << SLOT_BITS | 1, Ordering::SeqCst);
+        shared.generation.store(generation, Ordering::SeqCst);
         if shared.sleeping.load(Ordering::SeqCst) > 0 {
             let _guard = lock(&shared.lock);
             shared.wake.notify_all();
         }
-        let mine = catch_unwind(AssertUnwindSafe(|| job(0)));
+        let mut mine = catch_unwind(AssertUnwindSafe(|| job(0)));
         let now = preemptions();
         if now != self.preempted.swap(now, Ordering::Relaxed) {
             shared.note_busy();
         }
+        // Close the job: the shares no worker has taken are the caller's.
+        let threads = self.threads() as u64;
+        let first_untaken = shared
+            .taken
+            .swap(generation << SLOT_BITS | threads, Ordering::SeqCst)
+            & SLOT_MASK;
+        for share in first_untaken..threads {
+            let result = catch_unwind(AssertUnwindSafe(|| job(share as usize)));
+            if mine.is_ok() {
+                mine = result;
+            }
+        }
+        let workers = first_untaken as usize - 1;
         let started = Instant::now();
         let spin = shared.may_spin();
-        while shared.pending.load(Ordering::Acquire) > 0 {
+        while shared.left.load(Ordering::Acquire) < workers {
             if spin && started.elapsed() < SPIN {
                 std::hint::spin_loop();
                 continue;
             }
-            // Sleep until the member that finishes the last share wakes this thread.
+            // Sleep until the worker that finishes the last share wakes this thread.
             let mut guard = lock(&shared.lock);
             shared.caller_asleep.store(true, Ordering::SeqCst);
-            while shared.pending.load(Ordering::SeqCst) > 0 {
+            while shared.left.load(Ordering::SeqCst) < workers {
                 guard = shared
                     .finished
                     .wait(guard)
@@ -356,11 +393,31 @@ impl Shared {
         }
     }
 
-    /// Counts one share done; the member that finishes the last one wakes a sleeping caller.
+    /// Takes the next share of the job of `generation`, if that is still the current job and
+    /// a share is left.
+    fn take_share(&self, generation: u64, threads: u64) -> Option<usize> {
+        let mut taken = self.taken.load(Ordering::SeqCst);
+        loop {
+            let share = taken & SLOT_MASK;
+            if taken >> SLOT_BITS != generation || share >= threads {
+                return None;
+            }
+            match self.taken.compare_exchange_weak(
+                taken,
+                taken + 1,
+                Ordering::SeqCst,
+                Ordering::SeqCst,
+            ) {
+                Ok(_) => return Some(share as usize),
+                Err(now) => taken = now,
+            }
+        }
+    }
+
+    /// Counts one worker's share done, and wakes the caller if it sleeps.
     fn share_done(&self) {
-        if self.pending.fetch_sub(1, Ordering::SeqCst) == 1
-            && self.caller_asleep.load(Ordering::SeqCst)
-        {
+        self.left.fetch_add(1, Ordering::SeqCst);
+        if self.caller_asleep.load(Ordering::SeqCst) {
             let _guard = lock(&self.lock);
             self.finished.notify_one();
         }
@@ -386,16 +443,20 @@ impl<T> Items<T> {
     }
 }
 
-/// The loop of worker `member`: wait for a job, run it, report it done.
-fn work(shared: &Shared, member: usize) {
+/// The loop of a worker of a team of `threads`: wait for a job, take a share of it if one is
+/// left, run it, report it done.
+fn work(shared: &Shared, threads: usize) {
     let mut seen = 0;
     let mut preempted = preemptions();
     while let Some(generation) = next_job(shared, seen) {
         seen = generation;
+        let Some(share) = shared.take_share(generation, threads as u64) else {
+            continue;
+        };
         let job = lock(&shared.job).expect("a job comes with its generation");
-        // SAFETY: `Team::run` keeps the job alive until `pending` is back to 0.
+        // SAFETY: `Team::run` keeps the job alive until every share taken is done.
         let job = unsafe { &*job.0 };
-        if let Err(payload) = catch_unwind(AssertUnwindSafe(|| job(member))) {
+        if let Err(payload) = catch_unwind(AssertUnwindSafe(|| job(share))) {
             lock(&shared.panic).get_or_insert(payload);
         }
         // Preempted during its share or its spin before it: the cores are busy.
@@ -454,6 +515,35 @@ mod tests {
                 assert!(calls.iter().all(|c| c.load(Ordering::Relaxed) == 1));
             }
         }
+    }
+
+    #[test]
+    fn the_caller_runs_the_shares_no_worker_took() {
+        // Far more members than cores: most workers are not running when the caller finishes
+        // its share, and it runs theirs. Every share runs once all the same.
+        let (threads, jobs) = if cfg!(miri) { (6, 10) } else { (64, 200) };
+        let team = Team::new(threads).unwrap();
+        let caller = std::thread::current().id();
+        let mut by_caller = 0;
+        for _ in 0..jobs {
+            let calls: Vec<AtomicUsize> = (0..threads).map(|_| AtomicUsize::new(0)).collect();
+            let mine = AtomicUsize::new(0);
+            team.run(&|share| {
+                calls[share].fetch_add(1, Ordering::Relaxed);
+                if share > 0 && std::thread::current().id() == caller {
+                    mine.fetch_add(1, Ordering::Relaxed);
+                }
+            });
+            assert!(calls.iter().all(|c| c.load(Ordering::Relaxed) == 1));
+            by_caller += mine.load(Ordering::Relaxed);
+        }
+        if !cfg!(miri) {
+            assert!(by_caller > 0, "the caller ran no worker's share");
+        }
+        // A closed job hands out no share, not even to a worker that saw it late.
+        let generation = team.shared.generation.load(Ordering::SeqCst);
+        assert_eq!(team.shared.take_share(generation, threads as u64), None);
+        assert_eq!(team.shared.take_share(generation - 1, threads as u64), None);
     }
 
     #[test]
