@@ -14,11 +14,7 @@
 #   3. Miri: the unit tests of the modules with `unsafe` (team, grid, merge, store, the parallel
 #      apply's map tests) and the C ABI test (tests/ffi.rs), on small inputs (`cfg!(miri)`),
 #      compiled with AVX2 enabled so that the AVX2 code of packet.rs and grid.rs is interpreted
-#      too. Two passes: Stacked Borrows, the strict model, for everything that does not run
-#      rayon; Tree Borrows without the leak check for what does (the map's parallel apply):
-#      crossbeam-epoch, under rayon, is known not to fit Stacked Borrows (crossbeam's own Miri
-#      runs use Tree Borrows) and keeps pointers as integers, which Miri's leak check cannot
-#      follow.
+#      too, under Stacked Borrows (Miri's default, the stricter model) with its leak check.
 # Each step first checks that its tools are there (nightly, the miri and rust-src components,
 # the sanitizer runtimes, by a tiny compile and run) and otherwise prints a visible
 #   SKIPPED: <step> (<reason>)
@@ -155,11 +151,8 @@ miri() {
   cargo "+$nightly" miri setup
   local cargo=(env RUSTFLAGS="-Ctarget-feature=+avx2,+popcnt"
     cargo "+$nightly" miri test "${library[@]}" --target-dir "$target_dir/miri")
-  "${cargo[@]}" --lib -- batch::team batch::grid batch::merge map::store
-  "${cargo[@]}" --test ffi -- batches_through bad_arguments
-  local rayon=(env MIRIFLAGS="-Zmiri-tree-borrows -Zmiri-ignore-leaks -Zmiri-permissive-provenance")
-  "${rayon[@]}" "${cargo[@]}" --lib -- map::tests
-  "${rayon[@]}" "${cargo[@]}" --test ffi -- a_map
+  "${cargo[@]}" --lib -- batch::team batch::grid batch::merge map::store map::tests
+  "${cargo[@]}" --test ffi -- batches_through bad_arguments a_map
 }
 
 # --- run them -----------------------------------------------------------------------------------

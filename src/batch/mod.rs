@@ -28,7 +28,7 @@ use crate::scan::Scan;
 use cast::{BoxLimit, Caster};
 use distribute::Split;
 use grid::KeyBox;
-use team::Team;
+pub(crate) use team::Team;
 
 /// How the rays of a scan are distributed over threads and batched.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -285,6 +285,17 @@ impl Updater {
     /// Fails when the resolution is not finite and positive, when `threads` exceeds
     /// [`MAX_THREADS`], or when its threads cannot be started.
     pub fn new(resolution: f64, options: Options) -> Result<Self> {
+        Self::with_team(resolution, options, false)
+    }
+
+    /// An updater whose team has all of its threads also where its method casts on one (the
+    /// serial method): for a [`crate::Map`], which applies its batches on the same team.
+    pub(crate) fn for_map(resolution: f64, options: Options) -> Result<Self> {
+        Self::with_team(resolution, options, true)
+    }
+
+    /// [`Updater::new`]; `full_team` gives the team all threads whatever the method.
+    fn with_team(resolution: f64, options: Options, full_team: bool) -> Result<Self> {
         let keys = KeyMath::new(resolution)?;
         if options.threads > MAX_THREADS {
             return Err(Error::invalid(format!(
@@ -299,7 +310,7 @@ impl Updater {
         // The serial path (serial, or auto on one thread) needs no workers.
         let serial =
             options.method == Method::Serial || (options.method == Method::Auto && threads == 1);
-        let team = Team::new(if serial { 1 } else { threads })?;
+        let team = Team::new(if serial && !full_team { 1 } else { threads })?;
         Ok(Self {
             keys,
             options,
@@ -335,6 +346,11 @@ impl Updater {
         self.scratch
             .distributed
             .then_some(&self.scratch.distribution)
+    }
+
+    /// Its team of threads (one member where it needs no workers).
+    pub(crate) fn team(&self) -> &Team {
+        &self.team
     }
 
     /// Lets the updater's idle threads sleep at once instead of spinning for the next scan: for

@@ -149,7 +149,7 @@ impl Drop for Running<'_> {
 /// In a process `fork()`ed from the one that made it, the workers do not exist (a child has only
 /// the thread that forked): there the calling thread runs every member's share itself, one after
 /// another, which gives the same result, and dropping the team leaves the workers' handles alone.
-pub(super) struct Team {
+pub(crate) struct Team {
     shared: Arc<Shared>,
     workers: Vec<JoinHandle<()>>,
     /// The process that made the team.

@@ -22,7 +22,8 @@
 //! Leaves come in OctoMap's order: depth first, children 0..7 (child index = x bit + 2 y bit +
 //! 4 z bit), as [`Leaves`] describes.
 //!
-//! A `Map` is used by one thread at a time; it owns thread pools for batching and applying.
+//! A `Map` is used by one thread at a time; it batches and applies on one team of threads, its
+//! [`Updater`]'s.
 
 mod iter;
 mod ops;
@@ -170,7 +171,6 @@ pub struct Map {
     changes: Changes,
     updater: Option<Updater>,
     batch: Batch,
-    pool: Option<parallel::JoinedPool>,
     last_apply: ApplyStats,
     /// Fewest keys per parallel task (tests lower it to exercise the parallel apply).
     pub(crate) min_task_keys: usize,
@@ -224,7 +224,6 @@ impl Map {
             changes: Changes::new(),
             updater: None,
             batch: Batch::new(),
-            pool: None,
             last_apply: ApplyStats::default(),
             min_task_keys: parallel::MIN_TASK_KEYS,
         })
@@ -507,13 +506,11 @@ impl Map {
             }),
         };
         if self.updater.is_none() {
-            self.updater = Some(Updater::new(self.resolution(), self.options)?);
+            self.updater = Some(Updater::for_map(self.resolution(), self.options)?);
         }
         let updater = self.updater.as_mut().expect("created above");
         let mut batch = std::mem::take(&mut self.batch);
         let r = updater.compute_update_into(scan, &params, &mut batch);
-        // The apply runs on the map's own threads.
-        updater.rest();
         let r = r.and_then(|()| self.apply_batch(&batch, lazy_eval));
         self.batch = batch;
         r
@@ -611,8 +608,10 @@ impl Map {
     /// [`Map::apply_keys`] without the clearing on an unwinding.
     fn apply_keys_unguarded(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], mode: Mode) {
         let start = Instant::now();
-        if self.threads > 1 && self.pool.is_none() {
-            self.pool = parallel::JoinedPool::new(self.threads);
+        // The team of the updater (made here for a map that has batched nothing yet); where its
+        // threads cannot be started, the apply runs serially.
+        if self.threads > 1 && self.updater.is_none() {
+            self.updater = Updater::for_map(self.resolution(), self.options).ok();
         }
         let (miss, hit) = (self.occ.prob_miss_log, self.occ.prob_hit_log);
         let bounds = self.bounds();
@@ -629,8 +628,7 @@ impl Map {
             hit,
             bounds,
             mode,
-            self.pool.as_ref().and_then(parallel::JoinedPool::pool),
-            self.threads,
+            self.updater.as_ref().map(Updater::team),
             self.min_task_keys,
         );
         self.last_apply = ApplyStats {

@@ -17,92 +17,16 @@
 //! Nothing in a subtree depends on another subtree's keys (each update depends only on its own
 //! cell), so the tree equals the serial apply's for every thread count.
 
-use rayon::prelude::*;
-
 use super::store::{relocate, Arena, Block, Shared, Store, TaskStore, EMPTY, LEAF, LOCAL};
 use super::update::{apply_keys, child_index, finalize, Bounds, Changes, Mode, Walker};
+use crate::batch::Team;
 use crate::key::OcTreeKey;
 
 /// Subtrees are not cut deeper than this.
 const MAX_SPLIT_DEPTH: u32 = 13;
 /// Fewest keys worth a task of its own.
 pub(crate) const MIN_TASK_KEYS: usize = 2048;
-/// A rayon pool whose threads have all exited once it is dropped: rayon's own pool returns from
-/// its drop while its threads still wind down, so a map freed before a plugin is unloaded, or a
-/// test that counts threads, would still see them. The pool's threads are spawned here, and
-/// joined after the pool is dropped.
-///
-/// In a process `fork()`ed from the one that made it, the threads do not exist: there the pool
-/// is not used (the apply runs on the calling thread) and is dropped without a join.
-pub(crate) struct JoinedPool {
-    pool: Option<rayon::ThreadPool>,
-    threads: Vec<std::thread::JoinHandle<()>>,
-    /// The process that made the pool.
-    pid: u32,
-}
-
-impl JoinedPool {
-    /// A pool of `threads` threads named `octobatch-map-N`; `None` when they cannot be spawned.
-    pub(crate) fn new(threads: usize) -> Option<Self> {
-        let mut handles = Vec::new();
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .spawn_handler(|thread| {
-                let name = format!("octobatch-map-{}", thread.index());
-                handles.push(
-                    std::thread::Builder::new()
-                        .name(name)
-                        .spawn(|| thread.run())?,
-                );
-                Ok(())
-            })
-            .build();
-        match pool {
-            Ok(pool) => Some(Self {
-                pool: Some(pool),
-                threads: handles,
-                pid: std::process::id(),
-            }),
-            Err(_) => {
-                // rayon's builder stops at the first thread it cannot spawn and lets the
-                // others end; wait for them.
-                for h in handles {
-                    let _ = h.join();
-                }
-                None
-            }
-        }
-    }
-
-    /// The pool (none in a `fork()`ed child, where its threads do not exist).
-    pub(crate) fn pool(&self) -> Option<&rayon::ThreadPool> {
-        self.pool.as_ref().filter(|_| !self.forked())
-    }
-
-    /// Whether this process is a `fork()`ed child of the one that made the pool.
-    fn forked(&self) -> bool {
-        std::process::id() != self.pid
-    }
-}
-
-impl Drop for JoinedPool {
-    fn drop(&mut self) {
-        if self.forked() {
-            // The threads live in the parent only: nothing to tell or join here.
-            std::mem::forget(self.pool.take());
-            std::mem::forget(std::mem::take(&mut self.threads));
-            return;
-        }
-        // Dropping rayon's pool tells its threads to end; they finish what they run and exit.
-        drop(self.pool.take());
-        for thread in self.threads.drain(..) {
-            // rayon catches the panics of jobs, so a thread does not end in one.
-            let _ = thread.join();
-        }
-    }
-}
-
-/// Tasks per thread to aim for (rayon balances the rest).
+/// Tasks per thread to aim for: the team's members take them one at a time, which balances them.
 const TASKS_PER_THREAD: usize = 8;
 
 /// One subtree's share of a batch.
@@ -166,8 +90,9 @@ pub(crate) struct Target<'a> {
 }
 
 /// Applies free keys (`miss`) and occupied keys (`hit`), both in ascending Morton order, below
-/// the root, in `mode`, on `threads` threads of `pool` in tasks of at least `min_task` keys
-/// ([`Mode::Eager`] always runs serially). Returns the number of tasks (1: serial).
+/// the root, in `mode`, on the members of `team` in tasks of at least `min_task` keys
+/// ([`Mode::Eager`] always runs serially, and so does a team of one). Returns the number of
+/// tasks (1: serial).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn apply(
     t: Target<'_>,
@@ -177,14 +102,14 @@ pub(crate) fn apply(
     hit: f32,
     bounds: Bounds,
     mode: Mode,
-    pool: Option<&rayon::ThreadPool>,
-    threads: usize,
+    team: Option<&Team>,
     min_task: usize,
 ) -> usize {
     let total = free.len() + occ.len();
     let mut tasks = Vec::new();
-    if let (Some(pool), false) = (pool, mode == Mode::Eager) {
-        let target = (total / (threads * TASKS_PER_THREAD)).max(min_task);
+    let team = team.filter(|team| team.threads() > 1 && mode != Mode::Eager);
+    if let Some(team) = team {
+        let target = (total / (team.threads() * TASKS_PER_THREAD)).max(min_task);
         if total > 2 * target {
             let all = Task {
                 prefix: 0,
@@ -196,7 +121,7 @@ pub(crate) fn apply(
         }
         if tasks.len() > 1 {
             let n = tasks.len();
-            run_parallel(t, free, occ, miss, hit, bounds, mode, pool, tasks);
+            run_parallel(t, free, occ, miss, hit, bounds, mode, team, tasks);
             return n;
         }
     }
@@ -317,7 +242,7 @@ fn run_parallel(
     hit: f32,
     bounds: Bounds,
     mode: Mode,
-    pool: &rayon::ThreadPool,
+    team: &Team,
     tasks: Vec<Task>,
 ) {
     let Target {
@@ -354,39 +279,47 @@ fn run_parallel(
     }
     let shared = Shared::new(&mut arena.blocks);
     let detect = changes.as_deref();
-    let outcomes: Vec<Outcome> = pool.install(|| {
-        jobs.par_iter()
-            .zip(spare)
-            .map(|(&(task, top, value, child), spare)| {
-                let keys = task.free.len() + task.occupied.len();
-                let mut store = TaskStore::new(shared, value, child, spare, keys / 8);
-                let mut w = Walker::new(
-                    &mut store,
-                    (LOCAL, 0),
-                    task.depth,
-                    top.fresh,
-                    bounds,
-                    mode,
-                    detect,
-                );
-                apply_keys(
-                    &mut w,
-                    &free[task.free.clone()],
-                    &occ[task.occupied.clone()],
-                    miss,
-                    hit,
-                );
-                let (size_delta, walked) = (w.size_delta, w.walked);
-                let records = std::mem::take(&mut w.records);
-                Outcome {
-                    store,
-                    size_delta,
-                    walked,
-                    records,
-                }
-            })
-            .collect()
-    });
+    // Each task with its share of the spare blocks, and what it comes to.
+    let mut work: Vec<_> = jobs
+        .iter()
+        .zip(spare)
+        .map(|(job, spare)| (job, spare, None))
+        .collect();
+    team.for_each_mut(
+        &mut work,
+        |_, (&(task, top, value, child), spare, outcome)| {
+            let keys = task.free.len() + task.occupied.len();
+            let mut store = TaskStore::new(shared, value, child, std::mem::take(spare), keys / 8);
+            let mut w = Walker::new(
+                &mut store,
+                (LOCAL, 0),
+                task.depth,
+                top.fresh,
+                bounds,
+                mode,
+                detect,
+            );
+            apply_keys(
+                &mut w,
+                &free[task.free.clone()],
+                &occ[task.occupied.clone()],
+                miss,
+                hit,
+            );
+            let (size_delta, walked) = (w.size_delta, w.walked);
+            let records = std::mem::take(&mut w.records);
+            *outcome = Some(Outcome {
+                store,
+                size_delta,
+                walked,
+                records,
+            });
+        },
+    );
+    let outcomes: Vec<Outcome> = work
+        .into_iter()
+        .map(|(.., outcome)| outcome.expect("every task ran"))
+        .collect();
 
     // Merge: new blocks go to the end of the arena, in task order.
     let mut bases = Vec::with_capacity(outcomes.len());
@@ -414,19 +347,14 @@ fn run_parallel(
         slots.push(mine);
         rest = others;
     }
-    pool.install(|| {
-        outcomes
-            .par_iter()
-            .zip(slots)
-            .zip(&bases)
-            .for_each(|((o, dst), &base)| {
-                for (d, s) in dst.iter_mut().zip(&o.store.local[1..]) {
-                    *d = *s;
-                    for c in &mut d.child {
-                        *c = relocate(*c, base);
-                    }
-                }
-            })
+    let mut copies: Vec<_> = outcomes.iter().zip(slots).zip(&bases).collect();
+    team.for_each_mut(&mut copies, |_, ((o, dst), base)| {
+        for (d, s) in dst.iter_mut().zip(&o.store.local[1..]) {
+            *d = *s;
+            for c in &mut d.child {
+                *c = relocate(*c, **base);
+            }
+        }
     });
     for ((o, &base), &(_, top, _, _)) in outcomes.iter().zip(&bases).zip(&jobs) {
         let st = &o.store;
