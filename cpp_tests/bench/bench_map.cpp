@@ -148,6 +148,7 @@ int main(int argc, char** argv) {
   std::map<std::string, std::string> opt = {{"resolutions", "0.05,0.1,0.2,0.6"},
                                             {"threads", "1,2"},
                                             {"repeats", "3"},
+                                            {"octomap-repeats", ""},
                                             {"scans", "1000000"},
                                             {"queries", "200000"},
                                             {"graph", "corridor.graph"},
@@ -159,7 +160,8 @@ int main(int argc, char** argv) {
       opt[a.substr(2)] = argv[++i];
     } else {
       std::fprintf(stderr,
-                   "usage: bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3] [--scans N]\n"
+                   "usage: bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3]\n"
+                   "  [--octomap-repeats N (default: --repeats)] [--scans N]\n"
                    "  [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N (0: one per core)]\n");
       return 2;
     }
@@ -178,6 +180,8 @@ int main(int argc, char** argv) {
       scans.push_back(std::move(s));
     }
     const unsigned repeats = unsigned(std::max(1, std::atoi(opt["repeats"].c_str())));
+    const unsigned octomap_repeats =
+        opt["octomap-repeats"].empty() ? repeats : unsigned(std::max(1, std::atoi(opt["octomap-repeats"].c_str())));
     const size_t nq = std::strtoul(opt["queries"].c_str(), nullptr, 10);
     std::printf("octobatch %s Map benchmark: %u cores, corridor set %zu scans, %zu points, medians of %u runs\n",
                 octobatch::version(), std::thread::hardware_concurrency(), scans.size(), points, repeats);
@@ -187,7 +191,7 @@ int main(int argc, char** argv) {
       const double res = std::atof(rs.c_str());
       std::vector<double> to;
       std::unique_ptr<octomap::OcTree> tree;
-      for (unsigned r = 0; r < repeats; ++r) {
+      for (unsigned r = 0; r < octomap_repeats; ++r) {
         tree.reset(new octomap::OcTree(res));
         const double t = now();
         for (const Scan& s : scans) tree->insertPointCloud(s.cloud, s.origin);
@@ -198,20 +202,28 @@ int main(int argc, char** argv) {
       std::printf("\ncorridor %.2f m: OcTree::insertPointCloud %.3f s (%.2f scans/s), %zu nodes, memoryUsage %.1f MB\n",
                   res, octomap_s, scans.size() / octomap_s, tree->size(), tree->memoryUsage() / 1e6);
       std::unique_ptr<octobatch::Map> last;
+      std::vector<unsigned> counts;
       for (const std::string& ts : split(opt["threads"])) {
         const unsigned threads = unsigned(std::atoi(ts.c_str()));
-        {
-          // Checked once against OctoMap's tree before it is timed.
-          octobatch::Map check(res, octobatch::Options().threads(threads));
-          for (const Scan& s : scans) check.insertPointCloud(s.cloud, s.origin);
-          if (check.writeToBuffer().str() != expected)
-            throw std::runtime_error("Map::insertPointCloud on " + std::to_string(threads) + " thread(s) at " + rs +
-                                     " m: the map's .ot bytes differ from OcTree::insertPointCloud's; nothing is "
-                                     "timed");
-        }
-        std::vector<double> tm, ta, td, tb, tg;
-        for (unsigned r = 0; r < repeats; ++r) {
-          last.reset(new octobatch::Map(res, octobatch::Options().threads(threads)));
+        counts.push_back(threads);
+        // Checked once against OctoMap's tree before it is timed.
+        octobatch::Map check(res, octobatch::Options().threads(threads));
+        for (const Scan& s : scans) check.insertPointCloud(s.cloud, s.origin);
+        if (check.writeToBuffer().str() != expected)
+          throw std::runtime_error("Map::insertPointCloud on " + std::to_string(threads) + " thread(s) at " + rs +
+                                   " m: the map's .ot bytes differ from OcTree::insertPointCloud's; nothing is "
+                                   "timed");
+      }
+      // The thread counts take turns within each repeat, so that a change in the machine's load
+      // during the run falls on all of them alike.
+      struct Times {
+        std::vector<double> map, apply, dist, cast, merge;
+        bool equal = true;
+      };
+      std::vector<Times> times(counts.size());
+      for (unsigned r = 0; r < repeats; ++r) {
+        for (size_t c = 0; c < counts.size(); ++c) {
+          last.reset(new octobatch::Map(res, octobatch::Options().threads(counts[c])));
           double apply = 0, dist = 0, cast = 0, merge = 0;
           const double t = now();
           for (const Scan& s : scans) {
@@ -222,18 +234,22 @@ int main(int argc, char** argv) {
             cast += b.batch_seconds;
             merge += b.merge_seconds;
           }
-          tm.push_back(now() - t);
-          ta.push_back(apply);
-          td.push_back(dist);
-          tb.push_back(cast);
-          tg.push_back(merge);
+          Times& tc = times[c];
+          tc.map.push_back(now() - t);
+          tc.apply.push_back(apply);
+          tc.dist.push_back(dist);
+          tc.cast.push_back(cast);
+          tc.merge.push_back(merge);
+          tc.equal = tc.equal && last->writeToBuffer().str() == expected;
         }
-        const double map_s = median(tm), apply_s = median(ta);
-        const bool equal = last->writeToBuffer().str() == expected;
+      }
+      for (size_t c = 0; c < counts.size(); ++c) {
+        Times& tc = times[c];
+        const double map_s = median(tc.map), apply_s = median(tc.apply);
         std::printf("  Map::insertPointCloud %2u thread%s %.3f s (batch %.3f = prepare %.3f + cast %.3f + merge %.3f;"
                     " apply %.3f): %6.2fx OctoMap%s\n",
-                    threads, threads == 1 ? " " : "s", map_s, map_s - apply_s, median(td), median(tb), median(tg),
-                    apply_s, octomap_s / map_s, equal ? "" : "  NOT EQUAL");
+                    counts[c], counts[c] == 1 ? " " : "s", map_s, map_s - apply_s, median(tc.dist), median(tc.cast),
+                    median(tc.merge), apply_s, octomap_s / map_s, tc.equal ? "" : "  NOT EQUAL");
       }
       if (last)
         std::printf("  memoryUsage: Map %.1f MB, OcTree %.1f MB (%.2fx)\n", last->memoryUsage() / 1e6,

@@ -38,6 +38,7 @@ const BUSY_HOLD: Duration = Duration::from_millis(250);
 
 /// The low bits of [`Shared::taken`] that count the shares taken (more than [`crate::batch::MAX_THREADS`]).
 const SLOT_BITS: u32 = 16;
+/// The shares taken, in [`Shared::taken`].
 const SLOT_MASK: u64 = (1 << SLOT_BITS) - 1;
 
 /// Whether waiting members spin: OpenMP's `OMP_WAIT_POLICY`, from `OCTOBATCH_WAIT_POLICY`.
@@ -95,10 +96,8 @@ unsafe impl Send for JobRef {}
 
 /// What the members share.
 struct Shared {
-    /// The current job; workers read it after they see a new `generation`.
+    /// The current job; workers read it after they see a new generation in `taken`.
     job: Mutex<Option<JobRef>>,
-    /// Bumped for every job.
-    generation: AtomicU64,
     /// The shares of the current job that were taken: its generation in the high 48 bits and,
     /// in the low [`SLOT_BITS`], the number of shares taken so far (from 1: share 0 is the
     /// caller's). A worker takes the next share by incrementing it, if it is still the
@@ -181,7 +180,6 @@ impl Team {
         let policy = WaitPolicy::from_env();
         let shared = Arc::new(Shared {
             job: Mutex::new(None),
-            generation: AtomicU64::new(0),
             taken: AtomicU64::new(0),
             left: AtomicUsize::new(0),
             sleeping: AtomicUsize::new(0),
@@ -257,11 +255,10 @@ impl Team {
         *lock(&shared.job) = Some(JobRef(erased));
         shared.rest.store(false, Ordering::Relaxed);
         shared.left.store(0, Ordering::SeqCst);
-        let generation = shared.generation.load(Ordering::SeqCst) + 1;
+        let generation = shared.generation() + 1;
         shared
             .taken
             .store(generation << SLOT_BITS | 1, Ordering::SeqCst);
-        shared.generation.store(generation, Ordering::SeqCst);
         if shared.sleeping.load(Ordering::SeqCst) > 0 {
             let _guard = lock(&shared.lock);
             shared.wake.notify_all();
@@ -393,6 +390,11 @@ impl Shared {
         }
     }
 
+    /// The generation of the current job, bumped for every job (the high bits of `taken`).
+    fn generation(&self) -> u64 {
+        self.taken.load(Ordering::SeqCst) >> SLOT_BITS
+    }
+
     /// Takes the next share of the job of `generation`, if that is still the current job and
     /// a share is left.
     fn take_share(&self, generation: u64, threads: u64) -> Option<usize> {
@@ -476,7 +478,7 @@ fn next_job(shared: &Shared, seen: u64) -> Option<u64> {
         if shared.stop.load(Ordering::SeqCst) {
             return None;
         }
-        let generation = shared.generation.load(Ordering::SeqCst);
+        let generation = shared.generation();
         if generation != seen {
             return Some(generation);
         }
@@ -486,9 +488,7 @@ fn next_job(shared: &Shared, seen: u64) -> Option<u64> {
         }
         let mut guard = lock(&shared.lock);
         shared.sleeping.fetch_add(1, Ordering::SeqCst);
-        while shared.generation.load(Ordering::SeqCst) == seen
-            && !shared.stop.load(Ordering::SeqCst)
-        {
+        while shared.generation() == seen && !shared.stop.load(Ordering::SeqCst) {
             guard = shared
                 .wake
                 .wait(guard)
@@ -541,7 +541,7 @@ mod tests {
             assert!(by_caller > 0, "the caller ran no worker's share");
         }
         // A closed job hands out no share, not even to a worker that saw it late.
-        let generation = team.shared.generation.load(Ordering::SeqCst);
+        let generation = team.shared.generation();
         assert_eq!(team.shared.take_share(generation, threads as u64), None);
         assert_eq!(team.shared.take_share(generation - 1, threads as u64), None);
     }

@@ -505,15 +505,21 @@ impl Map {
                 max: self.bbx.max,
             }),
         };
-        if self.updater.is_none() {
-            self.updater = Some(Updater::for_map(self.resolution(), self.options)?);
-        }
-        let updater = self.updater.as_mut().expect("created above");
+        self.make_updater()?;
+        let updater = self.updater.as_mut().expect("made above");
         let mut batch = std::mem::take(&mut self.batch);
         let r = updater.compute_update_into(scan, &params, &mut batch);
         let r = r.and_then(|()| self.apply_batch(&batch, lazy_eval));
         self.batch = batch;
         r
+    }
+
+    /// Makes the map's updater on first use: fails where its threads cannot be started.
+    fn make_updater(&mut self) -> Result<()> {
+        if self.updater.is_none() {
+            self.updater = Some(Updater::for_map(self.resolution(), self.options)?);
+        }
+        Ok(())
     }
 
     /// The batch of the last `insert_*` call.
@@ -610,8 +616,8 @@ impl Map {
         let start = Instant::now();
         // The team of the updater (made here for a map that has batched nothing yet); where its
         // threads cannot be started, the apply runs serially.
-        if self.threads > 1 && self.updater.is_none() {
-            self.updater = Updater::for_map(self.resolution(), self.options).ok();
+        if self.threads > 1 {
+            self.make_updater().ok();
         }
         let (miss, hit) = (self.occ.prob_miss_log, self.occ.prob_hit_log);
         let bounds = self.bounds();
