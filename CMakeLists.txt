@@ -19,6 +19,22 @@ set(OCTOBATCH_SANITIZE "" CACHE STRING
 
 include(GNUInstallDirs)
 
+# The crate's version must be the project's, and its ABI version names the shared library:
+# liboctobatch.so.<abi> (its SONAME), installed as liboctobatch.so -> .so.<abi> -> .so.<version>.
+file(STRINGS "${CMAKE_SOURCE_DIR}/Cargo.toml" OCTOBATCH_CRATE_VERSION REGEX "^version = " LIMIT_COUNT 1)
+string(REGEX REPLACE "^version = \"(.*)\"$" "\\1" OCTOBATCH_CRATE_VERSION "${OCTOBATCH_CRATE_VERSION}")
+if(NOT OCTOBATCH_CRATE_VERSION STREQUAL PROJECT_VERSION)
+  message(FATAL_ERROR "Cargo.toml has version ${OCTOBATCH_CRATE_VERSION}, CMakeLists.txt ${PROJECT_VERSION}")
+endif()
+file(STRINGS "${CMAKE_SOURCE_DIR}/Cargo.toml" OCTOBATCH_ABI REGEX "^abi = \"[0-9]+\"$")
+string(REGEX REPLACE "^abi = \"([0-9]+)\"$" "\\1" OCTOBATCH_ABI "${OCTOBATCH_ABI}")
+if(NOT OCTOBATCH_ABI MATCHES "^[0-9]+$")
+  message(FATAL_ERROR "Cargo.toml lacks its line abi = \"<number>\" ([package.metadata.octobatch])")
+endif()
+set(OCTOBATCH_LINK_NAME "${CMAKE_SHARED_LIBRARY_PREFIX}octobatch${CMAKE_SHARED_LIBRARY_SUFFIX}")
+set(OCTOBATCH_SONAME "${OCTOBATCH_LINK_NAME}.${OCTOBATCH_ABI}")
+set(OCTOBATCH_REAL_NAME "${OCTOBATCH_LINK_NAME}.${PROJECT_VERSION}")
+
 find_program(CARGO_EXECUTABLE cargo HINTS "$ENV{CARGO_HOME}/bin" "$ENV{HOME}/.cargo/bin" REQUIRED)
 
 option(OCTOBATCH_BUILD_TOOLS "Build (and install) the octobatch command-line tool beside the library" ON)
@@ -58,9 +74,11 @@ add_custom_command(
   OUTPUT "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}"
   # A byproduct, not an OUTPUT: as an OUTPUT (named octobatch, like the library target) CMake
   # reports a dependency cycle.
-  BYPRODUCTS "${OCTOBATCH_CLI}"
+  BYPRODUCTS "${OCTOBATCH_CLI}" "${OCTOBATCH_LIB_DIR}/${OCTOBATCH_SONAME}"
   COMMAND "${CARGO_EXECUTABLE}" build ${OCTOBATCH_CARGO_TARGETS} --profile ${OCTOBATCH_CARGO_PROFILE}
           --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}"
+  # Programs linked in this tree record the SONAME, and find it beside the library.
+  COMMAND "${CMAKE_COMMAND}" -E create_symlink "${OCTOBATCH_LINK_NAME}" "${OCTOBATCH_LIB_DIR}/${OCTOBATCH_SONAME}"
   WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
   DEPENDS ${OCTOBATCH_RUST_SOURCES} "${CMAKE_SOURCE_DIR}/Cargo.toml" "${CMAKE_SOURCE_DIR}/build.rs"
   COMMENT "Building the octobatch crate with cargo (${OCTOBATCH_CARGO_PROFILE})"
@@ -73,7 +91,7 @@ find_package(Threads REQUIRED)
 add_library(octobatch SHARED IMPORTED GLOBAL)
 set_target_properties(octobatch PROPERTIES
   IMPORTED_LOCATION "${OCTOBATCH_SHARED_LIB}"
-  IMPORTED_SONAME "${CMAKE_SHARED_LIBRARY_PREFIX}octobatch${CMAKE_SHARED_LIBRARY_SUFFIX}"
+  IMPORTED_SONAME "${OCTOBATCH_SONAME}"
   INTERFACE_INCLUDE_DIRECTORIES "${OCTOBATCH_INCLUDE_DIR}")
 add_dependencies(octobatch octobatch_cargo)
 add_library(octobatch::octobatch ALIAS octobatch)
@@ -88,11 +106,20 @@ add_library(octobatch::static ALIAS octobatch_static)
 
 add_library(octobatch_cxx INTERFACE)
 target_link_libraries(octobatch_cxx INTERFACE octobatch::octobatch)
-target_compile_features(octobatch_cxx INTERFACE cxx_std_14)
+# C++11, as OctoMap 1.9 (cpp_tests/test_standard.cpp compiles the headers in C++11 to C++20).
+target_compile_features(octobatch_cxx INTERFACE cxx_std_11)
 add_library(octobatch::cxx ALIAS octobatch_cxx)
 
 # --- install ---------------------------------------------------------------------------------
-install(FILES "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}")
+# The shared library as liboctobatch.so.<version>, with the links liboctobatch.so.<abi> (for the
+# loader) and liboctobatch.so (for the linker's -loctobatch) to it.
+install(FILES "${OCTOBATCH_SHARED_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}" RENAME "${OCTOBATCH_REAL_NAME}")
+set(OCTOBATCH_LINKS_DIR "${CMAKE_BINARY_DIR}/install-links")
+file(MAKE_DIRECTORY "${OCTOBATCH_LINKS_DIR}")
+file(CREATE_LINK "${OCTOBATCH_REAL_NAME}" "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_SONAME}" SYMBOLIC)
+file(CREATE_LINK "${OCTOBATCH_SONAME}" "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_LINK_NAME}" SYMBOLIC)
+install(FILES "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_SONAME}" "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_LINK_NAME}"
+  "${OCTOBATCH_STATIC_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}")
 if(OCTOBATCH_BUILD_TOOLS)
   install(PROGRAMS "${OCTOBATCH_CLI}" DESTINATION "${CMAKE_INSTALL_BINDIR}")
 endif()

@@ -28,6 +28,30 @@ target_compile_options(test_c_header PRIVATE ${OCTOBATCH_WARNINGS} -pedantic ${O
 target_link_options(test_c_header PRIVATE ${OCTOBATCH_SANITIZE_FLAGS})
 add_test(NAME test_c_header COMMAND test_c_header)
 
+# The C header in C99 as well (test_c_header is C11).
+add_executable(test_c99_header test_c_header.c)
+target_link_libraries(test_c99_header PRIVATE octobatch::octobatch)
+set_target_properties(test_c99_header PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(test_c99_header PRIVATE ${OCTOBATCH_WARNINGS} -pedantic ${OCTOBATCH_SANITIZE_FLAGS})
+target_link_options(test_c99_header PRIVATE ${OCTOBATCH_SANITIZE_FLAGS})
+add_test(NAME test_c99_header COMMAND test_c99_header)
+
+# The C++ headers in every standard from C++11 (OctoMap 1.9's) to C++20, pedantic, each a program
+# that runs; and as C++98, where they must stop at one #error naming the minimum standard.
+foreach(std 11 14 17 20)
+  octobatch_program(test_cxx${std} test_standard.cpp)
+  set_target_properties(test_cxx${std} PROPERTIES CXX_STANDARD ${std} CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
+  target_compile_options(test_cxx${std} PRIVATE -Wpedantic)
+  add_test(NAME test_cxx${std} COMMAND test_cxx${std})
+endforeach()
+add_test(NAME test_cxx98_error
+  COMMAND "${CMAKE_CXX_COMPILER}" -std=c++98 -fsyntax-only "-I${OCTOBATCH_INCLUDE_DIR}"
+          "${CMAKE_CURRENT_SOURCE_DIR}/test_cxx98.cpp")
+# Only the #error: any other error (a page of template errors) fails the test.
+set_tests_properties(test_cxx98_error PROPERTIES
+  PASS_REGULAR_EXPRESSION "#error \"octobatch's C\\+\\+ headers need C\\+\\+11 or later"
+  FAIL_REGULAR_EXPRESSION "error: [^#]")
+
 # consumer_package: installs this build into a scratch prefix, then builds and runs
 # cpp_tests/consumer against it with find_package(octobatch) and pkg-config (see run.cmake).
 # Not under a sanitizer: the consumer is built without one.
@@ -35,7 +59,7 @@ if(NOT OCTOBATCH_SANITIZE)
   add_test(NAME consumer_package
     COMMAND "${CMAKE_COMMAND}"
             "-DBUILD_DIR=${CMAKE_BINARY_DIR}" "-DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer"
-            "-DLIBDIR=${CMAKE_INSTALL_LIBDIR}" "-DVERSION=${PROJECT_VERSION}"
+            "-DLIBDIR=${CMAKE_INSTALL_LIBDIR}" "-DVERSION=${PROJECT_VERSION}" "-DABI=${OCTOBATCH_ABI}"
             "-DGENERATOR=${CMAKE_GENERATOR}" "-DC_COMPILER=${CMAKE_C_COMPILER}"
             "-DCXX_COMPILER=${CMAKE_CXX_COMPILER}"
             -P "${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake")

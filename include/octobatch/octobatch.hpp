@@ -6,6 +6,11 @@
 #ifndef OCTOBATCH_HPP
 #define OCTOBATCH_HPP
 
+// C++11 or later, as OctoMap 1.9 itself: one clear message instead of a page of errors.
+#if __cplusplus < 201103L
+#error "octobatch's C++ headers need C++11 or later (-std=c++11), as OctoMap 1.9 does"
+#else
+
 #include <octobatch/octobatch.h>
 
 #include <algorithm>
@@ -139,9 +144,13 @@ class Handle {
  public:
   Handle() = default;
   explicit Handle(T* h) : h_(h) {}
-  Handle(Handle&& o) noexcept : h_(std::exchange(o.h_, nullptr)) {}
+  Handle(Handle&& o) noexcept : h_(o.h_) { o.h_ = nullptr; }
   Handle& operator=(Handle&& o) noexcept {
-    if (this != &o) { Free(h_); h_ = std::exchange(o.h_, nullptr); }
+    if (this != &o) {
+      Free(h_);
+      h_ = o.h_;
+      o.h_ = nullptr;
+    }
     return *this;
   }
   Handle(const Handle&) = delete;
@@ -928,5 +937,7 @@ class Map {
 // ============================================================================================
 
 }  // namespace octobatch
+
+#endif  // C++11
 
 #endif  // OCTOBATCH_HPP

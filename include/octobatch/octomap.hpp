@@ -6,6 +6,11 @@
 #ifndef OCTOBATCH_OCTOMAP_HPP
 #define OCTOBATCH_OCTOMAP_HPP
 
+// C++11 or later, as OctoMap 1.9 itself: one clear message instead of a page of errors.
+#if __cplusplus < 201103L
+#error "octobatch's C++ headers need C++11 or later (-std=c++11), as OctoMap 1.9 does"
+#else
+
 #include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 #include <octomap/OcTreeKey.h>
@@ -539,5 +544,7 @@ inline std::unique_ptr<octomap::OcTree> Map::toOcTree() const {
 // ============================================================================================
 
 }  // namespace octobatch
+
+#endif  // C++11
 
 #endif  // OCTOBATCH_OCTOMAP_HPP
