@@ -6,7 +6,7 @@ project(octobatch VERSION 0.1.0 LANGUAGES C CXX)
 #   octobatch::static     the static library
 #   octobatch::cxx        the header-only C++ layer (links octobatch::octobatch)
 # `cmake --install` installs both libraries, the headers, octobatch-config.cmake, its version
-# file and octobatch.pc, and the command-line tool `octobatch`.
+# file and octobatch.pc, and, with -DOCTOBATCH_BUILD_TOOLS=ON, the command-line tool `octobatch`.
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -37,7 +37,7 @@ set(OCTOBATCH_REAL_NAME "${OCTOBATCH_LINK_NAME}.${PROJECT_VERSION}")
 
 find_program(CARGO_EXECUTABLE cargo HINTS "$ENV{CARGO_HOME}/bin" "$ENV{HOME}/.cargo/bin" REQUIRED)
 
-option(OCTOBATCH_BUILD_TOOLS "Build (and install) the octobatch command-line tool beside the library" ON)
+option(OCTOBATCH_BUILD_TOOLS "Build (and install) the octobatch command-line tool (the crate in tools/) beside the library" OFF)
 set(OCTOBATCH_CARGO_PROFILE "" CACHE STRING
   "cargo profile of the crate (empty: release, or dev where CMAKE_BUILD_TYPE is Debug)")
 if(NOT OCTOBATCH_CARGO_PROFILE)
@@ -53,11 +53,12 @@ if(OCTOBATCH_CARGO_PROFILE STREQUAL "dev")
 else()
   set(OCTOBATCH_CARGO_DIR ${OCTOBATCH_CARGO_PROFILE})
 endif()
-# The library alone leaves out the tool's own dependencies (the crate's default feature cli).
+# The library is the workspace's root package; the tool is its member octobatch-tools, built only
+# when asked, so that the library's build compiles none of the tool's dependencies.
+set(OCTOBATCH_CARGO_TOOLS_COMMAND)
 if(OCTOBATCH_BUILD_TOOLS)
-  set(OCTOBATCH_CARGO_TARGETS --lib --bins)
-else()
-  set(OCTOBATCH_CARGO_TARGETS --lib --no-default-features)
+  set(OCTOBATCH_CARGO_TOOLS_COMMAND COMMAND "${CARGO_EXECUTABLE}" build -p octobatch-tools --bin octobatch
+      --profile ${OCTOBATCH_CARGO_PROFILE} --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}")
 endif()
 
 # cargo's --target-dir. Each build tree has its own by default; scripts/test.sh points its builds
@@ -66,21 +67,24 @@ set(OCTOBATCH_CARGO_TARGET_DIR "${CMAKE_BINARY_DIR}/cargo" CACHE PATH "cargo --t
 set(OCTOBATCH_LIB_DIR "${OCTOBATCH_CARGO_TARGET_DIR}/${OCTOBATCH_CARGO_DIR}")
 set(OCTOBATCH_SHARED_LIB "${OCTOBATCH_LIB_DIR}/${CMAKE_SHARED_LIBRARY_PREFIX}octobatch${CMAKE_SHARED_LIBRARY_SUFFIX}")
 set(OCTOBATCH_STATIC_LIB "${OCTOBATCH_LIB_DIR}/${CMAKE_STATIC_LIBRARY_PREFIX}octobatch${CMAKE_STATIC_LIBRARY_SUFFIX}")
-# The command-line tool (src/bin/octobatch.rs), built by the same cargo command.
+# The command-line tool (tools/src/bin/octobatch/), built after the library.
 set(OCTOBATCH_CLI "${OCTOBATCH_LIB_DIR}/octobatch${CMAKE_EXECUTABLE_SUFFIX}")
 
-file(GLOB_RECURSE OCTOBATCH_RUST_SOURCES CONFIGURE_DEPENDS "${CMAKE_SOURCE_DIR}/src/*.rs")
+file(GLOB_RECURSE OCTOBATCH_RUST_SOURCES CONFIGURE_DEPENDS "${CMAKE_SOURCE_DIR}/src/*.rs"
+  "${CMAKE_SOURCE_DIR}/tools/src/*.rs")
 add_custom_command(
   OUTPUT "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}"
   # A byproduct, not an OUTPUT: as an OUTPUT (named octobatch, like the library target) CMake
   # reports a dependency cycle.
   BYPRODUCTS "${OCTOBATCH_CLI}" "${OCTOBATCH_LIB_DIR}/${OCTOBATCH_SONAME}"
-  COMMAND "${CARGO_EXECUTABLE}" build ${OCTOBATCH_CARGO_TARGETS} --profile ${OCTOBATCH_CARGO_PROFILE}
+  COMMAND "${CARGO_EXECUTABLE}" build -p octobatch --lib --profile ${OCTOBATCH_CARGO_PROFILE}
           --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}"
+  ${OCTOBATCH_CARGO_TOOLS_COMMAND}
   # Programs linked in this tree record the SONAME, and find it beside the library.
   COMMAND "${CMAKE_COMMAND}" -E create_symlink "${OCTOBATCH_LINK_NAME}" "${OCTOBATCH_LIB_DIR}/${OCTOBATCH_SONAME}"
   WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
   DEPENDS ${OCTOBATCH_RUST_SOURCES} "${CMAKE_SOURCE_DIR}/Cargo.toml" "${CMAKE_SOURCE_DIR}/build.rs"
+          "${CMAKE_SOURCE_DIR}/tools/Cargo.toml"
   COMMENT "Building the octobatch crate with cargo (${OCTOBATCH_CARGO_PROFILE})"
   USES_TERMINAL)
 add_custom_target(octobatch_cargo ALL DEPENDS "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}")
@@ -100,7 +104,9 @@ add_library(octobatch_static STATIC IMPORTED GLOBAL)
 set_target_properties(octobatch_static PROPERTIES
   IMPORTED_LOCATION "${OCTOBATCH_STATIC_LIB}"
   INTERFACE_INCLUDE_DIRECTORIES "${OCTOBATCH_INCLUDE_DIR}"
-  INTERFACE_LINK_LIBRARIES "Threads::Threads;${CMAKE_DL_LIBS};m")
+  INTERFACE_LINK_LIBRARIES "Threads::Threads;${CMAKE_DL_LIBS};m"
+  # A shared library that links it exports none of its symbols (Rust's or ob_*).
+  INTERFACE_LINK_OPTIONS "LINKER:--exclude-libs,${CMAKE_STATIC_LIBRARY_PREFIX}octobatch${CMAKE_STATIC_LIBRARY_SUFFIX}")
 add_dependencies(octobatch_static octobatch_cargo)
 add_library(octobatch::static ALIAS octobatch_static)
 

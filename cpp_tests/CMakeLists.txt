@@ -52,6 +52,24 @@ set_tests_properties(test_cxx98_error PROPERTIES
   PASS_REGULAR_EXPRESSION "#error \"octobatch's C\\+\\+ headers need C\\+\\+11 or later"
   FAIL_REGULAR_EXPRESSION "error: [^#]")
 
+# exported_symbols: the shared library exports the header's functions and nothing else.
+add_test(NAME exported_symbols
+  COMMAND "${CMAKE_COMMAND}" "-DLIBRARY=${OCTOBATCH_SHARED_LIB}" "-DHEADER=${OCTOBATCH_INCLUDE_DIR}/octobatch/octobatch.h"
+          -P "${CMAKE_CURRENT_SOURCE_DIR}/exported_symbols.cmake")
+# plugin_static: the static library inside a plugin that a program loads with dlopen works, and
+# the plugin exports none of octobatch's or Rust's symbols (octobatch::static links with
+# --exclude-libs for it).
+add_library(octobatch_plugin MODULE plugin/plugin.c)
+target_link_libraries(octobatch_plugin PRIVATE octobatch::static)
+set_target_properties(octobatch_plugin PROPERTIES C_STANDARD 11 C_VISIBILITY_PRESET hidden)
+target_compile_options(octobatch_plugin PRIVATE ${OCTOBATCH_WARNINGS})
+add_executable(load_plugin plugin/load_plugin.c)
+target_link_libraries(load_plugin PRIVATE ${CMAKE_DL_LIBS})
+target_compile_options(load_plugin PRIVATE ${OCTOBATCH_WARNINGS})
+add_test(NAME plugin_static
+  COMMAND "${CMAKE_COMMAND}" "-DLOADER=$<TARGET_FILE:load_plugin>" "-DPLUGIN=$<TARGET_FILE:octobatch_plugin>"
+          -P "${CMAKE_CURRENT_SOURCE_DIR}/plugin/check.cmake")
+
 # consumer_package: installs this build into a scratch prefix, then builds and runs
 # cpp_tests/consumer against it with find_package(octobatch) and pkg-config (see run.cmake).
 # Not under a sanitizer: the consumer is built without one.

@@ -116,9 +116,9 @@ rust_sanitizer() {
 
 # --- the steps ----------------------------------------------------------------------------------
 
-# The library alone: the command-line tool's dependencies (the `cli` feature) are not compiled
-# again for every instrumented build.
-library=(--no-default-features)
+# The library's package alone: the command-line tool's crate (tools/) and its dependencies are
+# not compiled again for every instrumented build.
+library=(-p octobatch)
 
 # The release profile without LTO and with many codegen units, so that the sanitized builds
 # compile in a fraction of the time; line tables for readable reports.

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test of octobatch, in order, stopping at the first failure:
 #   1. cargo fmt --check
-#   2. cargo clippy --all-targets -- -D warnings
+#   2. cargo clippy --workspace --all-targets --all-features -- -D warnings
 #   3. cargo test in the `ci` profile of Cargo.toml: optimised, with the checks of a debug build
 #      (overflow checks, debug_assert!s) on, without LTO
 #   4. CMake Release build (C/C++ tests, examples) + ctest, including the consumer test of the
@@ -78,17 +78,17 @@ cmake_build_and_test() {
 }
 
 stage "cargo fmt --check" cargo fmt --check
-stage "cargo clippy" cargo clippy --all-targets -- -D warnings
+stage "cargo clippy" cargo clippy --workspace --all-targets --all-features -- -D warnings
 # One build for the Rust tests that is both fast to run and checked as a debug build is (the
 # `ci` profile); the release profile's LTO is for the CMake build of the library.
-stage "cargo test --profile ci" cargo test --profile ci
+stage "cargo test --profile ci" cargo test --profile ci --workspace --all-features
 # The C/C++ tests against the library and tool of the `ci` profile (the library's debug checks
 # on, nothing compiled again), then under the sanitizers against the release profile that users
-# build (LTO; the library alone, whose few dependencies compile quickly).
+# build (LTO; the library alone, whose one dependency compiles quickly).
 stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release \
-  -DOCTOBATCH_CARGO_PROFILE=ci
+  -DOCTOBATCH_CARGO_PROFILE=ci -DOCTOBATCH_BUILD_TOOLS=ON
 stage "Rust tests on the corridor set of ctest" env \
-  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --profile ci --test graph --test cli -- --ignored
+  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --profile ci -p octobatch-tools --test graph --test cli -- --ignored
 # scalar_tests: the tests of the batches with the AVX2 code switched off, as on ARM boards.
 scalar_tests() {
   OCTOBATCH_SCALAR=1 cargo test --profile ci --test methods

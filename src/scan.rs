@@ -71,6 +71,7 @@ impl Pose {
     }
 
     /// A pose from a nalgebra isometry (its quaternion and translation taken as they are).
+    #[cfg(feature = "nalgebra")]
     pub fn from_isometry(iso: &nalgebra::Isometry3<f32>) -> Self {
         let q = iso.rotation.quaternion();
         let t = iso.translation.vector;
@@ -81,6 +82,7 @@ impl Pose {
     }
 
     /// The pose as a nalgebra isometry (the quaternion is normalised by nalgebra).
+    #[cfg(feature = "nalgebra")]
     pub fn to_isometry(&self) -> nalgebra::Isometry3<f32> {
         let [w, x, y, z] = self.rotation;
         nalgebra::Isometry3::from_parts(
@@ -183,9 +185,12 @@ mod tests {
         let pose = Pose::from_xyz_rpy(1.0, 0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2);
         let p = pose.transform([1.0, 0.0, 0.0]);
         assert!((p[0] - 1.0).abs() < 1e-6 && (p[1] - 1.0).abs() < 1e-6 && p[2].abs() < 1e-6);
-        let iso = pose.to_isometry();
-        let q = iso.transform_point(&nalgebra::Point3::new(1.0, 0.0, 0.0));
-        assert!((q.x - p[0]).abs() < 1e-6 && (q.y - p[1]).abs() < 1e-6);
-        assert_eq!(Pose::from_isometry(&iso).translation, pose.translation);
+        #[cfg(feature = "nalgebra")]
+        {
+            let iso = pose.to_isometry();
+            let q = iso.transform_point(&nalgebra::Point3::new(1.0, 0.0, 0.0));
+            assert!((q.x - p[0]).abs() < 1e-6 && (q.y - p[1]).abs() < 1e-6);
+            assert_eq!(Pose::from_isometry(&iso).translation, pose.translation);
+        }
     }
 }

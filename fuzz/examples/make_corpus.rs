@@ -10,9 +10,9 @@
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-use octobatch::io::{ScanEdge, ScanGraph};
 use octobatch::{Map, OcTreeKey, Options, Point3, Pose};
 use octobatch_fuzz::Case;
+use octobatch_tools::{ScanEdge, ScanGraph};
 
 const DATA: &str = "/usr/share/doc/liboctomap-dev/examples/data";
 
@@ -403,7 +403,7 @@ fn main() {
         bytes: 0,
     };
     let text = scan_text(data);
-    let scan = octobatch::io::text::parse_points(&text);
+    let scan = octobatch_tools::text::parse_points(&text);
     trees(&mut c, data, &scan);
     graphs(&mut c, data);
     pcds(&mut c, &scan);

@@ -2,9 +2,9 @@
 
 use std::io::Write;
 
-use octobatch::io::text::{parse_points, points_from_bytes_within, TextLimits};
-use octobatch::io::{parse_pcd, ScanGraph};
 use octobatch::{ErrorKind, Map, Options, Point3};
+use octobatch_tools::text::{parse_points, points_from_bytes_within, TextLimits};
+use octobatch_tools::{parse_pcd, ScanGraph};
 
 /// One thread: the readers do not batch, and a map's pool would only cost time.
 fn options() -> Options {
@@ -154,7 +154,7 @@ pub fn text(data: &[u8]) {
     if let Err(e) = &streamed {
         assert_format(e, "text");
     }
-    if octobatch::io::text::is_bzip2(data) || data.len() as u64 > TEXT_LIMITS.max_bytes {
+    if octobatch_tools::text::is_bzip2(data) || data.len() as u64 > TEXT_LIMITS.max_bytes {
         return;
     }
     if data.split(|&c| c == b'\n').any(|l| l.len() >= LINE_HELD) {

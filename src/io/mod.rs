@@ -1,16 +1,10 @@
-//! Files: OctoMap's ScanGraph (`.graph`), plain-text point clouds (optionally bzip2) and PCL's
-//! PCD point clouds.
+//! Files: OctoMap's `.bt` and `.ot` octree files, and the bounds-checked byte reader that readers
+//! of binary files share.
 //!
 //! Readers never trust a count read from a file for an allocation: memory grows only with the
-//! bytes actually present, and every failure names what was being read and where.
+//! bytes actually present, and every failure names what was being read and where. (The readers
+//! of scans, ScanGraph, text and PCD clouds, are the command-line tool's: the crate
+//! `octobatch-tools` in `tools/`.)
 
-pub mod cloud;
-pub mod graph;
 pub mod octree;
-pub mod pcd;
 pub mod reader;
-pub mod text;
-
-pub use cloud::{read_cloud, read_cloud_within, Cloud, CloudFormat};
-pub use graph::{ScanEdge, ScanGraph, ScanNode};
-pub use pcd::{parse_pcd, read_pcd, PcdCloud, PcdData};

@@ -17,8 +17,8 @@ use crate::args::CorridorArgs;
 use crate::fail::{Fail, Result};
 use crate::output::Output;
 use crate::progress;
-use octobatch::io::{text::read_points, ScanGraph, ScanNode};
 use octobatch::{Map, Options, Point3, Pose};
+use octobatch_tools::{text::read_points, ScanGraph, ScanNode};
 
 /// The sensor origin of scan `i`: `point3d(-4.0f + 0.45f * i, 0, 1)`.
 pub fn sensor_origin(i: u32) -> Point3 {

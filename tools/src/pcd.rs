@@ -21,13 +21,13 @@
 //! records of the fields in order, little-endian, right after the `DATA` line. Any fields may be
 //! present beside `x y z` (each of count 1, of any numeric type); the others are skipped.
 //! `DATA binary_compressed` is rejected with an error. NaN points are kept, as PCL keeps them
-//! in unorganized and organized clouds alike: an [`Updater`](crate::Updater) skips them.
+//! in unorganized and organized clouds alike: an [`Updater`](octobatch::Updater) skips them.
 
 use std::path::Path;
 
-use crate::error::{Error, ErrorKind, Result};
-use crate::key::Point3;
-use crate::scan::Pose;
+use octobatch::Point3;
+use octobatch::Pose;
+use octobatch::{Error, ErrorKind, Result};
 
 /// How the points of a PCD file are stored.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -334,7 +334,7 @@ fn ascii_points(
     })?;
     let mut points = Vec::new();
     let most = (count.min(usize::MAX as u64) as usize).min(data.len() / 6);
-    crate::memory::reserve(&mut points, most, "the PCD's points")?;
+    crate::reserve(&mut points, most, "the PCD's points")?;
     let mut lines = text
         .lines()
         .enumerate()

@@ -3,41 +3,24 @@
 //!
 //! Every subcommand explains its options with `--help`. Errors are one line on stderr,
 //! `octobatch: <message>`, with a non-zero exit code. The subcommands live in
-//! `src/bin/octobatch/`, one module each.
+//! `tools/src/bin/octobatch/`, one module each.
 
-#[path = "octobatch/args.rs"]
 mod args;
-#[path = "octobatch/bench.rs"]
 mod bench;
-#[path = "octobatch/compare.rs"]
 mod compare;
-#[path = "octobatch/corridor.rs"]
 mod corridor;
-#[path = "octobatch/debian.rs"]
 mod debian;
-#[path = "octobatch/distribution.rs"]
 mod distribution;
-#[path = "octobatch/fail.rs"]
 mod fail;
-#[path = "octobatch/graph2tree.rs"]
 mod graph2tree;
-#[path = "octobatch/info.rs"]
 mod info;
-#[path = "octobatch/legacy.rs"]
 mod legacy;
-#[path = "octobatch/maps.rs"]
 mod maps;
-#[path = "octobatch/output.rs"]
 mod output;
-#[path = "octobatch/plot.rs"]
 mod plot;
-#[path = "octobatch/progress.rs"]
 mod progress;
-#[path = "octobatch/render.rs"]
 mod render;
-#[path = "octobatch/scans.rs"]
 mod scans;
-#[path = "octobatch/treestats.rs"]
 mod treestats;
 
 use std::process::ExitCode;

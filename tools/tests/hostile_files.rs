@@ -6,9 +6,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use octobatch::io::text::{points_from_bytes_within, TextLimits};
-use octobatch::io::{parse_pcd, ScanGraph};
 use octobatch::{ErrorKind, Map, Options};
+use octobatch_tools::text::{points_from_bytes_within, TextLimits};
+use octobatch_tools::{parse_pcd, ScanGraph};
 
 /// The system allocator, counting the bytes in use and their peak.
 struct Counting;

@@ -22,10 +22,10 @@ use crate::output::Output;
 use crate::progress;
 use crate::scans::{is_graph, sensor_in_frame};
 use crate::treestats::{full_grid_memory, octomap_memory, TreeStats};
-use octobatch::io::text::TextLimits;
-use octobatch::io::{read_cloud_within, ScanGraph, ScanNode};
 use octobatch::map::{logodds, Occupancy};
 use octobatch::{compute_ray_keys, Map, Options, Pose, Scan};
+use octobatch_tools::text::TextLimits;
+use octobatch_tools::{read_cloud_within, ScanGraph, ScanNode};
 
 /// Checks the values graph2tree checks, in its order (NaN is rejected too).
 fn validate(args: &Graph2treeArgs) -> Result<()> {

@@ -1,10 +1,11 @@
 //! ScanGraph files: Debian's spherical_scan.graph and the corridor set, both written by OctoMap,
 //! read back and written again byte for byte; corrupt files fail with a format error.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
-use octobatch::io::ScanGraph;
 use octobatch::ErrorKind;
+use octobatch_tools::ScanGraph;
 
 /// Reads an OctoMap-written graph and checks it, and that it is written back byte for byte.
 fn reads_and_writes_back_identically(path: &std::path::Path) {
@@ -73,8 +74,8 @@ fn corrupt_graphs_fail_with_offsets() {
 /// the nodes per edge would take 40,000 x 40,000 steps.
 #[test]
 fn edges_naming_one_node_are_read_in_linear_time() {
-    use octobatch::io::{ScanEdge, ScanNode};
     use octobatch::Pose;
+    use octobatch_tools::{ScanEdge, ScanNode};
     let n = 40_000u32;
     let pose = Pose {
         translation: [0.0; 3],

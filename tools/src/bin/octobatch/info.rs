@@ -10,9 +10,9 @@ use crate::fail::Result;
 use crate::maps::read_map;
 use crate::output::Output;
 use crate::treestats::octomap_memory;
-use octobatch::io::text::TextLimits;
-use octobatch::io::{read_cloud_within, CloudFormat, ScanGraph};
 use octobatch::{Point3, Pose};
+use octobatch_tools::text::TextLimits;
+use octobatch_tools::{read_cloud_within, CloudFormat, ScanGraph};
 
 /// Minimum, mean and maximum of a set of values, and how many there were.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -2,9 +2,9 @@
 
 use std::path::Path;
 
-use octobatch::io::text::TextLimits;
-use octobatch::io::{read_cloud_within, ScanGraph};
 use octobatch::{Point3, Pose, Scan};
+use octobatch_tools::text::TextLimits;
+use octobatch_tools::{read_cloud_within, ScanGraph};
 
 use crate::fail::{Fail, Result};
 

@@ -7,8 +7,8 @@
 
 use std::io::{BufRead, BufReader};
 
-use crate::error::{Error, ErrorKind, Result};
-use crate::key::Point3;
+use octobatch::Point3;
+use octobatch::{Error, ErrorKind, Result};
 
 /// The first three numbers of a line, if it starts with three.
 fn parse_line(line: &str) -> Option<Point3> {
@@ -96,7 +96,7 @@ fn push_line(points: &mut Vec<Point3>, max_points: u64, line: &[u8], start: u64)
             ));
         }
         if points.len() == points.capacity() {
-            crate::memory::reserve(points, points.len().max(1024), "the cloud's points")?;
+            crate::reserve(points, points.len().max(1024), "the cloud's points")?;
         }
         points.push(p);
     }

@@ -6,13 +6,14 @@
 //! the pictures are PNGs. Tests that need Debian's data or tools skip with a message naming the
 //! package (tests/common), and fail under CI=true.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use octobatch::io::{ScanGraph, ScanNode};
 use octobatch::Pose;
+use octobatch_tools::{ScanGraph, ScanNode};
 
 use common::debian_data as data;
 

@@ -8,10 +8,10 @@
 
 use std::path::Path;
 
-use super::reader::Reader;
-use crate::error::{Error, ErrorKind, Result};
-use crate::key::Point3;
-use crate::scan::Pose;
+use octobatch::io::reader::Reader;
+use octobatch::Point3;
+use octobatch::Pose;
+use octobatch::{Error, ErrorKind, Result};
 
 /// One scan of a graph: points in the sensor frame and the pose of that frame.
 #[derive(Clone, Debug, PartialEq)]

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use octobatch::io::text::TextLimits;
+use octobatch_tools::text::TextLimits;
 
 /// Fast, OctoMap-exact occupancy maps from recorded scans.
 #[derive(Debug, Parser)]

@@ -2,12 +2,13 @@
 //! clouds, NaN points, viewpoints) and text point clouds, plain and bzip2-compressed. Every
 //! fixture is made here, by hand, byte by byte.
 
+#[path = "../../tests/common/mod.rs"]
 mod common;
 
 use std::io::Write;
 
-use octobatch::io::{parse_pcd, read_cloud, read_pcd, CloudFormat, PcdData};
 use octobatch::ErrorKind;
+use octobatch_tools::{parse_pcd, read_cloud, read_pcd, CloudFormat, PcdData};
 
 /// A PCD header as PCL's `PCDWriter::generateHeader` writes it; `columns` holds the FIELDS,
 /// SIZE, TYPE and COUNT lines' values.

@@ -2,11 +2,11 @@
 
 use std::path::Path;
 
-use super::pcd::parse_pcd;
-use super::text::{points_from_bytes_within, TextLimits};
-use crate::error::{Error, ErrorKind, Result};
-use crate::key::Point3;
-use crate::scan::Pose;
+use crate::pcd::parse_pcd;
+use crate::text::{points_from_bytes_within, TextLimits};
+use octobatch::Point3;
+use octobatch::Pose;
+use octobatch::{Error, ErrorKind, Result};
 
 /// The file formats [`read_cloud`] tells apart.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
