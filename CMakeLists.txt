@@ -117,19 +117,35 @@ target_compile_features(octobatch_cxx INTERFACE cxx_std_11)
 add_library(octobatch::cxx ALIAS octobatch_cxx)
 
 # --- install ---------------------------------------------------------------------------------
+# In three components, the Debian packages of cmake/packaging.cmake: runtime (liboctobatch0),
+# development (liboctobatch-dev) and tools (octobatch-tools).
 # The shared library as liboctobatch.so.<version>, with the links liboctobatch.so.<abi> (for the
 # loader) and liboctobatch.so (for the linker's -loctobatch) to it.
-install(FILES "${OCTOBATCH_SHARED_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}" RENAME "${OCTOBATCH_REAL_NAME}")
+install(FILES "${OCTOBATCH_SHARED_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}" RENAME "${OCTOBATCH_REAL_NAME}"
+  COMPONENT runtime)
 set(OCTOBATCH_LINKS_DIR "${CMAKE_BINARY_DIR}/install-links")
 file(MAKE_DIRECTORY "${OCTOBATCH_LINKS_DIR}")
 file(CREATE_LINK "${OCTOBATCH_REAL_NAME}" "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_SONAME}" SYMBOLIC)
 file(CREATE_LINK "${OCTOBATCH_SONAME}" "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_LINK_NAME}" SYMBOLIC)
-install(FILES "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_SONAME}" "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_LINK_NAME}"
-  "${OCTOBATCH_STATIC_LIB}" DESTINATION "${CMAKE_INSTALL_LIBDIR}")
+install(FILES "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_SONAME}" DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT runtime)
+install(FILES "${OCTOBATCH_LINKS_DIR}/${OCTOBATCH_LINK_NAME}" "${OCTOBATCH_STATIC_LIB}"
+  DESTINATION "${CMAKE_INSTALL_LIBDIR}" COMPONENT development)
 if(OCTOBATCH_BUILD_TOOLS)
-  install(PROGRAMS "${OCTOBATCH_CLI}" DESTINATION "${CMAKE_INSTALL_BINDIR}")
+  install(PROGRAMS "${OCTOBATCH_CLI}" DESTINATION "${CMAKE_INSTALL_BINDIR}" COMPONENT tools)
 endif()
-install(DIRECTORY include/octobatch DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
+# `cmake --install --strip` (and CPack's packages) strip the shared library and the tool, which
+# install(FILES) would not: they are built by cargo, not by a CMake target.
+foreach(stripped "runtime:${CMAKE_INSTALL_LIBDIR}/${OCTOBATCH_REAL_NAME}" "tools:${CMAKE_INSTALL_BINDIR}/octobatch")
+  string(REPLACE ":" ";" stripped "${stripped}")
+  list(GET stripped 0 component)
+  list(GET stripped 1 file)
+  if(component STREQUAL "runtime" OR OCTOBATCH_BUILD_TOOLS)
+    install(CODE "if(CMAKE_INSTALL_DO_STRIP)
+  execute_process(COMMAND \"${CMAKE_STRIP}\" --strip-unneeded \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/${file}\")
+endif()" COMPONENT ${component})
+  endif()
+endforeach()
+install(DIRECTORY include/octobatch DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}" COMPONENT development)
 
 include(CMakePackageConfigHelpers)
 set(OCTOBATCH_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/octobatch")
@@ -157,8 +173,11 @@ foreach(dir LIBDIR INCLUDEDIR)
 endforeach()
 configure_file(cmake/octobatch.pc.in "${CMAKE_BINARY_DIR}/octobatch.pc" @ONLY)
 install(FILES "${CMAKE_BINARY_DIR}/octobatch-config.cmake" "${CMAKE_BINARY_DIR}/octobatch-config-version.cmake"
-  DESTINATION "${OCTOBATCH_CMAKE_DIR}")
-install(FILES "${CMAKE_BINARY_DIR}/octobatch.pc" DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
+  DESTINATION "${OCTOBATCH_CMAKE_DIR}" COMPONENT development)
+install(FILES "${CMAKE_BINARY_DIR}/octobatch.pc" DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig"
+  COMPONENT development)
+
+include(cmake/packaging.cmake)
 
 # --- tests and examples ----------------------------------------------------------------------
 set(OCTOBATCH_WARNINGS -Wall -Wextra -Werror)

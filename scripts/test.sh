@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every test of octobatch, in order, stopping at the first failure:
 #   1. cargo fmt --check
-#   2. cargo clippy --workspace --all-targets --all-features -- -D warnings
+#   2. cargo clippy --workspace --all-targets --all-features -- -D warnings, and cargo doc
+#      --no-deps --workspace without warnings
 #   3. cargo test in the `ci` profile of Cargo.toml: optimised, with the checks of a debug build
 #      (overflow checks, debug_assert!s) on, without LTO
 #   4. CMake Release build (C/C++ tests, examples) + ctest, including the consumer test of the
@@ -12,10 +13,12 @@
 #      and the C++ batch exactness test against OctoMap
 #   7. CMake AddressSanitizer + UndefinedBehaviorSanitizer build (RelWithDebInfo) + ctest, against
 #      the library in the release profile that users build (LTO)
-#   8. the Rust tests under ThreadSanitizer, AddressSanitizer and Miri (scripts/sanitizers.sh)
-#   9. the fuzz targets: their corpora replayed on stable, then each target fuzzed for
+#   8. the Debian packages (scripts/deb.sh): cpack, lintian, apt-get install, the consumer test
+#      against /usr with CMake and pkg-config, apt-get remove (installing needs root)
+#   9. the Rust tests under ThreadSanitizer, AddressSanitizer and Miri (scripts/sanitizers.sh)
+#  10. the fuzz targets: their corpora replayed on stable, then each target fuzzed for
 #      FUZZ_SECONDS (default 60; scripts/fuzz.sh)
-# Steps 8 and 9 need nightly Rust (and its rust-src and miri components, and cargo-fuzz, which
+# Steps 9 and 10 need nightly Rust (and its rust-src and miri components, and cargo-fuzz, which
 # scripts/fuzz.sh installs); where a tool is missing they print a SKIPPED line for what they
 # cannot run.
 # and prints how long each stage took, and how many tests skipped a part for missing data or tools
@@ -26,7 +29,7 @@ set -euo pipefail
 
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
-source scripts/setup.sh
+source scripts/setup.sh test
 
 jobs=${JOBS:-$(nproc)}
 build_root=${OCTOBATCH_BUILD_ROOT:-$repo/build-ci}
@@ -79,6 +82,7 @@ cmake_build_and_test() {
 
 stage "cargo fmt --check" cargo fmt --check
 stage "cargo clippy" cargo clippy --workspace --all-targets --all-features -- -D warnings
+stage "cargo doc" env RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 # One build for the Rust tests that is both fast to run and checked as a debug build is (the
 # `ci` profile); the release profile's LTO is for the CMake build of the library.
 stage "cargo test --profile ci" cargo test --profile ci --workspace --all-features
@@ -100,5 +104,7 @@ scalar_tests() {
 stage "scalar path (OCTOBATCH_SCALAR=1)" scalar_tests
 stage "cmake ASan + UBSan build + ctest" cmake_build_and_test "$build_root/sanitize" \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address,undefined -DOCTOBATCH_BUILD_TOOLS=OFF
+# The Debian packages against the release profile's library (built by the stage before).
+stage "Debian packages: build, lintian, install, use" bash scripts/deb.sh
 stage "Rust tests under TSan, ASan and Miri" bash scripts/sanitizers.sh
 stage "fuzz: replay, then each target for ${FUZZ_SECONDS:-60} s" bash scripts/fuzz.sh

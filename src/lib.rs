@@ -32,6 +32,8 @@
 //! assert!(batch.free().len() > 20);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod batch;
 pub mod error;
 pub mod ffi;

@@ -183,7 +183,7 @@ impl BrickSet {
         }
     }
 
-    /// Adds `key`. For many keys in a row, a [`BrickWriter`] is faster.
+    /// Adds `key`. For many keys in a row, the crate's brick writer is faster.
     #[inline]
     pub fn insert(&mut self, key: OcTreeKey) {
         let pos = self.find_or_add_brick(brick_of(key));

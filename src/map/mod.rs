@@ -156,6 +156,25 @@ struct Bbx {
 /// An occupancy octree with the semantics and files of `octomap::OcTree`.
 ///
 /// One `Map` is used by one thread at a time; different maps may be used from many threads.
+///
+/// ```
+/// use octobatch::{Map, Options};
+///
+/// let mut map = Map::new(0.1, Options::default()).unwrap();
+/// let points = [[1.0f32, 0.0, 0.0], [0.0, 2.0, 0.5]];
+/// // OcTree::insertPointCloud(scan, origin, maxrange = -1, lazy_eval = false, discretize = false)
+/// map.insert_point_cloud(&points, [0.0; 3], -1.0, false, false).unwrap();
+/// let end = map.search_point([1.0, 0.0, 0.0], 0).unwrap();
+/// assert!(end.occupancy() > 0.5);
+/// let on_the_way = map.search_point([0.5, 0.0, 0.0], 0).unwrap();
+/// assert!(on_the_way.occupancy() < 0.5);
+/// // The .bt bytes of OcTree::writeBinaryConst.
+/// let mut bt = Vec::new();
+/// map.write_binary_const(&mut bt).unwrap();
+/// let mut copy = Map::new(0.1, Options::default()).unwrap();
+/// copy.read_binary(&bt).unwrap();
+/// assert_eq!(copy.size(), map.size());
+/// ```
 pub struct Map {
     keys: KeyMath,
     options: Options,
@@ -401,7 +420,7 @@ impl Map {
     ///
     /// # Panics
     /// When memory for new nodes runs out, it unwinds with a payload that the C ABI reports as
-    /// `OB_OUT_OF_MEMORY`, after clearing the map (see [`Map::clear_on_unwind`]).
+    /// `OB_OUT_OF_MEMORY`, after clearing the map.
     pub fn update_node(&mut self, key: OcTreeKey, log_odds_update: f32, lazy_eval: bool) -> f32 {
         self.clear_on_unwind(|map| {
             let mode = if lazy_eval { Mode::Lazy } else { Mode::Eager };
