@@ -54,12 +54,8 @@ else()
   set(OCTOBATCH_CARGO_DIR ${OCTOBATCH_CARGO_PROFILE})
 endif()
 # The library is the workspace's root package; the tool is its member octobatch-tools, built only
-# when asked, so that the library's build compiles none of the tool's dependencies.
-set(OCTOBATCH_CARGO_TOOLS_COMMAND)
-if(OCTOBATCH_BUILD_TOOLS)
-  set(OCTOBATCH_CARGO_TOOLS_COMMAND COMMAND "${CARGO_EXECUTABLE}" build -p octobatch-tools --bin octobatch
-      --profile ${OCTOBATCH_CARGO_PROFILE} --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}")
-endif()
+# when asked (the target octobatch_tool below), so that the library's build compiles none of the
+# tool's dependencies.
 
 # cargo's --target-dir. Each build tree has its own by default; scripts/test.sh points its builds
 # at the repository's target/ so that the crate is compiled once for cargo test and CMake.
@@ -74,12 +70,9 @@ file(GLOB_RECURSE OCTOBATCH_RUST_SOURCES CONFIGURE_DEPENDS "${CMAKE_SOURCE_DIR}/
   "${CMAKE_SOURCE_DIR}/tools/src/*.rs")
 add_custom_command(
   OUTPUT "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}"
-  # A byproduct, not an OUTPUT: as an OUTPUT (named octobatch, like the library target) CMake
-  # reports a dependency cycle.
-  BYPRODUCTS "${OCTOBATCH_CLI}" "${OCTOBATCH_LIB_DIR}/${OCTOBATCH_SONAME}"
+  BYPRODUCTS "${OCTOBATCH_LIB_DIR}/${OCTOBATCH_SONAME}"
   COMMAND "${CARGO_EXECUTABLE}" build -p octobatch --lib --profile ${OCTOBATCH_CARGO_PROFILE}
           --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}"
-  ${OCTOBATCH_CARGO_TOOLS_COMMAND}
   # Programs linked in this tree record the SONAME, and find it beside the library.
   COMMAND "${CMAKE_COMMAND}" -E create_symlink "${OCTOBATCH_LINK_NAME}" "${OCTOBATCH_LIB_DIR}/${OCTOBATCH_SONAME}"
   WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
@@ -88,6 +81,18 @@ add_custom_command(
   COMMENT "Building the octobatch crate with cargo (${OCTOBATCH_CARGO_PROFILE})"
   USES_TERMINAL)
 add_custom_target(octobatch_cargo ALL DEPENDS "${OCTOBATCH_SHARED_LIB}" "${OCTOBATCH_STATIC_LIB}")
+if(OCTOBATCH_BUILD_TOOLS)
+  # Run on every build: cargo knows whether the tool is up to date. (Its file is a byproduct, not
+  # an OUTPUT: as an OUTPUT, named octobatch like the library target, CMake reports a cycle.)
+  add_custom_target(octobatch_tool ALL
+    COMMAND "${CARGO_EXECUTABLE}" build -p octobatch-tools --bin octobatch --profile ${OCTOBATCH_CARGO_PROFILE}
+            --target-dir "${OCTOBATCH_CARGO_TARGET_DIR}"
+    BYPRODUCTS "${OCTOBATCH_CLI}"
+    WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}"
+    COMMENT "Building the octobatch command-line tool with cargo (${OCTOBATCH_CARGO_PROFILE})"
+    USES_TERMINAL)
+  add_dependencies(octobatch_tool octobatch_cargo)
+endif()
 
 set(OCTOBATCH_INCLUDE_DIR "${CMAKE_SOURCE_DIR}/include")
 find_package(Threads REQUIRED)
