@@ -120,6 +120,11 @@ target_link_libraries(octobatch_cxx INTERFACE octobatch::octobatch)
 # C++11, as OctoMap 1.9 (cpp_tests/test_standard.cpp compiles the headers in C++11 to C++20).
 target_compile_features(octobatch_cxx INTERFACE cxx_std_11)
 add_library(octobatch::cxx ALIAS octobatch_cxx)
+# The same C++ layer over the static library.
+add_library(octobatch_cxx_static INTERFACE)
+target_link_libraries(octobatch_cxx_static INTERFACE octobatch::static)
+target_compile_features(octobatch_cxx_static INTERFACE cxx_std_11)
+add_library(octobatch::cxx_static ALIAS octobatch_cxx_static)
 
 # --- install ---------------------------------------------------------------------------------
 # In three components, the Debian packages of cmake/packaging.cmake: runtime (liboctobatch0),
@@ -161,8 +166,9 @@ configure_package_config_file(cmake/octobatch-config.cmake.in
 write_basic_package_version_file("${CMAKE_BINARY_DIR}/octobatch-config-version.cmake"
   COMPATIBILITY SameMinorVersion)
 # octobatch.pc finds its prefix from where it lies (${pcfiledir}), so that it stays right after
-# `cmake --install --prefix <anywhere>`; absolute install dirs are written as they are.
-if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+# `cmake --install --prefix <anywhere>`; absolute install dirs and the system prefix /usr (the
+# Debian packages, where pkg-config then drops -I/usr/include) are written as they are.
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}" OR CMAKE_INSTALL_PREFIX STREQUAL "/usr")
   set(OCTOBATCH_PC_PREFIX "${CMAKE_INSTALL_PREFIX}")
 else()
   file(RELATIVE_PATH OCTOBATCH_PC_UP "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
@@ -177,9 +183,10 @@ foreach(dir LIBDIR INCLUDEDIR)
   endif()
 endforeach()
 configure_file(cmake/octobatch.pc.in "${CMAKE_BINARY_DIR}/octobatch.pc" @ONLY)
+configure_file(cmake/octobatch-static.pc.in "${CMAKE_BINARY_DIR}/octobatch-static.pc" @ONLY)
 install(FILES "${CMAKE_BINARY_DIR}/octobatch-config.cmake" "${CMAKE_BINARY_DIR}/octobatch-config-version.cmake"
   DESTINATION "${OCTOBATCH_CMAKE_DIR}" COMPONENT development)
-install(FILES "${CMAKE_BINARY_DIR}/octobatch.pc" DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig"
+install(FILES "${CMAKE_BINARY_DIR}/octobatch.pc" "${CMAKE_BINARY_DIR}/octobatch-static.pc" DESTINATION "${CMAKE_INSTALL_LIBDIR}/pkgconfig"
   COMPONENT development)
 
 include(cmake/packaging.cmake)

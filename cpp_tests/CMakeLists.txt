@@ -20,21 +20,19 @@ octobatch_test(test_ray_keys test_ray_keys.cpp)
 # Every C ABI function given NULL, NaN/inf and out-of-range input (and the C++ layer's Error).
 octobatch_test(test_bad_input test_bad_input.cpp)
 
-# The C header from plain C11, pedantic; a C program, so not octobatch_program.
-add_executable(test_c_header test_c_header.c)
-target_link_libraries(test_c_header PRIVATE octobatch::octobatch)
-set_target_properties(test_c_header PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-target_compile_options(test_c_header PRIVATE ${OCTOBATCH_WARNINGS} -pedantic ${OCTOBATCH_SANITIZE_FLAGS})
-target_link_options(test_c_header PRIVATE ${OCTOBATCH_SANITIZE_FLAGS})
-add_test(NAME test_c_header COMMAND test_c_header)
-
-# The C header in C99 as well (test_c_header is C11).
-add_executable(test_c99_header test_c_header.c)
-target_link_libraries(test_c99_header PRIVATE octobatch::octobatch)
-set_target_properties(test_c99_header PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-target_compile_options(test_c99_header PRIVATE ${OCTOBATCH_WARNINGS} -pedantic ${OCTOBATCH_SANITIZE_FLAGS})
-target_link_options(test_c99_header PRIVATE ${OCTOBATCH_SANITIZE_FLAGS})
-add_test(NAME test_c99_header COMMAND test_c99_header)
+# The C header from plain C11 (test_c_header) and C99 (test_c99_header), pedantic; C programs,
+# so not octobatch_program.
+foreach(name_std test_c_header:11 test_c99_header:99)
+  string(REPLACE ":" ";" name_std "${name_std}")
+  list(GET name_std 0 name)
+  list(GET name_std 1 std)
+  add_executable(${name} test_c_header.c)
+  target_link_libraries(${name} PRIVATE octobatch::octobatch)
+  set_target_properties(${name} PROPERTIES C_STANDARD ${std} C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(${name} PRIVATE ${OCTOBATCH_WARNINGS} -pedantic ${OCTOBATCH_SANITIZE_FLAGS})
+  target_link_options(${name} PRIVATE ${OCTOBATCH_SANITIZE_FLAGS})
+  add_test(NAME ${name} COMMAND ${name})
+endforeach()
 
 # The C++ headers in every standard from C++11 (OctoMap 1.9's) to C++20, pedantic, each a program
 # that runs; and as C++98, where they must stop at one #error naming the minimum standard.
@@ -69,6 +67,16 @@ target_compile_options(load_plugin PRIVATE ${OCTOBATCH_WARNINGS})
 add_test(NAME plugin_static
   COMMAND "${CMAKE_COMMAND}" "-DLOADER=$<TARGET_FILE:load_plugin>" "-DPLUGIN=$<TARGET_FILE:octobatch_plugin>"
           -P "${CMAKE_CURRENT_SOURCE_DIR}/plugin/check.cmake")
+
+# doxygen_headers: doxygen on the headers (docs/Doxyfile) without a warning, so every member is
+# documented, and the page lists the C and C++ API (doxygen.cmake). Skipped without doxygen,
+# a failure under CI=true. Not repeated under a sanitizer.
+if(NOT OCTOBATCH_SANITIZE)
+  add_test(NAME doxygen_headers
+    COMMAND "${CMAKE_COMMAND}" "-DSOURCE_DIR=${CMAKE_SOURCE_DIR}" "-DOUTPUT_DIR=${CMAKE_CURRENT_BINARY_DIR}/doc"
+            -P "${CMAKE_CURRENT_SOURCE_DIR}/doxygen.cmake")
+  set_tests_properties(doxygen_headers PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED:")
+endif()
 
 # consumer_package: installs this build into a scratch prefix, then builds and runs
 # cpp_tests/consumer against it with find_package(octobatch) and pkg-config (see run.cmake).

@@ -22,30 +22,45 @@ namespace maptest {
 using octomap::point3d;
 using octomap::pose6d;
 
-/// Sends file descriptor 2 to /dev/null while alive: OctoMap prints its warnings (rays hitting
-/// the key range's border, zero directions, writeBinary's "done.") with fprintf(stderr).
+/// Sends file descriptor 2 to a temporary file while alive, so that what is printed there can be
+/// checked (text()) or dropped: OctoMap prints its warnings (rays hitting the key range's border,
+/// zero directions, writeBinary's "done.") with fprintf(stderr) and std::cerr.
 class QuietStderr {
  public:
-  QuietStderr() {
+  QuietStderr() : file_(std::tmpfile()) {
     std::fflush(stderr);
+    std::cerr.flush();
     saved_ = dup(2);
-    const int null = open("/dev/null", O_WRONLY);
-    if (null >= 0) {
-      dup2(null, 2);
-      close(null);
-    }
+    if (file_) dup2(fileno(file_), 2);
   }
   ~QuietStderr() {
     std::fflush(stderr);
+    std::cerr.flush();
     if (saved_ >= 0) {
       dup2(saved_, 2);
       close(saved_);
     }
+    if (file_) std::fclose(file_);
   }
   QuietStderr(const QuietStderr&) = delete;
   QuietStderr& operator=(const QuietStderr&) = delete;
 
+  /// What was printed to file descriptor 2 so far.
+  std::string text() {
+    std::fflush(stderr);
+    std::cerr.flush();
+    std::string out;
+    if (!file_) return out;
+    std::rewind(file_);
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, file_)) > 0) out.append(buf, n);
+    std::fseek(file_, 0, SEEK_END);
+    return out;
+  }
+
  private:
+  std::FILE* file_;
   int saved_ = -1;
 };
 

@@ -130,7 +130,13 @@ void mapToOctomap(octobatch::Map& m, const std::string& what) {
   m.write(s);
   CHECK_MSG(s.str() == slurp(ot), what, ": write(ostream) and write(filename) differ");
 
-  std::unique_ptr<octomap::OcTree> conv = m.toOcTree();
+  std::unique_ptr<octomap::OcTree> conv;
+  {
+    maptest::QuietStderr printed;
+    conv = m.toOcTree();
+    const std::string text = printed.text();
+    CHECK_MSG(text.empty(), what, ": toOcTree printed to stderr: ", text);
+  }
   maptest::compareMap(what + ": toOcTree", *conv, m);
   CHECK(conv->getProbHitLog() == m.getProbHitLog() && conv->getProbMissLog() == m.getProbMissLog() &&
         conv->getClampingThresMinLog() == m.getClampingThresMinLog() &&

@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Builds the Debian packages (cmake/packaging.cmake: liboctobatch0, liboctobatch-dev,
-# octobatch-tools) in the release profile, checks them with lintian (errors fail; warnings are
-# printed), installs them with apt-get, builds and runs the consumer test (cpp_tests/consumer)
-# against /usr with find_package(octobatch) and with pkg-config, runs the tool, and removes the
-# packages again.
+# octobatch-tools), by default in the release profile, checks them with lintian (errors fail;
+# warnings are printed), installs them with apt-get, runs the consumer test (cpp_tests/consumer/run.cmake)
+# against /usr: find_package(octobatch) and pkg-config, shared, static and fully static; runs the
+# tool, and removes the packages again.
 # Installing needs root (as CI runs); elsewhere that part, and lintian where it is missing, print
 # a SKIPPED line (counted in scripts/test.sh's summary). Under CI=true they fail instead.
-# Environment: OCTOBATCH_BUILD_ROOT (default build-ci/), CARGO_TARGET_DIR, JOBS.
+# Environment: OCTOBATCH_BUILD_ROOT (default build-ci/), CARGO_TARGET_DIR, JOBS,
+# OCTOBATCH_CARGO_PROFILE (the cargo profile packaged, default release; scripts/test.sh packages
+# its `ci` build, already compiled).
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$repo"
@@ -29,7 +31,7 @@ echo "=== the Debian packages"
 rm -rf "$build"
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr \
   -DOCTOBATCH_BUILD_TESTS=OFF -DOCTOBATCH_BUILD_EXAMPLES=OFF -DOCTOBATCH_BUILD_TOOLS=ON \
-  -DOCTOBATCH_CARGO_TARGET_DIR="$target_dir" >/dev/null
+  -DOCTOBATCH_CARGO_TARGET_DIR="$target_dir" -DOCTOBATCH_CARGO_PROFILE="${OCTOBATCH_CARGO_PROFILE:-release}" >/dev/null
 cmake --build "$build" -j "$jobs"
 (cd "$build" && cpack -G DEB)
 debs=("$build"/*.deb)
@@ -55,18 +57,12 @@ trap remove EXIT
 echo "=== apt-get install ./*.deb"
 apt-get install -y "${debs[@]}"
 
-echo "=== the consumer against /usr: find_package(octobatch)"
-work="$build/consumer"
-cmake -S cpp_tests/consumer -B "$work/build" -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build "$work/build" -j "$jobs"
-"$work/build/consumer_cxx"
-"$work/build/consumer_static_c"
-echo "=== the consumer against /usr: pkg-config"
-# shellcheck disable=SC2046
-cc -std=c11 -Wall -Wextra -Werror -pedantic cpp_tests/consumer/main.c $(pkg-config --cflags --libs octobatch) \
-  -o "$work/consumer_pkgconfig"
-"$work/consumer_pkgconfig"
-readelf -d "$work/consumer_pkgconfig" | grep -q 'Shared library: \[liboctobatch.so.0\]'
+echo "=== the consumer against /usr: find_package(octobatch), pkg-config (cpp_tests/consumer/run.cmake)"
+abi=$(sed -n 's/^abi = "\(.*\)"$/\1/p' Cargo.toml)
+version=$(dpkg-deb --field "$build/liboctobatch${abi}"_*.deb Version)
+cmake -DPREFIX=/usr -DLIBDIR="lib/$(dpkg-architecture -qDEB_HOST_MULTIARCH)" -DWORK_DIR="$build/consumer" \
+  -DVERSION="${version%-*}" -DABI="$abi" \
+  -P cpp_tests/consumer/run.cmake
 echo "=== the tool"
 octobatch --version
 

@@ -2,15 +2,15 @@
 # Installs what octobatch's build and tests need on Debian 12 (bookworm), if it is missing:
 # cmake, g++, pkg-config, Debian's OctoMap (liboctomap-dev, with its example data) and bzip2;
 # with the argument `test` (scripts/test.sh) also what building and checking the Debian packages
-# needs (dpkg-dev, file, lintian). Idempotent: installs nothing when everything is there. Uses
-# sudo only when not root.
+# needs (dpkg-dev, file, lintian) and doxygen for the headers' documentation. Idempotent:
+# installs nothing when everything is there. Uses sudo only when not root.
 # The Rust toolchain comes from rustup (~/.cargo/bin); this puts it on PATH for the caller when
 # sourced, and checks that cargo, rustfmt and clippy are there.
 set -euo pipefail
 
 packages=(cmake g++ pkg-config liboctomap-dev bzip2 octomap-tools fonts-dejavu-core)
 if [[ ${1:-} == test ]]; then
-  packages+=(dpkg-dev file lintian)
+  packages+=(dpkg-dev file lintian doxygen)
 fi
 
 missing=()

@@ -11,10 +11,11 @@
 #      tests that need it, which a plain cargo test ignores)
 #   6. the scalar path that CPUs without AVX2 run (OCTOBATCH_SCALAR=1): the methods' Rust tests
 #      and the C++ batch exactness test against OctoMap
-#   7. CMake AddressSanitizer + UndefinedBehaviorSanitizer build (RelWithDebInfo) + ctest, against
+#   7. CMake AddressSanitizer + UndefinedBehaviorSanitizer build (-O1 -g1) + ctest, against
 #      the library in the release profile that users build (LTO)
-#   8. the Debian packages (scripts/deb.sh): cpack, lintian, apt-get install, the consumer test
-#      against /usr with CMake and pkg-config, apt-get remove (installing needs root)
+#   8. the Debian packages (scripts/deb.sh) of step 4's library and tool: cpack, lintian, apt-get
+#      install, the consumer test against /usr with CMake and pkg-config, apt-get remove
+#      (installing needs root)
 #   9. the Rust tests under ThreadSanitizer, AddressSanitizer and Miri (scripts/sanitizers.sh)
 #  10. the fuzz targets: their corpora replayed on stable, then each target fuzzed for
 #      FUZZ_SECONDS (default 60; scripts/fuzz.sh)
@@ -92,19 +93,25 @@ stage "cargo test --profile ci" cargo test --profile ci --workspace --all-featur
 stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release \
   -DOCTOBATCH_CARGO_PROFILE=ci -DOCTOBATCH_BUILD_TOOLS=ON
 stage "Rust tests on the corridor set of ctest" env \
-  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --profile ci -p octobatch-tools --test graph --test cli -- --ignored
+  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --profile ci --workspace --all-features --test graph --test cli -- --ignored
 # scalar_tests: the tests of the batches with the AVX2 code switched off, as on ARM boards.
 scalar_tests() {
-  OCTOBATCH_SCALAR=1 cargo test --profile ci --test methods
+  # (The features of stage 3, so that nothing is compiled again.)
+  OCTOBATCH_SCALAR=1 cargo test --profile ci --workspace --all-features --test methods
   # The C++ exactness test in its light mode, as in the sanitizer build: every fourth scene, each
   # with every method and thread count (the Rust tests above run the scalar path on all data).
   OCTOBATCH_SCALAR=1 OCTOBATCH_TEST_LIGHT=1 ctest --test-dir "$build_root/release" \
     --output-on-failure -R '^test_compute_update$'
 }
 stage "scalar path (OCTOBATCH_SCALAR=1)" scalar_tests
+# At -O1 with line tables (as AddressSanitizer's documentation suggests): the C++ tests compile
+# in half the time of RelWithDebInfo's -O2 -g and run about 15% slower.
+sanitize_flags="-O1 -g1 -DNDEBUG"
 stage "cmake ASan + UBSan build + ctest" cmake_build_and_test "$build_root/sanitize" \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTOBATCH_SANITIZE=address,undefined -DOCTOBATCH_BUILD_TOOLS=OFF
-# The Debian packages against the release profile's library (built by the stage before).
-stage "Debian packages: build, lintian, install, use" bash scripts/deb.sh
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$sanitize_flags" \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="$sanitize_flags" -DOCTOBATCH_SANITIZE=address,undefined -DOCTOBATCH_BUILD_TOOLS=OFF
+# The Debian packages of the library and tool that stage 4 built in the `ci` profile, so that
+# nothing is compiled again (scripts/deb.sh alone packages the release profile).
+stage "Debian packages: build, lintian, install, use" env OCTOBATCH_CARGO_PROFILE=ci bash scripts/deb.sh
 stage "Rust tests under TSan, ASan and Miri" bash scripts/sanitizers.sh
 stage "fuzz: replay, then each target for ${FUZZ_SECONDS:-60} s" bash scripts/fuzz.sh

@@ -21,3 +21,9 @@ add_executable(consumer_static_c main.c)
 target_link_libraries(consumer_static_c PRIVATE octobatch::static)
 set_target_properties(consumer_static_c PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(consumer_static_c PRIVATE -Wall -Wextra -Werror -pedantic)
+
+# C++ against the static library and the C++ layer: no liboctobatch.so needed at run time.
+add_executable(consumer_cxx_static main.cpp)
+target_link_libraries(consumer_cxx_static PRIVATE octobatch::cxx_static ${OCTOMAP_LIBRARIES})
+target_include_directories(consumer_cxx_static SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+target_compile_options(consumer_cxx_static PRIVATE -Wall -Wextra -Werror)

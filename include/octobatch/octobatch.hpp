@@ -1,8 +1,9 @@
-// octobatch: OctoMap-exact occupancy-map updates, fast. The C++ layer over the C ABI.
-//
-// Header-only and move-only RAII; every failure of the C ABI becomes an octobatch::Error carrying
-// the status and the message. This header does not need OctoMap: the members that take OctoMap
-// types are declared here and defined in <octobatch/octomap.hpp>, which includes OctoMap.
+/// @file
+/// octobatch: OctoMap-exact occupancy-map updates, fast. The C++ layer over the C ABI.
+///
+/// Header-only and move-only RAII; every failure of the C ABI becomes an octobatch::Error carrying
+/// the status and the message. This header does not need OctoMap: the members that take OctoMap
+/// types are declared here and defined in <octobatch/octomap.hpp>, which includes OctoMap.
 #ifndef OCTOBATCH_HPP
 #define OCTOBATCH_HPP
 
@@ -28,6 +29,8 @@
 #include <utility>
 #include <vector>
 
+/// @cond
+// OctoMap's types, declared for the members that take them (<octobatch/octomap.hpp> defines those).
 namespace octomath {
 class Vector3;
 class Pose6D;
@@ -42,6 +45,7 @@ class OcTree;
 template <class NODE>
 class OccupancyOcTreeBase;
 }  // namespace octomap
+/// @endcond
 
 namespace octobatch {
 
@@ -114,9 +118,12 @@ typedef ob_thread_stats ThreadStats;
 /// One thread's share of a ray distribution: its box in spherical coordinates (radians), its
 /// rays and its estimated workload (cells to traverse).
 struct ThreadShare {
-  float azimuth_min = 0, azimuth_max = 0, polar_min = 0, polar_max = 0;
-  std::size_t rays = 0;
-  std::uint64_t workload = 0;
+  float azimuth_min = 0;     ///< smallest azimuth of the box
+  float azimuth_max = 0;     ///< largest azimuth of the box
+  float polar_min = 0;       ///< smallest polar angle of the box
+  float polar_max = 0;       ///< largest polar angle of the box
+  std::size_t rays = 0;      ///< rays in the share
+  std::uint64_t workload = 0;  ///< estimated cells to traverse
 };
 
 /// A read-only view of contiguous elements.
@@ -143,8 +150,11 @@ template <class T, void (*Free)(T*)>
 class Handle {
  public:
   Handle() = default;
+  /// Takes ownership of `h` (may be NULL).
   explicit Handle(T* h) : h_(h) {}
+  /// Takes `o`'s handle; `o` is left empty.
   Handle(Handle&& o) noexcept : h_(o.h_) { o.h_ = nullptr; }
+  /// Frees the handle held, then takes `o`'s; `o` is left empty.
   Handle& operator=(Handle&& o) noexcept {
     if (this != &o) {
       Free(h_);
@@ -156,6 +166,7 @@ class Handle {
   Handle(const Handle&) = delete;
   Handle& operator=(const Handle&) = delete;
   ~Handle() { Free(h_); }
+  /// The C handle (NULL when empty), still owned by this object.
   T* get() const { return h_; }
 
  private:

@@ -1,8 +1,9 @@
-// octobatch interop with Debian's OctoMap (liboctomap 1.9): Pointcloud, point3d, pose6d,
-// OcTreeKey, KeySet, and OctoMap's occupancy trees of every type (OcTree, ColorOcTree,
-// OcTreeStamped, a class derived from them), into which applyBatch and the Updater's drop-ins
-// write. Include this instead of <octobatch/octobatch.hpp> when the application uses OctoMap; it
-// defines the members that take OctoMap types.
+/// @file
+/// octobatch interop with Debian's OctoMap (liboctomap 1.9): Pointcloud, point3d, pose6d,
+/// OcTreeKey, KeySet, and OctoMap's occupancy trees of every type (OcTree, ColorOcTree,
+/// OcTreeStamped, a class derived from them), into which applyBatch and the Updater's drop-ins
+/// write. Include this instead of <octobatch/octobatch.hpp> when the application uses OctoMap; it
+/// defines the members that take OctoMap types.
 #ifndef OCTOBATCH_OCTOMAP_HPP
 #define OCTOBATCH_OCTOMAP_HPP
 
@@ -26,6 +27,7 @@
 #include <cstdint>
 #include <memory>
 #include <sstream>
+#include <streambuf>
 #include <string>
 #include <typeinfo>
 
@@ -44,6 +46,15 @@ struct Xyz {
 inline const float* cloudData(const octomap::Pointcloud& scan) {
   return scan.size() == 0 ? nullptr : reinterpret_cast<const float*>(&scan[0]);
 }
+
+/// A stream buffer that reads bytes in place (no copy); they must outlive it.
+class ReadBuffer : public std::streambuf {
+ public:
+  ReadBuffer(const char* begin, const char* end) {
+    char* b = const_cast<char*>(begin);  // read only: the get area is never written
+    setg(b, b, b + (end - begin));
+  }
+};
 }  // namespace detail
 
 /// OcTreeKey from an octobatch Key.
@@ -514,14 +525,19 @@ inline std::unique_ptr<octomap::OcTree> Map::toOcTree() const {
   if (size() == 0) {
     tree.reset(new octomap::OcTree(getResolution()));
   } else {
+    // The nodes follow the .ot header's "data" line. OcTree::readData reads them silently,
+    // where AbstractOcTree::read would print "Reading octree type ..." to stderr.
     const Bytes b = writeToBuffer();
-    std::istringstream s(b.str(), std::ios_base::in | std::ios_base::binary);
-    octomap::AbstractOcTree* t = octomap::AbstractOcTree::read(s);
-    tree.reset(dynamic_cast<octomap::OcTree*>(t));
-    if (!tree) {
-      delete t;
-      throw Error(OB_FORMAT, "OctoMap could not read the map's .ot stream");
-    }
+    const char* begin = reinterpret_cast<const char*>(b.data());
+    const char* end = begin + b.size();
+    static const char kData[] = "\ndata\n";
+    const char* at = std::search(begin, end, kData, kData + 6);
+    if (at == end) throw Error(OB_FORMAT, "the map's .ot stream has no data line");
+    detail::ReadBuffer buffer(at + 6, end);
+    std::istream s(&buffer);
+    tree.reset(new octomap::OcTree(getResolution()));
+    tree->readData(s);
+    if (!s || tree->size() != size()) throw Error(OB_FORMAT, "OctoMap could not read the map's .ot stream");
   }
   const ob_probabilities p = probabilities();
   tree->setProbHit(p.hit);

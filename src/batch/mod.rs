@@ -98,7 +98,7 @@ impl Default for Options {
     }
 }
 
-/// The most threads an [`Updater`] accepts.
+/// The most threads an updater or a map accepts.
 pub const MAX_THREADS: usize = 1024;
 
 /// An axis-aligned box in world coordinates (OctoMap's `setBBXMin`/`setBBXMax`).
@@ -176,7 +176,7 @@ pub struct BatchStats {
 pub struct ThreadStats {
     /// Rays the thread cast.
     pub rays: u64,
-    /// Its estimated workload: the key distances of its rays (see [`Distribution::workloads`]).
+    /// Its estimated workload: the key distances of its rays (see `Distribution::workloads`).
     pub workload: u64,
     /// Free cells it traversed, with duplicates.
     pub traversed_cells: u64,

@@ -6,8 +6,9 @@ use super::Map;
 use crate::key::{OcTreeKey, Point3, TREE_DEPTH};
 use crate::ray::norm;
 
-/// A node found by [`Map::search`]: its log-odds and its depth (smaller than the requested depth
-/// when a pruned leaf covers the key). The layout of the C ABI's `ob_node`.
+/// A node found by a search (`Map::search`, `ob_map_search`): its log-odds and its depth
+/// (smaller than the requested depth when a pruned leaf covers the key). The layout of the C
+/// ABI's `ob_node`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NodeInfo {
