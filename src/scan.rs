@@ -35,6 +35,25 @@ fn quat_mul(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
     ]
 }
 
+/// `q * (0, v) * q^-1` with `q^-1` the conjugate, as `octomath::Quaternion::rotate`.
+#[inline]
+fn rotate(q: [f32; 4], v: Point3) -> Point3 {
+    let conjugate = [q[0], -q[1], -q[2], -q[3]];
+    let r = quat_mul(quat_mul(q, [0.0, v[0], v[1], v[2]]), conjugate);
+    [r[1], r[2], r[3]]
+}
+
+/// `octomath::Quaternion::normalized`: divided by its norm (the `f32` squares summed in `f64`);
+/// a zero quaternion stays as it is.
+fn normalized(q: [f32; 4]) -> [f32; 4] {
+    let len = q.iter().map(|&c| f64::from(c * c)).sum::<f64>().sqrt() as f32;
+    if len > 0.0 {
+        q.map(|c| c / len)
+    } else {
+        q
+    }
+}
+
 impl Pose {
     /// The identity transform.
     pub const IDENTITY: Pose = Pose {
@@ -98,14 +117,38 @@ impl Pose {
     /// Transforms `p` as `octomath::Pose6D::transform`: `q * (0, p) * q^-1`, then the translation.
     #[inline]
     pub fn transform(&self, p: Point3) -> Point3 {
-        let q = self.rotation;
-        let inv = [q[0], -q[1], -q[2], -q[3]];
-        let r = quat_mul(quat_mul(q, [0.0, p[0], p[1], p[2]]), inv);
+        let r = rotate(self.rotation, p);
         [
-            r[1] + self.translation[0],
-            r[2] + self.translation[1],
-            r[3] + self.translation[2],
+            r[0] + self.translation[0],
+            r[1] + self.translation[1],
+            r[2] + self.translation[2],
         ]
+    }
+
+    /// The inverse transform, as `octomath::Pose6D::inv`: the conjugate rotation, normalised,
+    /// and the negated translation rotated by it.
+    pub fn inverse(&self) -> Pose {
+        let q = self.rotation;
+        let rotation = normalized([q[0], -q[1], -q[2], -q[3]]);
+        let t = self.translation;
+        Pose {
+            translation: rotate(rotation, [-t[0], -t[1], -t[2]]),
+            rotation,
+        }
+    }
+
+    /// `self` after `other` (first `other`, then `self`), as `octomath::Pose6D::operator*`:
+    /// the rotations multiplied and normalised, `other`'s translation rotated and moved.
+    pub fn compose(&self, other: &Pose) -> Pose {
+        let r = rotate(self.rotation, other.translation);
+        Pose {
+            translation: [
+                r[0] + self.translation[0],
+                r[1] + self.translation[1],
+                r[2] + self.translation[2],
+            ],
+            rotation: normalized(quat_mul(self.rotation, other.rotation)),
+        }
     }
 
     /// Checks that every component is finite.
@@ -192,5 +235,29 @@ mod tests {
             assert!((q.x - p[0]).abs() < 1e-6 && (q.y - p[1]).abs() < 1e-6);
             assert_eq!(Pose::from_isometry(&iso).translation, pose.translation);
         }
+    }
+
+    fn close(a: Point3, b: Point3) -> bool {
+        a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-4)
+    }
+
+    #[test]
+    fn inverse_and_compose_undo_and_chain_transforms() {
+        let a = Pose::from_xyz_rpy(1.0, -2.0, 0.5, 0.3, -0.7, 2.1);
+        let b = Pose::from_xyz_rpy(-0.25, 4.0, 1.5, -1.2, 0.4, -0.9);
+        for p in [[0.0, 0.0, 0.0], [1.5, -2.25, 3.0], [-7.0, 0.125, 10.0]] {
+            assert!(close(a.inverse().transform(a.transform(p)), p));
+            assert!(close(
+                a.compose(&b).transform(p),
+                a.transform(b.transform(p))
+            ));
+            assert!(close(a.compose(&a.inverse()).transform(p), p));
+        }
+        assert_eq!(Pose::IDENTITY.inverse(), Pose::IDENTITY);
+        assert_eq!(Pose::IDENTITY.compose(&a).translation, a.translation);
+        // The rotation of a composition is normalised, as OctoMap's.
+        let q = a.compose(&b).rotation;
+        let norm: f32 = q.iter().map(|c| c * c).sum();
+        assert!((norm - 1.0).abs() < 1e-6);
     }
 }

@@ -140,8 +140,13 @@ fn bounds(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
     #[cfg(target_arch = "x86_64")]
     if super::avx2() {
         // SAFETY: this CPU has AVX2 (`avx2` checks it).
-        return unsafe { super::packet::bounds(origin, points, reach) };
+        return unsafe { bounds_avx2(origin, points, reach) };
     }
+    bounds_scalar(origin, points, reach)
+}
+
+/// [`bounds`] one coordinate at a time.
+fn bounds_scalar(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
     let (mut lo, mut hi) = (origin, origin);
     for p in points {
         for i in 0..3 {
@@ -152,6 +157,49 @@ fn bounds(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
         }
     }
     [lo, hi]
+}
+
+/// [`bounds`] compiled for AVX2, four points (three vectors of four coordinates) at a time.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn bounds_avx2(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
+    use std::arch::x86_64::*;
+    let flat = points.as_flattened();
+    let infinity = _mm_set1_ps(f32::INFINITY);
+    let limit = _mm_set1_ps(reach);
+    let sign = _mm_set1_ps(-0.0);
+    let mut lo = [infinity; 3];
+    let mut hi = [_mm_set1_ps(f32::NEG_INFINITY); 3];
+    let mut chunks = flat.chunks_exact(12);
+    for chunk in chunks.by_ref() {
+        for (j, (lo, hi)) in lo.iter_mut().zip(&mut hi).enumerate() {
+            let v = _mm_loadu_ps(chunk[4 * j..].as_ptr());
+            // NaN, infinities and far coordinates fail the test and leave the bounds alone.
+            let near = _mm_cmp_ps::<_CMP_LT_OQ>(_mm_andnot_ps(sign, v), limit);
+            *lo = _mm_min_ps(*lo, _mm_blendv_ps(*lo, v, near));
+            *hi = _mm_max_ps(*hi, _mm_blendv_ps(*hi, v, near));
+        }
+    }
+    let (mut low, mut high) = (origin, origin);
+    let lanes = |v: [__m128; 3], f: fn(f32, f32) -> f32, out: &mut Point3| {
+        let mut c = [0.0f32; 12];
+        for (j, v) in v.iter().enumerate() {
+            _mm_storeu_ps(c[4 * j..].as_mut_ptr(), *v);
+        }
+        // Vector j holds coordinates 4 j .. 4 j + 4 of the chunk: axis (4 j + l) % 3.
+        for (k, &value) in c.iter().enumerate() {
+            out[k % 3] = f(out[k % 3], value);
+        }
+    };
+    lanes(lo, f32::min, &mut low);
+    lanes(hi, f32::max, &mut high);
+    for (k, &value) in chunks.remainder().iter().enumerate() {
+        if value.abs() < reach {
+            low[k % 3] = low[k % 3].min(value);
+            high[k % 3] = high[k % 3].max(value);
+        }
+    }
+    [low, high]
 }
 
 /// Transposes the 8 x 8 bytes of `rows`: byte `b` of word `y` goes to byte `y` of word `b`.
@@ -446,6 +494,36 @@ mod tests {
             assert_eq!(set.len(), all.len());
             assert_eq!(set.bricks().len(), bricks.len(), "each brick once");
             assert_eq!(keys(&set), keys(&all));
+        }
+    }
+
+    #[test]
+    fn bounds_skip_non_finite_and_far_coordinates_on_every_path() {
+        let reach = 1000.0;
+        let values = [
+            0.5,
+            -3.25,
+            f32::NAN,
+            f32::INFINITY,
+            -2000.0,
+            999.0,
+            -0.0,
+            7.75,
+        ];
+        for n in 0..14 {
+            let points: Vec<Point3> = (0..n)
+                .map(|i| std::array::from_fn(|a| values[(3 * i + a * 5 + n) % values.len()]))
+                .collect();
+            let origin = [1.0, -1.0, 0.25];
+            let expected = bounds_scalar(origin, &points, reach);
+            for p in &points {
+                for a in 0..3 {
+                    if p[a].abs() < reach {
+                        assert!(expected[0][a] <= p[a] && p[a] <= expected[1][a]);
+                    }
+                }
+            }
+            assert_eq!(bounds(origin, &points, reach), expected, "{n} points");
         }
     }
 

@@ -101,6 +101,20 @@ impl Default for Options {
 /// The most threads an updater or a map accepts.
 pub const MAX_THREADS: usize = 1024;
 
+impl Options {
+    /// The threads to run with: `threads`, or one per core for 0. The check that `Updater::new`
+    /// and `Map::new` share: fails when `threads` exceeds [`MAX_THREADS`].
+    pub(crate) fn resolved_threads(&self) -> Result<usize> {
+        match self.threads {
+            0 => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+            n if n > MAX_THREADS => Err(Error::invalid(format!(
+                "threads must be at most {MAX_THREADS}, got {n}"
+            ))),
+            n => Ok(n),
+        }
+    }
+}
+
 /// An axis-aligned box in world coordinates (OctoMap's `setBBXMin`/`setBBXMax`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BoundingBox {
@@ -297,16 +311,7 @@ impl Updater {
     /// [`Updater::new`]; `full_team` gives the team all threads whatever the method.
     fn with_team(resolution: f64, options: Options, full_team: bool) -> Result<Self> {
         let keys = KeyMath::new(resolution)?;
-        if options.threads > MAX_THREADS {
-            return Err(Error::invalid(format!(
-                "threads must be at most {MAX_THREADS}, got {}",
-                options.threads
-            )));
-        }
-        let threads = match options.threads {
-            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-            n => n,
-        };
+        let threads = options.resolved_threads()?;
         // The serial path (serial, or auto on one thread) needs no workers.
         let serial =
             options.method == Method::Serial || (options.method == Method::Auto && threads == 1);

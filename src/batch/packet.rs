@@ -58,11 +58,11 @@ impl Packets {
     /// Packets for the rays of `caster` into `grid`, or `None` when this CPU has no AVX2, when
     /// the scan needs the bounding-box walk or when its key box has no grid.
     pub fn new(caster: &Caster, grid: &DenseGrid) -> Option<Self> {
-        let key_box = caster.key_box?;
+        caster.key_box?;
         if caster.limit.is_some() || !super::avx2() {
             return None;
         }
-        debug_assert_eq!(*grid.key_box(), key_box);
+        let key_box = *grid.key_box();
         let resolution = caster.keys.resolution();
         let border = std::array::from_fn(|i| {
             let centre = caster.keys.key_to_coord(caster.key_origin.k[i]);
@@ -255,48 +255,6 @@ impl Packets {
             cells,
         }
     }
-}
-
-/// [`super::grid`]'s bounds of the coordinates of `origin` and `points` of magnitude below
-/// `reach`, four points (three vectors of four coordinates) at a time.
-#[target_feature(enable = "avx2")]
-pub(super) unsafe fn bounds(origin: Point3, points: &[Point3], reach: f32) -> [Point3; 2] {
-    let flat = points.as_flattened();
-    let infinity = _mm_set1_ps(f32::INFINITY);
-    let limit = _mm_set1_ps(reach);
-    let sign = _mm_set1_ps(-0.0);
-    let mut lo = [infinity; 3];
-    let mut hi = [_mm_set1_ps(f32::NEG_INFINITY); 3];
-    let mut chunks = flat.chunks_exact(12);
-    for chunk in chunks.by_ref() {
-        for (j, (lo, hi)) in lo.iter_mut().zip(&mut hi).enumerate() {
-            let v = _mm_loadu_ps(chunk[4 * j..].as_ptr());
-            // NaN, infinities and far coordinates fail the test and leave the bounds alone.
-            let near = _mm_cmp_ps::<_CMP_LT_OQ>(_mm_andnot_ps(sign, v), limit);
-            *lo = _mm_min_ps(*lo, _mm_blendv_ps(*lo, v, near));
-            *hi = _mm_max_ps(*hi, _mm_blendv_ps(*hi, v, near));
-        }
-    }
-    let (mut low, mut high) = (origin, origin);
-    let lanes = |v: [__m128; 3], f: fn(f32, f32) -> f32, out: &mut Point3| {
-        let mut c = [0.0f32; 12];
-        for (j, v) in v.iter().enumerate() {
-            _mm_storeu_ps(c[4 * j..].as_mut_ptr(), *v);
-        }
-        // Vector j holds coordinates 4 j .. 4 j + 4 of the chunk: axis (4 j + l) % 3.
-        for (k, &value) in c.iter().enumerate() {
-            out[k % 3] = f(out[k % 3], value);
-        }
-    };
-    lanes(lo, f32::min, &mut low);
-    lanes(hi, f32::max, &mut high);
-    for (k, &value) in chunks.remainder().iter().enumerate() {
-        if value.abs() < reach {
-            low[k % 3] = low[k % 3].min(value);
-            high[k % 3] = high[k % 3].max(value);
-        }
-    }
-    [low, high]
 }
 
 /// The masks of the axis each lane steps along next: the smallest tMax, ties to the later axis,

@@ -38,7 +38,7 @@ pub use query::{NodeInfo, RayHit};
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::time::Instant;
 
-use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater, MAX_THREADS};
+use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater};
 use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::{Pose, Scan};
@@ -210,7 +210,7 @@ impl Map {
     /// `options` set the threads (0: all cores) and the batching method of `insert_point_cloud`.
     ///
     /// Fails when the resolution is not finite and positive or `threads` exceeds
-    /// [`MAX_THREADS`].
+    /// [`MAX_THREADS`](crate::batch::MAX_THREADS).
     pub fn new(resolution: f64, options: Options) -> Result<Self> {
         let keys = KeyMath::new(resolution)?;
         if !(1.0 / resolution).is_finite() {
@@ -218,16 +218,7 @@ impl Map {
                 "resolution {resolution} is too small"
             )));
         }
-        if options.threads > MAX_THREADS {
-            return Err(Error::invalid(format!(
-                "threads must be at most {MAX_THREADS}, got {}",
-                options.threads
-            )));
-        }
-        let threads = match options.threads {
-            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
-            n => n,
-        };
+        let threads = options.resolved_threads()?;
         let probs = Probabilities::default();
         Ok(Self {
             keys,
@@ -638,24 +629,21 @@ impl Map {
         if self.threads > 1 {
             self.make_updater().ok();
         }
-        let (miss, hit) = (self.occ.prob_miss_log, self.occ.prob_hit_log);
-        let bounds = self.bounds();
+        let params = parallel::ApplyParams {
+            free,
+            occupied,
+            miss: self.occ.prob_miss_log,
+            hit: self.occ.prob_hit_log,
+            bounds: self.bounds(),
+            mode,
+        };
         let target = parallel::Target {
             arena: &mut self.arena,
             size: &mut self.size,
             changes: self.change_detection.then_some(&mut self.changes),
         };
-        let tasks = parallel::apply(
-            target,
-            free,
-            occupied,
-            miss,
-            hit,
-            bounds,
-            mode,
-            self.updater.as_ref().map(Updater::team),
-            self.min_task_keys,
-        );
+        let team = self.updater.as_ref().map(Updater::team);
+        let tasks = parallel::apply(target, params, team, self.min_task_keys);
         self.last_apply = ApplyStats {
             seconds: start.elapsed().as_secs_f64(),
             tasks,

@@ -89,64 +89,61 @@ pub(crate) struct Target<'a> {
     pub changes: Option<&'a mut Changes>,
 }
 
-/// Applies free keys (`miss`) and occupied keys (`hit`), both in ascending Morton order, below
-/// the root, in `mode`, on the members of `team` in tasks of at least `min_task` keys
+/// What an apply writes: the free keys (each a `miss`) and the occupied keys (each a `hit`),
+/// both in ascending Morton order, the clamping bounds and the mode.
+#[derive(Clone, Copy)]
+pub(crate) struct ApplyParams<'k> {
+    pub free: &'k [OcTreeKey],
+    pub occupied: &'k [OcTreeKey],
+    pub miss: f32,
+    pub hit: f32,
+    pub bounds: Bounds,
+    pub mode: Mode,
+}
+
+/// Applies `p` below the root on the members of `team` in tasks of at least `min_task` keys
 /// ([`Mode::Eager`] always runs serially, and so does a team of one). Returns the number of
 /// tasks (1: serial).
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn apply(
     t: Target<'_>,
-    free: &[OcTreeKey],
-    occ: &[OcTreeKey],
-    miss: f32,
-    hit: f32,
-    bounds: Bounds,
-    mode: Mode,
+    p: ApplyParams<'_>,
     team: Option<&Team>,
     min_task: usize,
 ) -> usize {
-    let total = free.len() + occ.len();
+    let total = p.free.len() + p.occupied.len();
     let mut tasks = Vec::new();
-    let team = team.filter(|team| team.threads() > 1 && mode != Mode::Eager);
+    let team = team.filter(|team| team.threads() > 1 && p.mode != Mode::Eager);
     if let Some(team) = team {
         let target = (total / (team.threads() * TASKS_PER_THREAD)).max(min_task);
         if total > 2 * target {
             let all = Task {
                 prefix: 0,
                 depth: 0,
-                free: 0..free.len(),
-                occupied: 0..occ.len(),
+                free: 0..p.free.len(),
+                occupied: 0..p.occupied.len(),
             };
-            split(free, occ, all, target, &mut tasks);
+            split(p.free, p.occupied, all, target, &mut tasks);
         }
         if tasks.len() > 1 {
             let n = tasks.len();
-            run_parallel(t, free, occ, miss, hit, bounds, mode, team, tasks);
+            run_parallel(t, p, team, tasks);
             return n;
         }
     }
-    apply_serial(t, free, occ, miss, hit, bounds, mode);
+    apply_serial(t, p);
     1
 }
 
 /// The serial apply: one walker from the root.
-pub(crate) fn apply_serial(
-    t: Target<'_>,
-    free: &[OcTreeKey],
-    occ: &[OcTreeKey],
-    miss: f32,
-    hit: f32,
-    bounds: Bounds,
-    mode: Mode,
-) {
+fn apply_serial(t: Target<'_>, p: ApplyParams<'_>) {
     let Target {
         arena,
         size,
         changes,
     } = t;
     let detect = changes.as_deref();
-    let mut w = Walker::new(arena, (0, 0), 0, false, bounds, mode, detect);
-    apply_keys(&mut w, free, occ, miss, hit);
+    let mut w = Walker::new(arena, (0, 0), 0, false, p.bounds, p.mode, detect);
+    apply_keys(&mut w, p.free, p.occupied, p.miss, p.hit);
     let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
     *size = (*size as i64 + delta) as usize;
     if let Some(c) = changes {
@@ -233,24 +230,14 @@ struct Outcome {
     records: Vec<(OcTreeKey, bool)>,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_parallel(
-    t: Target<'_>,
-    free: &[OcTreeKey],
-    occ: &[OcTreeKey],
-    miss: f32,
-    hit: f32,
-    bounds: Bounds,
-    mode: Mode,
-    team: &Team,
-    tasks: Vec<Task>,
-) {
+/// The parallel apply of `tasks`, which split `p`'s keys into subtrees.
+fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>) {
     let Target {
         arena,
         size,
         changes,
     } = t;
-    let tops = prepare(arena, size, &tasks, miss, hit, bounds);
+    let tops = prepare(arena, size, &tasks, p.miss, p.hit, p.bounds);
 
     // The subtrees, in parallel. Each task starts from a copy of its root's slot, written back
     // at the merge, and touches only the blocks below it.
@@ -295,16 +282,16 @@ fn run_parallel(
                 (LOCAL, 0),
                 task.depth,
                 top.fresh,
-                bounds,
-                mode,
+                p.bounds,
+                p.mode,
                 detect,
             );
             apply_keys(
                 &mut w,
-                &free[task.free.clone()],
-                &occ[task.occupied.clone()],
-                miss,
-                hit,
+                &p.free[task.free.clone()],
+                &p.occupied[task.occupied.clone()],
+                p.miss,
+                p.hit,
             );
             let (size_delta, walked) = (w.size_delta, w.walked);
             let records = std::mem::take(&mut w.records);
@@ -378,7 +365,7 @@ fn run_parallel(
             }
         }
     }
-    if mode == Mode::Lazy {
+    if p.mode == Mode::Lazy {
         return;
     }
 

@@ -6,7 +6,7 @@ use crate::pcd::parse_pcd;
 use crate::text::{points_from_bytes_within, TextLimits};
 use octobatch::Point3;
 use octobatch::Pose;
-use octobatch::{Error, ErrorKind, Result};
+use octobatch::Result;
 
 /// The file formats [`read_cloud`] tells apart.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -47,26 +47,21 @@ pub fn read_cloud(path: impl AsRef<Path>) -> Result<Cloud> {
 /// As [`read_cloud`], a text cloud within `limits`.
 pub fn read_cloud_within(path: impl AsRef<Path>, limits: &TextLimits) -> Result<Cloud> {
     let path = path.as_ref();
-    let data = std::fs::read(path).map_err(|e| {
-        Error::new(
-            ErrorKind::Io,
-            format!("cannot read {}: {e}", path.display()),
-        )
-    })?;
-    let named = |e: Error| Error::new(e.kind(), format!("{}: {}", path.display(), e.message()));
-    if looks_like_pcd(path, &data) {
-        let pcd = parse_pcd(&data).map_err(named)?;
-        let frame = (pcd.viewpoint != Pose::IDENTITY).then_some(pcd.viewpoint);
-        Ok(Cloud {
-            points: pcd.points,
-            frame,
-            format: CloudFormat::Pcd,
-        })
-    } else {
-        Ok(Cloud {
-            points: points_from_bytes_within(&data, limits).map_err(named)?,
-            frame: None,
-            format: CloudFormat::Text,
-        })
-    }
+    crate::read_file(path, |data| {
+        if looks_like_pcd(path, data) {
+            let pcd = parse_pcd(data)?;
+            let frame = (pcd.viewpoint != Pose::IDENTITY).then_some(pcd.viewpoint);
+            Ok(Cloud {
+                points: pcd.points,
+                frame,
+                format: CloudFormat::Pcd,
+            })
+        } else {
+            Ok(Cloud {
+                points: points_from_bytes_within(data, limits)?,
+                frame: None,
+                format: CloudFormat::Text,
+            })
+        }
+    })
 }

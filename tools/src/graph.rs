@@ -138,15 +138,7 @@ impl ScanGraph {
 
     /// Reads a `.graph` file.
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
-        let path = path.as_ref();
-        let data = std::fs::read(path).map_err(|e| {
-            Error::new(
-                ErrorKind::Io,
-                format!("cannot read {}: {e}", path.display()),
-            )
-        })?;
-        Self::from_bytes(&data)
-            .map_err(|e| Error::new(e.kind(), format!("{}: {}", path.display(), e.message())))
+        crate::read_file(path.as_ref(), Self::from_bytes)
     }
 
     /// The bytes OctoMap's `ScanGraph::writeBinary` writes for this graph.

@@ -16,7 +16,21 @@ pub use cloud::{read_cloud, read_cloud_within, Cloud, CloudFormat};
 pub use graph::{ScanEdge, ScanGraph, ScanNode};
 pub use pcd::{parse_pcd, read_pcd, PcdCloud, PcdData};
 
+use std::path::Path;
+
 use octobatch::{Error, ErrorKind, Result};
+
+/// Reads the file `path` whole and parses its bytes with `parse`; every failure, reading or
+/// parsing, names the file.
+fn read_file<T>(path: &Path, parse: impl FnOnce(&[u8]) -> Result<T>) -> Result<T> {
+    let data = std::fs::read(path).map_err(|e| {
+        Error::new(
+            ErrorKind::Io,
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    parse(&data).map_err(|e| Error::new(e.kind(), format!("{}: {}", path.display(), e.message())))
+}
 
 /// Makes room for `additional` more items in `v`, or fails with [`ErrorKind::OutOfMemory`]
 /// naming `what`.

@@ -399,13 +399,5 @@ fn binary_points(
 
 /// Reads a PCD file.
 pub fn read_pcd(path: impl AsRef<Path>) -> Result<PcdCloud> {
-    let path = path.as_ref();
-    let data = std::fs::read(path).map_err(|e| {
-        Error::new(
-            ErrorKind::Io,
-            format!("cannot read {}: {e}", path.display()),
-        )
-    })?;
-    parse_pcd(&data)
-        .map_err(|e| Error::new(e.kind(), format!("{}: {}", path.display(), e.message())))
+    crate::read_file(path.as_ref(), parse_pcd)
 }

@@ -199,15 +199,7 @@ pub fn points_from_bytes_within(data: &[u8], limits: &TextLimits) -> Result<Vec<
 
 /// Reads a text point cloud file, plain or bzip2-compressed, within the default [`TextLimits`].
 pub fn read_points(path: impl AsRef<std::path::Path>) -> Result<Vec<Point3>> {
-    let path = path.as_ref();
-    let data = std::fs::read(path).map_err(|e| {
-        Error::new(
-            ErrorKind::Io,
-            format!("cannot read {}: {e}", path.display()),
-        )
-    })?;
-    points_from_bytes(&data)
-        .map_err(|e| Error::new(e.kind(), format!("{}: {}", path.display(), e.message())))
+    crate::read_file(path.as_ref(), points_from_bytes)
 }
 
 #[cfg(test)]

@@ -8,51 +8,10 @@ use octobatch_tools::{read_cloud_within, ScanGraph};
 
 use crate::fail::{Fail, Result};
 
-/// OctoMap's quaternion product (`octomath::Quaternion::operator*`), `[w, x, y, z]`.
-fn quat_mul(a: [f32; 4], b: [f32; 4]) -> [f32; 4] {
-    let [au, ax, ay, az] = a;
-    let [bu, bx, by, bz] = b;
-    [
-        au * bu - ax * bx - ay * by - az * bz,
-        ay * bz - by * az + au * bx + bu * ax,
-        az * bx - bz * ax + au * by + bu * ay,
-        ax * by - bx * ay + au * bz + bu * az,
-    ]
-}
-
-/// OctoMap's `Quaternion::rotate`: `q * (0, v) * q.inv()`.
-fn rotate(q: [f32; 4], v: Point3) -> Point3 {
-    let r = quat_mul(
-        quat_mul(q, [0.0, v[0], v[1], v[2]]),
-        [q[0], -q[1], -q[2], -q[3]],
-    );
-    [r[1], r[2], r[3]]
-}
-
-/// OctoMap's `Quaternion::normalized`: divided by its norm, summed in `f64` from `f32` squares.
-fn normalized(q: [f32; 4]) -> [f32; 4] {
-    let n: f64 = q.iter().map(|&c| (c * c) as f64).sum();
-    let len = n.sqrt() as f32;
-    if len > 0.0 {
-        q.map(|c| c / len)
-    } else {
-        q
-    }
-}
-
 /// Where the sensor sits in a graph node's frame, as `graph2tree` computes it:
 /// `pose.inv().transform(pose.trans())`, in OctoMap's `f32` arithmetic (about the origin).
 pub fn sensor_in_frame(pose: &Pose) -> Point3 {
-    let q = pose.rotation;
-    let inv_rot = normalized([q[0], -q[1], -q[2], -q[3]]);
-    let t = pose.translation;
-    let inv_trans = rotate(inv_rot, [-t[0], -t[1], -t[2]]);
-    let r = rotate(inv_rot, t);
-    [
-        r[0] + inv_trans[0],
-        r[1] + inv_trans[1],
-        r[2] + inv_trans[2],
-    ]
+    pose.inverse().transform(pose.translation)
 }
 
 /// One scan's points and where they were taken: in the frame `frame` (None: the world) with
