@@ -1,31 +1,32 @@
-//! The crate's error type: a kind that maps one-to-one onto the C ABI's status codes, and a message.
+//! The crate's error type: a kind, a message and, for I/O failures, the `std::io::Error` behind
+//! it. The C ABI maps each kind onto an `ob_status` (its own failures, a NULL argument or a
+//! panic caught at the boundary, are the C ABI's: see [`crate::ffi`]).
 
 use std::fmt;
+use std::sync::Arc;
 
-/// What went wrong, in the categories that the C ABI reports as `ob_status`.
+/// What went wrong. More kinds may be added; match with a wildcard arm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum ErrorKind {
-    /// A required pointer or handle was NULL.
-    NullArgument,
     /// An argument was not acceptable (NaN, a non-positive resolution, an unknown method, ...).
     InvalidArgument,
     /// A coordinate or key lies outside the tree's key range.
     OutOfRange,
-    /// Reading or writing a file failed.
+    /// Reading or writing a file failed ([`std::error::Error::source`] is the `io::Error`).
     Io,
     /// A file or buffer is not in the expected format.
     Format,
-    /// A panic was caught at the C ABI boundary.
-    Panic,
     /// Memory for a size that the input asked for could not be allocated.
     OutOfMemory,
 }
 
-/// An error with its kind and a human-readable message.
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// An error with its kind, a human-readable message and, for [`ErrorKind::Io`], its source.
+#[derive(Clone, Debug)]
 pub struct Error {
     kind: ErrorKind,
     message: String,
+    source: Option<Arc<std::io::Error>>,
 }
 
 impl Error {
@@ -34,6 +35,17 @@ impl Error {
         Self {
             kind,
             message: message.into(),
+            source: None,
+        }
+    }
+
+    /// An [`ErrorKind::Io`] error: `message` says what was being done, and `source` why it
+    /// failed (the message ends with it).
+    pub fn io(message: impl Into<String>, source: std::io::Error) -> Self {
+        Self {
+            kind: ErrorKind::Io,
+            message: format!("{}: {source}", message.into()),
+            source: Some(Arc::new(source)),
         }
     }
 
@@ -47,6 +59,12 @@ impl Error {
         Self::new(ErrorKind::OutOfRange, message)
     }
 
+    /// The same error with `context` before its message (the kind and source kept).
+    pub fn context(mut self, context: impl fmt::Display) -> Self {
+        self.message = format!("{context}: {}", self.message);
+        self
+    }
+
     /// The category of the error.
     pub fn kind(&self) -> ErrorKind {
         self.kind
@@ -58,13 +76,52 @@ impl Error {
     }
 }
 
+/// Errors are equal when their kinds and messages are (the sources are not compared).
+impl PartialEq for Error {
+    fn eq(&self, other: &Self) -> bool {
+        self.kind == other.kind && self.message == other.message
+    }
+}
+
+impl Eq for Error {}
+
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{:?}: {}", self.kind, self.message)
     }
 }
 
-impl std::error::Error for Error {}
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
 
 /// The crate's result type.
 pub type Result<T> = std::result::Result<T, Error>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_errors_keep_their_source() {
+        let e = Error::io(
+            "cannot read x.bt",
+            std::io::Error::from(std::io::ErrorKind::NotFound),
+        );
+        assert_eq!(e.kind(), ErrorKind::Io);
+        assert!(e.message().starts_with("cannot read x.bt: "));
+        let source = std::error::Error::source(&e).expect("a source");
+        let io = source
+            .downcast_ref::<std::io::Error>()
+            .expect("an io::Error");
+        assert_eq!(io.kind(), std::io::ErrorKind::NotFound);
+        let named = e.clone().context("map");
+        assert!(named.message().starts_with("map: cannot read x.bt"));
+        assert!(std::error::Error::source(&named).is_some());
+        assert_eq!(e, e.clone());
+    }
+}

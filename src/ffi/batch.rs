@@ -1,6 +1,6 @@
 //! `ob_batch`: the free and occupied keys of one scan, and their statistics.
 
-use super::{arg, guard, ob_status, write};
+use super::{arg, guard, ob_status, write, Failure};
 use crate::batch::{Batch, BatchStats, ThreadStats};
 use crate::key::OcTreeKey;
 
@@ -17,10 +17,7 @@ pub struct ob_batch(pub(crate) Batch);
 pub unsafe extern "C" fn ob_batch_new(out: *mut *mut ob_batch) -> ob_status {
     guard(|| {
         if out.is_null() {
-            return Err(crate::Error::new(
-                crate::ErrorKind::NullArgument,
-                "out is NULL",
-            ));
+            return Err(Failure::null("out is NULL"));
         }
         out.write(Box::into_raw(Box::new(ob_batch(Batch::new()))));
         Ok(())
@@ -106,16 +103,13 @@ pub(crate) unsafe fn view(
     slice: &[OcTreeKey],
     keys: *mut *const OcTreeKey,
     n: *mut usize,
-) -> crate::Result<()> {
+) -> super::Result<()> {
     if keys.is_null() || n.is_null() {
-        return Err(crate::Error::new(
-            crate::ErrorKind::NullArgument,
-            if keys.is_null() {
-                "keys is NULL"
-            } else {
-                "n is NULL"
-            },
-        ));
+        return Err(Failure::null(if keys.is_null() {
+            "keys is NULL"
+        } else {
+            "n is NULL"
+        }));
     }
     keys.write(if slice.is_empty() {
         std::ptr::null()
@@ -149,10 +143,7 @@ pub unsafe extern "C" fn ob_batch_thread_stats(
     guard(|| {
         let threads = arg(batch, "batch")?.0.thread_stats();
         if out.is_null() {
-            return Err(crate::Error::new(
-                crate::ErrorKind::NullArgument,
-                "out is NULL",
-            ));
+            return Err(Failure::null("out is NULL"));
         }
         let t = threads.get(index).ok_or_else(|| {
             crate::Error::out_of_range(format!(

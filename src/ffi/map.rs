@@ -9,9 +9,10 @@ use std::path::PathBuf;
 
 use super::{
     arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, points, slice, write,
+    Failure, Result,
 };
 use crate::batch::{BatchStats, Method, Options};
-use crate::error::{Error, ErrorKind, Result};
+use crate::error::Error;
 use crate::key::OcTreeKey;
 use crate::map::{Leaf, Map, NodeInfo, Occupancy, Probabilities};
 use crate::scan::{Pose, Scan};
@@ -67,7 +68,7 @@ fn options(o: *const ob_options) -> Result<Options> {
 /// `out` must be NULL or valid for writing a pointer.
 unsafe fn new_handle(map: Map, out: *mut *mut ob_map) -> Result<()> {
     if out.is_null() {
-        return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        return Err(Failure::null("out is NULL"));
     }
     out.write(Box::into_raw(Box::new(ob_map(map))));
     Ok(())
@@ -77,7 +78,7 @@ unsafe fn new_handle(map: Map, out: *mut *mut ob_map) -> Result<()> {
 /// `path` must be NULL or a NUL-terminated string.
 unsafe fn path(path: *const c_char) -> Result<PathBuf> {
     if path.is_null() {
-        return Err(Error::new(ErrorKind::NullArgument, "path is NULL"));
+        return Err(Failure::null("path is NULL"));
     }
     let bytes = CStr::from_ptr(path).to_bytes();
     #[cfg(unix)]
@@ -101,7 +102,7 @@ unsafe fn bytes<'a>(data: *const u8, n: usize) -> Result<&'a [u8]> {
 /// `out` must be NULL or valid for writing a pointer.
 unsafe fn bytes_out(v: Vec<u8>, out: *mut *mut ob_bytes) -> Result<()> {
     if out.is_null() {
-        return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        return Err(Failure::null("out is NULL"));
     }
     out.write(Box::into_raw(Box::new(ob_bytes(v))));
     Ok(())
@@ -119,7 +120,7 @@ unsafe fn optional<T>(out: *mut T, value: T) {
 /// `out` must be NULL or valid for writing three doubles.
 unsafe fn write3(out: *mut f64, v: [f64; 3]) -> Result<()> {
     if out.is_null() {
-        return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+        return Err(Failure::null("out is NULL"));
     }
     std::ptr::copy_nonoverlapping(v.as_ptr(), out, 3);
     Ok(())
@@ -134,8 +135,7 @@ unsafe fn key_box(
     match (min.as_ref(), max.as_ref()) {
         (None, None) => Ok(None),
         (Some(a), Some(b)) => Ok(Some((*a, *b))),
-        _ => Err(Error::new(
-            ErrorKind::NullArgument,
+        _ => Err(Failure::null(
             "bbx_min and bbx_max must both be NULL or both be set",
         )),
     }
@@ -162,7 +162,7 @@ unsafe fn from_map<T>(map: *const ob_map, out: *mut T, get: impl FnOnce(&Map) ->
 
 fn depth_arg(depth: c_uint) -> Result<u32> {
     if depth > 16 {
-        return Err(Error::invalid(format!("depth {depth} is above 16")));
+        return Err(Error::invalid(format!("depth {depth} is above 16")).into());
     }
     Ok(depth)
 }
@@ -186,7 +186,7 @@ pub unsafe extern "C" fn ob_map_new(
 ) -> ob_status {
     guard(|| {
         if out.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+            return Err(Failure::null("out is NULL"));
         }
         new_handle(Map::new(resolution, self::options(options)?)?, out)
     })
@@ -247,7 +247,7 @@ pub unsafe extern "C" fn ob_map_set_occupancy(
 ) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        m.set_occupancy(*arg(occupancy, "occupancy")?)
+        Ok(m.set_occupancy(*arg(occupancy, "occupancy")?)?)
     })
 }
 
@@ -270,7 +270,7 @@ pub unsafe extern "C" fn ob_map_get_probabilities(
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_set_prob_hit(map: *mut ob_map, probability: c_double) -> ob_status {
-    guard(|| arg_mut(map, "map")?.0.set_prob_hit(probability))
+    guard(|| Ok(arg_mut(map, "map")?.0.set_prob_hit(probability)?))
 }
 /// OctoMap's `setProbMiss`: `OB_INVALID_ARGUMENT` unless in (0, 0.5].
 ///
@@ -281,7 +281,7 @@ pub unsafe extern "C" fn ob_map_set_prob_miss(
     map: *mut ob_map,
     probability: c_double,
 ) -> ob_status {
-    guard(|| arg_mut(map, "map")?.0.set_prob_miss(probability))
+    guard(|| Ok(arg_mut(map, "map")?.0.set_prob_miss(probability)?))
 }
 /// OctoMap's `setOccupancyThres`: `OB_INVALID_ARGUMENT` unless in (0, 1).
 ///
@@ -292,7 +292,7 @@ pub unsafe extern "C" fn ob_map_set_occupancy_thres(
     map: *mut ob_map,
     probability: c_double,
 ) -> ob_status {
-    guard(|| arg_mut(map, "map")?.0.set_occupancy_thres(probability))
+    guard(|| Ok(arg_mut(map, "map")?.0.set_occupancy_thres(probability)?))
 }
 /// OctoMap's `setClampingThresMin`: `OB_INVALID_ARGUMENT` unless in (0, 1).
 ///
@@ -303,7 +303,7 @@ pub unsafe extern "C" fn ob_map_set_clamping_thres_min(
     map: *mut ob_map,
     probability: c_double,
 ) -> ob_status {
-    guard(|| arg_mut(map, "map")?.0.set_clamping_thres_min(probability))
+    guard(|| Ok(arg_mut(map, "map")?.0.set_clamping_thres_min(probability)?))
 }
 /// OctoMap's `setClampingThresMax`: `OB_INVALID_ARGUMENT` unless in (0, 1).
 ///
@@ -314,7 +314,7 @@ pub unsafe extern "C" fn ob_map_set_clamping_thres_max(
     map: *mut ob_map,
     probability: c_double,
 ) -> ob_status {
-    guard(|| arg_mut(map, "map")?.0.set_clamping_thres_max(probability))
+    guard(|| Ok(arg_mut(map, "map")?.0.set_clamping_thres_max(probability)?))
 }
 
 /// OctoMap's `isNodeOccupied` for a node of log-odds `log_odds`, to `*out`.
@@ -468,7 +468,7 @@ pub unsafe extern "C" fn ob_map_insert_point_cloud(
                 rotation: f.rotation,
             });
         }
-        m.insert_scan(&scan, maxrange, lazy_eval, discretize)
+        Ok(m.insert_scan(&scan, maxrange, lazy_eval, discretize)?)
     })
 }
 
@@ -487,7 +487,7 @@ pub unsafe extern "C" fn ob_map_apply_batch(
 ) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        m.apply_batch(&arg(batch, "batch")?.0, lazy_eval)
+        Ok(m.apply_batch(&arg(batch, "batch")?.0, lazy_eval)?)
     })
 }
 
@@ -535,7 +535,7 @@ pub unsafe extern "C" fn ob_map_last_insert_stats(
     guard(|| {
         let m = &arg(map, "map")?.0;
         if stats.is_null() || apply_seconds.is_null() || tasks.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "an output is NULL"));
+            return Err(Failure::null("an output is NULL"));
         }
         stats.write(*m.last_batch().stats());
         apply_seconds.write(m.last_apply().seconds);
@@ -617,7 +617,7 @@ pub unsafe extern "C" fn ob_map_search(
         let m = &arg(map, "map")?.0;
         let depth = depth_arg(depth)?;
         if found.is_null() || node.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "found or node is NULL"));
+            return Err(Failure::null("found or node is NULL"));
         }
         let r = m.search(key, depth);
         found.write(r.is_some());
@@ -646,7 +646,7 @@ pub unsafe extern "C" fn ob_map_search_point(
         let p = point(xyz, "xyz")?;
         let depth = depth_arg(depth)?;
         if found.is_null() || node.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "found or node is NULL"));
+            return Err(Failure::null("found or node is NULL"));
         }
         let r = m.search_point(p, depth);
         found.write(r.is_some());
@@ -679,7 +679,7 @@ pub unsafe extern "C" fn ob_map_cast_ray(
         let m = &arg(map, "map")?.0;
         let (o, d) = (point(origin, "origin")?, point(direction, "direction")?);
         if hit.is_null() || end_set.is_null() || end.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "an output is NULL"));
+            return Err(Failure::null("an output is NULL"));
         }
         let r = m.cast_ray(o, d, ignore_unknown, max_range);
         hit.write(r.hit);
@@ -826,7 +826,7 @@ pub unsafe extern "C" fn ob_map_key_to_coord(
 pub unsafe extern "C" fn ob_map_set_bbx_min(map: *mut ob_map, xyz: *const f32) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        m.set_bbx_min(point(xyz, "xyz")?)
+        Ok(m.set_bbx_min(point(xyz, "xyz")?)?)
     })
 }
 
@@ -838,7 +838,7 @@ pub unsafe extern "C" fn ob_map_set_bbx_min(map: *mut ob_map, xyz: *const f32) -
 pub unsafe extern "C" fn ob_map_set_bbx_max(map: *mut ob_map, xyz: *const f32) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        m.set_bbx_max(point(xyz, "xyz")?)
+        Ok(m.set_bbx_max(point(xyz, "xyz")?)?)
     })
 }
 
@@ -869,7 +869,7 @@ pub unsafe extern "C" fn ob_map_get_bbx(
     guard(|| {
         let m = &arg(map, "map")?.0;
         if min.is_null() || max.is_null() || enabled.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "an output is NULL"));
+            return Err(Failure::null("an output is NULL"));
         }
         std::ptr::copy_nonoverlapping(m.bbx_min().as_ptr(), min, 3);
         std::ptr::copy_nonoverlapping(m.bbx_max().as_ptr(), max, 3);
@@ -926,13 +926,10 @@ pub unsafe extern "C" fn ob_map_changed_keys(
     guard(|| {
         let m = &arg(map, "map")?.0;
         if n.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "n is NULL"));
+            return Err(Failure::null("n is NULL"));
         }
         if out.is_null() && capacity > 0 {
-            return Err(Error::new(
-                ErrorKind::NullArgument,
-                "out is NULL with capacity > 0",
-            ));
+            return Err(Failure::null("out is NULL with capacity > 0"));
         }
         let keys = m.changed_keys();
         for (i, &(key, is_new)) in keys.iter().take(capacity).enumerate() {
@@ -965,7 +962,7 @@ pub unsafe extern "C" fn ob_map_for_each_leaf(
 ) -> ob_status {
     guard(|| {
         let m = &arg(map, "map")?.0;
-        let cb = callback.ok_or_else(|| Error::new(ErrorKind::NullArgument, "callback is NULL"))?;
+        let cb = callback.ok_or_else(|| Failure::null("callback is NULL"))?;
         let bbx = key_box(bbx_min, bbx_max)?;
         let mut all = true;
         for leaf in m.leaves_bounded(depth_arg(max_depth)?, bbx) {
@@ -996,7 +993,7 @@ pub unsafe extern "C" fn ob_map_leaves(
         let m = &arg(map, "map")?.0;
         let bbx = key_box(bbx_min, bbx_max)?;
         if out.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+            return Err(Failure::null("out is NULL"));
         }
         let v: Vec<Leaf> = m.leaves_bounded(depth_arg(max_depth)?, bbx).collect();
         out.write(Box::into_raw(Box::new(ob_leaves(v))));
@@ -1018,7 +1015,7 @@ pub unsafe extern "C" fn ob_leaves_view(
     guard(|| {
         let l = &arg(leaves, "leaves")?.0;
         if data.is_null() || n.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "data or n is NULL"));
+            return Err(Failure::null("data or n is NULL"));
         }
         data.write(if l.is_empty() {
             std::ptr::null()
@@ -1053,7 +1050,7 @@ pub unsafe extern "C" fn ob_leaves_free(leaves: *mut ob_leaves) {
 pub unsafe extern "C" fn ob_map_write_binary(map: *mut ob_map, path: *const c_char) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        m.write_binary_file(self::path(path)?)
+        Ok(m.write_binary_file(self::path(path)?)?)
     })
 }
 
@@ -1067,9 +1064,9 @@ pub unsafe extern "C" fn ob_map_write_binary_const(
     path: *const c_char,
 ) -> ob_status {
     guard(|| {
-        arg(map, "map")?
+        Ok(arg(map, "map")?
             .0
-            .write_binary_const_file(self::path(path)?)
+            .write_binary_const_file(self::path(path)?)?)
     })
 }
 
@@ -1079,7 +1076,7 @@ pub unsafe extern "C" fn ob_map_write_binary_const(
 /// `map` NULL or live; `path` NULL or a NUL-terminated string.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_write(map: *const ob_map, path: *const c_char) -> ob_status {
-    guard(|| arg(map, "map")?.0.write_file(self::path(path)?))
+    guard(|| Ok(arg(map, "map")?.0.write_file(self::path(path)?)?))
 }
 
 /// OctoMap's `readBinary(filename)`: replaces the map's nodes and resolution by the `.bt` file.
@@ -1092,7 +1089,7 @@ pub unsafe extern "C" fn ob_map_write(map: *const ob_map, path: *const c_char) -
 pub unsafe extern "C" fn ob_map_read_binary(map: *mut ob_map, path: *const c_char) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        m.read_binary_file(self::path(path)?)
+        Ok(m.read_binary_file(self::path(path)?)?)
     })
 }
 
@@ -1109,7 +1106,7 @@ pub unsafe extern "C" fn ob_map_read(
 ) -> ob_status {
     guard(|| {
         if out.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+            return Err(Failure::null("out is NULL"));
         }
         let m = Map::read_file(self::path(path)?, self::options(options)?)?;
         new_handle(m, out)
@@ -1128,7 +1125,7 @@ pub unsafe extern "C" fn ob_map_write_binary_buffer(
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
         if out.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+            return Err(Failure::null("out is NULL"));
         }
         m.to_max_likelihood();
         m.prune();
@@ -1172,7 +1169,7 @@ pub unsafe extern "C" fn ob_map_read_binary_buffer(
 ) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        m.read_binary(bytes(data, n)?)
+        Ok(m.read_binary(bytes(data, n)?)?)
     })
 }
 
@@ -1189,7 +1186,7 @@ pub unsafe extern "C" fn ob_map_read_buffer(
 ) -> ob_status {
     guard(|| {
         if out.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+            return Err(Failure::null("out is NULL"));
         }
         let m = Map::read(bytes(data, n)?, self::options(options)?)?;
         new_handle(m, out)
@@ -1209,7 +1206,7 @@ pub unsafe extern "C" fn ob_bytes_view(
     guard(|| {
         let b = &arg(bytes, "bytes")?.0;
         if data.is_null() || n.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "data or n is NULL"));
+            return Err(Failure::null("data or n is NULL"));
         }
         data.write(if b.is_empty() {
             std::ptr::null()

@@ -27,7 +27,7 @@ use std::cell::RefCell;
 use std::ffi::{c_char, c_int, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use crate::error::{Error, ErrorKind, Result};
+use crate::error::{Error, ErrorKind};
 
 /// The result of every C ABI call. Codes are never renumbered; new ones are appended.
 #[repr(C)]
@@ -55,16 +55,45 @@ pub enum ob_status {
 impl From<ErrorKind> for ob_status {
     fn from(kind: ErrorKind) -> Self {
         match kind {
-            ErrorKind::NullArgument => ob_status::OB_NULL_ARGUMENT,
             ErrorKind::InvalidArgument => ob_status::OB_INVALID_ARGUMENT,
             ErrorKind::OutOfRange => ob_status::OB_OUT_OF_RANGE,
             ErrorKind::Io => ob_status::OB_IO,
             ErrorKind::Format => ob_status::OB_FORMAT,
-            ErrorKind::Panic => ob_status::OB_PANIC,
             ErrorKind::OutOfMemory => ob_status::OB_OUT_OF_MEMORY,
         }
     }
 }
+
+/// A failed C ABI call: its status and message. The core's errors convert into it (their kind
+/// gives the status); a NULL argument is the C ABI's own ([`Failure::null`]), and so is a
+/// panic, which [`guard`] reports.
+#[derive(Debug)]
+pub(crate) struct Failure {
+    status: ob_status,
+    message: String,
+}
+
+impl Failure {
+    /// `OB_NULL_ARGUMENT`: `message` says which argument.
+    pub(crate) fn null(message: impl Into<String>) -> Self {
+        Self {
+            status: ob_status::OB_NULL_ARGUMENT,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<Error> for Failure {
+    fn from(e: Error) -> Self {
+        Self {
+            status: e.kind().into(),
+            message: e.message().to_owned(),
+        }
+    }
+}
+
+/// The result of the C ABI's bodies and helpers.
+pub(crate) type Result<T> = std::result::Result<T, Failure>;
 
 thread_local! {
     static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
@@ -78,11 +107,15 @@ fn set_last_error(message: &str) {
 /// Runs `body` inside the panic boundary and turns its result into a status code (running out
 /// of memory deep inside, see [`crate::memory`], into `OB_OUT_OF_MEMORY`).
 pub(crate) fn guard(body: impl FnOnce() -> Result<()>) -> ob_status {
-    match catch_unwind(AssertUnwindSafe(|| crate::memory::catch(body))) {
+    // The body's own result, or running out of memory inside it.
+    let caught = catch_unwind(AssertUnwindSafe(|| {
+        crate::memory::catch(|| Ok(body())).unwrap_or_else(|oom| Err(oom.into()))
+    }));
+    match caught {
         Ok(Ok(())) => ob_status::OB_OK,
         Ok(Err(e)) => {
-            set_last_error(e.message());
-            e.kind().into()
+            set_last_error(&e.message);
+            e.status
         }
         Err(payload) => {
             let what = payload
@@ -102,7 +135,7 @@ pub(crate) fn guard(body: impl FnOnce() -> Result<()>) -> ob_status {
 /// `ptr` must be NULL or valid for reads of a `T` for the lifetime `'a`.
 pub(crate) unsafe fn arg<'a, T>(ptr: *const T, what: &str) -> Result<&'a T> {
     ptr.as_ref()
-        .ok_or_else(|| Error::new(ErrorKind::NullArgument, format!("{what} is NULL")))
+        .ok_or_else(|| Failure::null(format!("{what} is NULL")))
 }
 
 /// Borrows `*ptr` mutably, or fails with `OB_NULL_ARGUMENT` naming `what`.
@@ -111,7 +144,7 @@ pub(crate) unsafe fn arg<'a, T>(ptr: *const T, what: &str) -> Result<&'a T> {
 /// `ptr` must be NULL or valid for reads and writes of a `T` for `'a`, and not aliased.
 pub(crate) unsafe fn arg_mut<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T> {
     ptr.as_mut()
-        .ok_or_else(|| Error::new(ErrorKind::NullArgument, format!("{what} is NULL")))
+        .ok_or_else(|| Failure::null(format!("{what} is NULL")))
 }
 
 /// Reads three floats, or fails with `OB_NULL_ARGUMENT` naming `what`.
@@ -120,10 +153,7 @@ pub(crate) unsafe fn arg_mut<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T
 /// `ptr` must be NULL or valid for reads of three `float`s.
 pub(crate) unsafe fn point(ptr: *const f32, what: &str) -> Result<[f32; 3]> {
     if ptr.is_null() {
-        return Err(Error::new(
-            ErrorKind::NullArgument,
-            format!("{what} is NULL"),
-        ));
+        return Err(Failure::null(format!("{what} is NULL")));
     }
     Ok([*ptr, *ptr.add(1), *ptr.add(2)])
 }
@@ -140,18 +170,16 @@ pub(crate) unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&
         return Ok(&[]);
     }
     if p.is_null() {
-        return Err(Error::new(
-            ErrorKind::NullArgument,
-            format!("{what} is NULL with a count of {n}"),
-        ));
+        return Err(Failure::null(format!("{what} is NULL with a count of {n}")));
     }
     if (p as usize) % std::mem::align_of::<T>() != 0 {
-        return Err(Error::invalid(format!("{what} is not aligned")));
+        return Err(Error::invalid(format!("{what} is not aligned")).into());
     }
     if n > isize::MAX as usize / std::mem::size_of::<T>().max(1) {
         return Err(Error::invalid(format!(
             "{what}: a count of {n} is more than memory can hold"
-        )));
+        ))
+        .into());
     }
     // SAFETY: `p` is non-null and aligned, the caller promises `n` readable items, and the
     // slice spans at most `isize::MAX` bytes.
@@ -172,10 +200,7 @@ pub(crate) unsafe fn points<'a>(xyz: *const f32, n: usize) -> Result<&'a [[f32; 
 /// `out` must be NULL or valid for writes of a `T`.
 pub(crate) unsafe fn write<T>(out: *mut T, value: T, what: &str) -> Result<()> {
     if out.is_null() {
-        return Err(Error::new(
-            ErrorKind::NullArgument,
-            format!("{what} is NULL"),
-        ));
+        return Err(Failure::null(format!("{what} is NULL")));
     }
     out.write(value);
     Ok(())

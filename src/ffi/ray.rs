@@ -1,6 +1,6 @@
 //! `ob_key_ray`: the cells of one ray, as OctoMap's `KeyRay`.
 
-use super::{arg, guard, ob_status};
+use super::{arg, guard, ob_status, Failure};
 use crate::key::OcTreeKey;
 
 /// The keys of one cast ray (see `ob_updater_compute_ray_keys`). One thread at a time.
@@ -14,10 +14,7 @@ pub struct ob_key_ray(pub(crate) Vec<OcTreeKey>);
 pub unsafe extern "C" fn ob_key_ray_new(out: *mut *mut ob_key_ray) -> ob_status {
     guard(|| {
         if out.is_null() {
-            return Err(crate::Error::new(
-                crate::ErrorKind::NullArgument,
-                "out is NULL",
-            ));
+            return Err(Failure::null("out is NULL"));
         }
         out.write(Box::into_raw(Box::new(ob_key_ray(Vec::new()))));
         Ok(())

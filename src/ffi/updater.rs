@@ -2,9 +2,10 @@
 
 use std::ffi::c_double;
 
+use super::Failure;
 use super::{arg, arg_mut, guard, ob_batch, ob_key_ray, ob_status, point, points, write};
 use crate::batch::{BoundingBox, Method, Options, UpdateParams, Updater};
-use crate::error::{Error, ErrorKind};
+use crate::error::Error;
 use crate::key::OcTreeKey;
 use crate::scan::{Pose, Scan};
 
@@ -112,7 +113,7 @@ pub unsafe extern "C" fn ob_updater_new(
 ) -> ob_status {
     guard(|| {
         if out.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+            return Err(Failure::null("out is NULL"));
         }
         let o = options
             .as_ref()
@@ -205,7 +206,7 @@ pub unsafe extern "C" fn ob_updater_compute_update(
                 max: p.bbx_max,
             }),
         };
-        u.compute_update_into(&scan, &params, b)
+        Ok(u.compute_update_into(&scan, &params, b)?)
     })
 }
 
@@ -224,7 +225,7 @@ pub unsafe extern "C" fn ob_updater_coord_to_key(
         let u = &arg(updater, "updater")?.0;
         let p = point(xyz, "xyz")?;
         if out.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "out is NULL"));
+            return Err(Failure::null("out is NULL"));
         }
         let key = u
             .keys()
@@ -247,7 +248,7 @@ pub unsafe extern "C" fn ob_updater_key_to_coord(
     guard(|| {
         let u = &arg(updater, "updater")?.0;
         if xyz_out.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "xyz_out is NULL"));
+            return Err(Failure::null("xyz_out is NULL"));
         }
         let p = u.keys().key_to_point(key);
         std::ptr::copy_nonoverlapping(p.as_ptr(), xyz_out, 3);
@@ -276,10 +277,11 @@ pub unsafe extern "C" fn ob_updater_compute_ray_keys(
             if u.keys().point_to_key_checked(p).is_none() {
                 return Err(Error::out_of_range(format!(
                     "ray {what} {p:?} is outside the key range"
-                )));
+                ))
+                .into());
             }
         }
-        crate::ray::compute_ray_keys(u.keys(), o, e, r)
+        Ok(crate::ray::compute_ray_keys(u.keys(), o, e, r)?)
     })
 }
 
@@ -315,7 +317,7 @@ pub unsafe extern "C" fn ob_updater_distribution(
     guard(|| {
         let u = &arg(updater, "updater")?.0;
         if box_out.is_null() || rays.is_null() || workload.is_null() {
-            return Err(Error::new(ErrorKind::NullArgument, "an output is NULL"));
+            return Err(Failure::null("an output is NULL"));
         }
         let d = u
             .distribution()

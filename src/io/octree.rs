@@ -385,10 +385,7 @@ fn write_ot_node(arena: &Arena, v: f32, c: u32, out: &mut Vec<u8>) {
 }
 
 fn io_error(what: &str, path: &Path, e: std::io::Error) -> Error {
-    Error::new(
-        ErrorKind::Io,
-        format!("cannot {what} {}: {e}", path.display()),
-    )
+    Error::io(format!("cannot {what} {}", path.display()), e)
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>> {
@@ -406,7 +403,7 @@ fn write_file(path: &Path, bytes: impl FnOnce() -> Vec<u8>) -> Result<()> {
 fn write_all(w: &mut impl Write, bytes: impl FnOnce() -> Vec<u8>) -> Result<()> {
     let bytes = crate::memory::catch(|| Ok(bytes()))?;
     w.write_all(&bytes)
-        .map_err(|e| Error::new(ErrorKind::Io, format!("cannot write the tree: {e}")))
+        .map_err(|e| Error::io("cannot write the tree", e))
 }
 
 impl Map {

@@ -168,11 +168,7 @@ impl ScanGraph {
     /// Writes the graph as a `.graph` file.
     pub fn write(&self, path: impl AsRef<Path>) -> Result<()> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_bytes()).map_err(|e| {
-            Error::new(
-                ErrorKind::Io,
-                format!("cannot write {}: {e}", path.display()),
-            )
-        })
+        std::fs::write(path, self.to_bytes())
+            .map_err(|e| Error::io(format!("cannot write {}", path.display()), e))
     }
 }

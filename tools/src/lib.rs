@@ -23,13 +23,9 @@ use octobatch::{Error, ErrorKind, Result};
 /// Reads the file `path` whole and parses its bytes with `parse`; every failure, reading or
 /// parsing, names the file.
 fn read_file<T>(path: &Path, parse: impl FnOnce(&[u8]) -> Result<T>) -> Result<T> {
-    let data = std::fs::read(path).map_err(|e| {
-        Error::new(
-            ErrorKind::Io,
-            format!("cannot read {}: {e}", path.display()),
-        )
-    })?;
-    parse(&data).map_err(|e| Error::new(e.kind(), format!("{}: {}", path.display(), e.message())))
+    let data =
+        std::fs::read(path).map_err(|e| Error::io(format!("cannot read {}", path.display()), e))?;
+    parse(&data).map_err(|e| e.context(path.display()))
 }
 
 /// Makes room for `additional` more items in `v`, or fails with [`ErrorKind::OutOfMemory`]

@@ -191,7 +191,7 @@ pub fn points_from_bytes_within(data: &[u8], limits: &TextLimits) -> Result<Vec<
     if is_bzip2(data) {
         let decoder = bzip2::read::MultiBzDecoder::new(data);
         read_lines(BufReader::with_capacity(1 << 16, decoder), limits)
-            .map_err(|e| Error::new(e.kind(), format!("bzip2 stream: {}", e.message())))
+            .map_err(|e| e.context("bzip2 stream"))
     } else {
         read_lines(data, limits)
     }
