@@ -30,10 +30,7 @@ pub unsafe extern "C" fn ob_batch_new(out: *mut *mut ob_batch) -> ob_status {
 /// `batch` must be NULL or a batch from `ob_batch_new` that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_batch_free(batch: *mut ob_batch) {
-    if !batch.is_null() {
-        let _ =
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(batch))));
-    }
+    super::free(batch)
 }
 
 /// Writes a view of the batch's free keys (Morton order) to `*keys` and their count to `*n`.

@@ -8,14 +8,13 @@ use std::ffi::{c_char, c_double, c_uint, c_void, CStr};
 use std::path::PathBuf;
 
 use super::{
-    arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, points, slice, write,
-    Failure, Result,
+    arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, slice, write, Failure,
+    Result,
 };
-use crate::batch::{BatchStats, Method, Options};
+use crate::batch::BatchStats;
 use crate::error::Error;
 use crate::key::OcTreeKey;
 use crate::map::{Leaf, Map, NodeInfo, Occupancy, Probabilities};
-use crate::scan::{Pose, Scan};
 
 /// An occupancy octree with OctoMap's semantics and files. One thread at a time; different maps
 /// may be used from many threads at once.
@@ -45,22 +44,6 @@ pub struct ob_changed_key {
 /// not unwind (throw) into the library.
 pub type ob_leaf_callback =
     Option<unsafe extern "C" fn(leaf: *const Leaf, user: *mut c_void) -> bool>;
-
-fn options(o: *const ob_options) -> Result<Options> {
-    // SAFETY: the callers' contracts say `o` is NULL or valid.
-    let o = unsafe { o.as_ref() }
-        .copied()
-        .unwrap_or_else(|| super::ob_options_default());
-    let method = Method::ALL
-        .get(o.method as usize)
-        .copied()
-        .ok_or_else(|| Error::invalid(format!("unknown method code {}", o.method)))?;
-    Ok(Options {
-        threads: o.threads as usize,
-        method,
-        strict: o.strict,
-    })
-}
 
 /// Boxes `map` into `*out`.
 ///
@@ -188,7 +171,7 @@ pub unsafe extern "C" fn ob_map_new(
         if out.is_null() {
             return Err(Failure::null("out is NULL"));
         }
-        new_handle(Map::new(resolution, self::options(options)?)?, out)
+        new_handle(Map::new(resolution, super::options(options)?)?, out)
     })
 }
 
@@ -198,9 +181,7 @@ pub unsafe extern "C" fn ob_map_new(
 /// `map` must be NULL or a map from this library that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_free(map: *mut ob_map) {
-    if !map.is_null() {
-        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(map))));
-    }
+    super::free(map)
 }
 
 /// Writes the map's resolution to `*out`.
@@ -461,13 +442,7 @@ pub unsafe extern "C" fn ob_map_insert_point_cloud(
 ) -> ob_status {
     guard(|| {
         let m = &mut arg_mut(map, "map")?.0;
-        let mut scan = Scan::new(points(xyz, n)?, point(origin, "origin")?);
-        if let Some(f) = frame.as_ref() {
-            scan = scan.with_frame(Pose {
-                translation: f.translation,
-                rotation: f.rotation,
-            });
-        }
+        let scan = super::scan(xyz, n, origin, frame)?;
         Ok(m.insert_scan(&scan, maxrange, lazy_eval, discretize)?)
     })
 }
@@ -1033,10 +1008,7 @@ pub unsafe extern "C" fn ob_leaves_view(
 /// `leaves` must be NULL or a snapshot from `ob_map_leaves` that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_leaves_free(leaves: *mut ob_leaves) {
-    if !leaves.is_null() {
-        let _ =
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(leaves))));
-    }
+    super::free(leaves)
 }
 
 // --- files -------------------------------------------------------------------------------------
@@ -1108,7 +1080,7 @@ pub unsafe extern "C" fn ob_map_read(
         if out.is_null() {
             return Err(Failure::null("out is NULL"));
         }
-        let m = Map::read_file(self::path(path)?, self::options(options)?)?;
+        let m = Map::read_file(self::path(path)?, super::options(options)?)?;
         new_handle(m, out)
     })
 }
@@ -1188,7 +1160,7 @@ pub unsafe extern "C" fn ob_map_read_buffer(
         if out.is_null() {
             return Err(Failure::null("out is NULL"));
         }
-        let m = Map::read(bytes(data, n)?, self::options(options)?)?;
+        let m = Map::read(bytes(data, n)?, super::options(options)?)?;
         new_handle(m, out)
     })
 }
@@ -1224,8 +1196,5 @@ pub unsafe extern "C" fn ob_bytes_view(
 /// `bytes` must be NULL or bytes from this library that were not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_bytes_free(bytes: *mut ob_bytes) {
-    if !bytes.is_null() {
-        let _ =
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(bytes))));
-    }
+    super::free(bytes)
 }

@@ -27,7 +27,9 @@ use std::cell::RefCell;
 use std::ffi::{c_char, c_int, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
+use crate::batch::{Method, Options};
 use crate::error::{Error, ErrorKind};
+use crate::scan::{Pose, Scan};
 
 /// The result of every C ABI call. Codes are never renumbered; new ones are appended.
 #[repr(C)]
@@ -126,6 +128,63 @@ pub(crate) fn guard(body: impl FnOnce() -> Result<()>) -> ob_status {
             set_last_error(&format!("internal error (panic): {what}"));
             ob_status::OB_PANIC
         }
+    }
+}
+
+/// The options at `o` (NULL: the defaults), their method code checked.
+///
+/// # Safety
+/// `o` must be NULL or point to an `ob_options`.
+pub(crate) unsafe fn options(o: *const ob_options) -> Result<Options> {
+    // SAFETY: the caller passes NULL or a valid pointer.
+    let o = unsafe { o.as_ref() }
+        .copied()
+        .unwrap_or_else(|| ob_options_default());
+    let method = Method::ALL
+        .get(o.method as usize)
+        .copied()
+        .ok_or_else(|| Error::invalid(format!("unknown method code {}", o.method)))?;
+    Ok(Options {
+        threads: o.threads as usize,
+        method,
+        strict: o.strict,
+    })
+}
+
+/// The scan of the `n` points at `xyz` (see [`points`]), the sensor origin at `origin` and,
+/// unless `frame` is NULL, the frame pose at `frame`.
+///
+/// # Safety
+/// `xyz` must be NULL or valid for reads of `3 * n` floats, `origin` NULL or valid for three,
+/// `frame` NULL or point to an `ob_pose`.
+pub(crate) unsafe fn scan<'a>(
+    xyz: *const f32,
+    n: usize,
+    origin: *const f32,
+    frame: *const ob_pose,
+) -> Result<Scan<'a>> {
+    // SAFETY: as the caller promises for each pointer.
+    let (points, origin, frame) =
+        unsafe { (points(xyz, n)?, point(origin, "origin")?, frame.as_ref()) };
+    let scan = Scan::new(points, origin);
+    Ok(match frame {
+        Some(f) => scan.with_frame(Pose {
+            translation: f.translation,
+            rotation: f.rotation,
+        }),
+        None => scan,
+    })
+}
+
+/// Frees a handle made by `Box::into_raw` (the body of every `ob_*_free`): NULL does nothing,
+/// and a panic while dropping is caught, never unwinding into C.
+///
+/// # Safety
+/// `handle` must be NULL or a live handle of type `T`, not used again.
+pub(crate) unsafe fn free<T>(handle: *mut T) {
+    if !handle.is_null() {
+        // SAFETY: the caller passes a live handle from `Box::into_raw`, which is freed once.
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(unsafe { Box::from_raw(handle) })));
     }
 }
 

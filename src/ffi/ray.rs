@@ -27,9 +27,7 @@ pub unsafe extern "C" fn ob_key_ray_new(out: *mut *mut ob_key_ray) -> ob_status 
 /// `ray` must be NULL or a key ray from `ob_key_ray_new` that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_key_ray_free(ray: *mut ob_key_ray) {
-    if !ray.is_null() {
-        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| drop(Box::from_raw(ray))));
-    }
+    super::free(ray)
 }
 
 /// Writes a view of the ray's keys to `*keys` and their count to `*n` (`*keys` may be NULL when

@@ -3,11 +3,10 @@
 use std::ffi::c_double;
 
 use super::Failure;
-use super::{arg, arg_mut, guard, ob_batch, ob_key_ray, ob_status, point, points, write};
-use crate::batch::{BoundingBox, Method, Options, UpdateParams, Updater};
+use super::{arg, arg_mut, guard, ob_batch, ob_key_ray, ob_status, point, write};
+use crate::batch::{BoundingBox, Options, UpdateParams, Updater};
 use crate::error::Error;
 use crate::key::OcTreeKey;
-use crate::scan::{Pose, Scan};
 
 /// A batching method (`OB_METHOD_*`).
 pub type ob_method = u32;
@@ -90,13 +89,6 @@ pub extern "C" fn ob_update_params_default() -> ob_update_params {
     }
 }
 
-fn method(code: ob_method) -> crate::Result<Method> {
-    Method::ALL
-        .get(code as usize)
-        .copied()
-        .ok_or_else(|| Error::invalid(format!("unknown method code {code}")))
-}
-
 /// Creates an updater for cells of `resolution` metres in `*out` (free it with
 /// `ob_updater_free`). `options` may be NULL for the defaults.
 ///
@@ -115,16 +107,7 @@ pub unsafe extern "C" fn ob_updater_new(
         if out.is_null() {
             return Err(Failure::null("out is NULL"));
         }
-        let o = options
-            .as_ref()
-            .copied()
-            .unwrap_or_else(|| ob_options_default());
-        let options = Options {
-            threads: o.threads as usize,
-            method: method(o.method)?,
-            strict: o.strict,
-        };
-        let updater = Updater::new(resolution, options)?;
+        let updater = Updater::new(resolution, super::options(options)?)?;
         out.write(Box::into_raw(Box::new(ob_updater(updater))));
         Ok(())
     })
@@ -136,11 +119,7 @@ pub unsafe extern "C" fn ob_updater_new(
 /// `updater` must be NULL or an updater from `ob_updater_new` that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_updater_free(updater: *mut ob_updater) {
-    if !updater.is_null() {
-        let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            drop(Box::from_raw(updater))
-        }));
-    }
+    super::free(updater)
 }
 
 /// Writes the updater's resolution to `*out`.
@@ -187,13 +166,7 @@ pub unsafe extern "C" fn ob_updater_compute_update(
     guard(|| {
         let u = &mut arg_mut(updater, "updater")?.0;
         let b = &mut arg_mut(batch, "batch")?.0;
-        let mut scan = Scan::new(points(xyz, n)?, point(origin, "origin")?);
-        if let Some(f) = frame.as_ref() {
-            scan = scan.with_frame(Pose {
-                translation: f.translation,
-                rotation: f.rotation,
-            });
-        }
+        let scan = super::scan(xyz, n, origin, frame)?;
         let p = params
             .as_ref()
             .copied()
