@@ -10,11 +10,11 @@ mod cast;
 mod distribute;
 mod grid;
 mod merge;
+mod method;
 #[cfg(target_arch = "x86_64")]
 mod packet;
 mod part;
 mod prepare;
-mod shared;
 mod team;
 
 pub use bricks::BrickSet;
@@ -26,7 +26,6 @@ use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::Scan;
 use cast::{BoxLimit, Caster};
-use distribute::Split;
 use grid::KeyBox;
 pub(crate) use team::Team;
 
@@ -414,10 +413,7 @@ impl Updater {
             Method::Auto if threads == 1 => Method::Serial,
             m => m,
         };
-        let parts = match method {
-            Method::Serial | Method::Shared => 1,
-            _ => threads,
-        };
+        let parts = method::parts(method, threads);
         if all_parts.len() < parts {
             all_parts.resize_with(parts, Default::default);
         }
@@ -444,32 +440,11 @@ impl Updater {
                 team,
             );
         }
-        match method {
-            Method::KdMidpoint => {
-                let split = Split::Midpoint;
-                distribute::kd_tree(&caster, points, team, split, distribution)
-            }
-            Method::KdBalanced => {
-                let split = Split::Balanced;
-                distribute::kd_tree(&caster, points, team, split, distribution)
-            }
-            Method::Serial | Method::Shared | Method::Auto => {}
-        }
+        method::distribute(method, &caster, points, team, distribution);
         stats.distribute_seconds = start.elapsed().as_secs_f64();
 
         let batched = Instant::now();
-        match method {
-            Method::Serial => parts[0].batch(&caster, points.iter().copied()),
-            Method::Shared => shared::batch(&caster, points, &mut parts[0], team),
-            Method::Auto => part::batch_claiming(&caster, points, parts, team),
-            Method::KdMidpoint | Method::KdBalanced => {
-                let distribution = &*distribution;
-                team.for_each_mut(parts, |t, part| {
-                    let rays = distribution.rays_of(t).iter();
-                    part.batch(&caster, rays.map(|&i| points[i as usize]))
-                })
-            }
-        }
+        method::batch(method, &caster, points, distribution, parts, team);
         stats.batch_seconds = batched.elapsed().as_secs_f64();
 
         let merged = Instant::now();

@@ -1,6 +1,5 @@
 //! One thread's share of a batch: its own free and occupied sets, filled without locks.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use super::bricks::{BrickSet, BrickWriter};
@@ -8,7 +7,6 @@ use super::cast::{Caster, KeySink, Outcome};
 use super::grid::DenseGrid;
 #[cfg(target_arch = "x86_64")]
 use super::packet::{Packets, LANES};
-use super::team::Team;
 use crate::key::{OcTreeKey, Point3};
 
 /// Counts of one thread's casting.
@@ -166,26 +164,11 @@ impl Part {
     }
 }
 
-/// Points per run that `auto` hands to a thread at a time.
-const RUN: usize = 256;
-
-/// Casts `points` into `parts` on `team`: short contiguous runs of the scan, each claimed by
-/// whichever member is free (a shared counter), and cast into that member's own part.
-pub(super) fn batch_claiming(caster: &Caster, points: &[Point3], parts: &mut [Part], team: &Team) {
-    let next = AtomicUsize::new(0);
-    let runs = points.chunks(RUN);
-    let claimed = || {
-        std::iter::from_fn(|| runs.clone().nth(next.fetch_add(1, Ordering::Relaxed)))
-            .flatten()
-            .copied()
-    };
-    team.for_each_mut(parts, |_, part| part.batch(caster, claimed()));
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::batch::grid::KeyBox;
+    use crate::batch::team::Team;
     use crate::key::KeyMath;
 
     /// The sorted free and occupied keys and the counts of `points` cast into one part.

@@ -1,13 +1,13 @@
-//! OctoMap's own OpenMP scheme, the paper's baseline: rays cast in parallel, every ray's keys
+//! `shared`, OctoMap's own OpenMP scheme and the paper's baseline: rays cast in parallel, every ray's keys
 //! inserted into one shared free set and one shared occupied set, each behind its lock (the two
 //! critical sections of `computeUpdate` under `_OPENMP`).
 
 use std::sync::Mutex;
 use std::time::Instant;
 
-use super::cast::{Caster, KeySink};
-use super::part::{Counts, Part};
-use super::team::Team;
+use crate::batch::cast::{Caster, KeySink};
+use crate::batch::part::{Counts, Part};
+use crate::batch::team::Team;
 use crate::key::{OcTreeKey, Point3};
 
 /// Collects one ray's keys (OctoMap's per-thread `KeyRay`).

@@ -1,0 +1,34 @@
+//! `kd_midpoint` and `kd_balanced`, the paper's methods: the rays distributed over the threads by
+//! a k-d tree over their spherical coordinates ([`crate::batch::distribute`]), split at the middle
+//! or where the workload divides, then each thread casts its own cluster into its own part.
+
+use crate::batch::cast::Caster;
+use crate::batch::distribute::{self, Distribution, Split};
+use crate::batch::part::Part;
+use crate::batch::team::Team;
+use crate::key::Point3;
+
+/// Distributes `points` over the team's threads into `distribution`, with `split`.
+pub(super) fn distribute(
+    caster: &Caster,
+    points: &[Point3],
+    team: &Team,
+    split: Split,
+    distribution: &mut Distribution,
+) {
+    distribute::kd_tree(caster, points, team, split, distribution);
+}
+
+/// Casts each thread's rays of `distribution` into its own part, on `team`.
+pub(super) fn batch(
+    caster: &Caster,
+    points: &[Point3],
+    distribution: &Distribution,
+    parts: &mut [Part],
+    team: &Team,
+) {
+    team.for_each_mut(parts, |t, part| {
+        let rays = distribution.rays_of(t).iter();
+        part.batch(caster, rays.map(|&i| points[i as usize]))
+    });
+}
