@@ -36,9 +36,9 @@ const SPIN: Duration = Duration::from_micros(200);
 /// How long after a member was preempted no member spins (in the `auto` wait policy).
 const BUSY_HOLD: Duration = Duration::from_millis(250);
 
-/// The low bits of [`Shared::taken`] that count the shares taken (more than [`crate::batch::MAX_THREADS`]).
+/// The low bits of [`TeamState::taken`] that count the shares taken (more than [`crate::batch::MAX_THREADS`]).
 const SLOT_BITS: u32 = 16;
-/// The shares taken, in [`Shared::taken`].
+/// The shares taken, in [`TeamState::taken`].
 const SLOT_MASK: u64 = (1 << SLOT_BITS) - 1;
 
 /// Whether waiting members spin: OpenMP's `OMP_WAIT_POLICY`, from `OCTOBATCH_WAIT_POLICY`.
@@ -95,7 +95,7 @@ struct JobRef(*const (dyn Fn(usize) + Sync + 'static));
 unsafe impl Send for JobRef {}
 
 /// What the members share.
-struct Shared {
+struct TeamState {
     /// The current job; workers read it after they see a new generation in `taken`.
     job: Mutex<Option<JobRef>>,
     /// The shares of the current job that were taken: its generation in the high 48 bits and,
@@ -134,7 +134,7 @@ struct Shared {
     running: AtomicBool,
 }
 
-/// Clears [`Shared::running`] when a run ends, returning or unwinding.
+/// Clears [`TeamState::running`] when a run ends, returning or unwinding.
 struct Running<'a>(&'a AtomicBool);
 
 impl Drop for Running<'_> {
@@ -149,7 +149,7 @@ impl Drop for Running<'_> {
 /// the thread that forked): there the calling thread runs every member's share itself, one after
 /// another, which gives the same result, and dropping the team leaves the workers' handles alone.
 pub(crate) struct Team {
-    shared: Arc<Shared>,
+    shared: Arc<TeamState>,
     workers: Vec<JoinHandle<()>>,
     /// The process that made the team.
     pid: u32,
@@ -178,7 +178,7 @@ impl Team {
         let threads = threads.max(1);
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let policy = WaitPolicy::from_env();
-        let shared = Arc::new(Shared {
+        let shared = Arc::new(TeamState {
             job: Mutex::new(None),
             taken: AtomicU64::new(0),
             left: AtomicUsize::new(0),
@@ -372,7 +372,7 @@ impl Drop for Team {
     }
 }
 
-impl Shared {
+impl TeamState {
     /// Whether a waiting member spins now: where the team may spin at all, and (under the auto
     /// policy) no member was preempted within [`BUSY_HOLD`].
     fn may_spin(&self) -> bool {
@@ -447,7 +447,7 @@ impl<T> Items<T> {
 
 /// The loop of a worker of a team of `threads`: wait for a job, take a share of it if one is
 /// left, run it, report it done.
-fn work(shared: &Shared, threads: usize) {
+fn work(shared: &TeamState, threads: usize) {
     let mut seen = 0;
     let mut preempted = preemptions();
     while let Some(generation) = next_job(shared, seen) {
@@ -472,7 +472,7 @@ fn work(shared: &Shared, threads: usize) {
 
 /// Waits until the generation is no longer `seen`: spinning first, then asleep. `None` when the
 /// team stops.
-fn next_job(shared: &Shared, seen: u64) -> Option<u64> {
+fn next_job(shared: &TeamState, seen: u64) -> Option<u64> {
     let started = Instant::now();
     loop {
         if shared.stop.load(Ordering::SeqCst) {

@@ -17,7 +17,7 @@
 //! Nothing in a subtree depends on another subtree's keys (each update depends only on its own
 //! cell), so the tree equals the serial apply's for every thread count.
 
-use super::store::{relocate, Arena, Block, Shared, Store, TaskStore, EMPTY, LEAF, LOCAL};
+use super::store::{relocate, Arena, Block, SharedBlocks, Store, TaskStore, EMPTY, LEAF, LOCAL};
 use super::update::{apply_keys, child_index, finalize, Bounds, Changes, Mode, Walker};
 use crate::batch::Team;
 use crate::key::OcTreeKey;
@@ -264,7 +264,7 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
         let n = n.min(arena.free.len());
         spare.push(arena.free.split_off(arena.free.len() - n));
     }
-    let shared = Shared::new(&mut arena.blocks);
+    let shared = SharedBlocks::new(&mut arena.blocks);
     let detect = changes.as_deref();
     // Each task with its share of the spare blocks, and what it comes to.
     let mut work: Vec<_> = jobs

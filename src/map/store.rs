@@ -172,17 +172,17 @@ impl Store for Arena {
 /// The arena's blocks as a raw pointer, shared by the tasks of a parallel apply, each of which
 /// touches only the blocks of its own subtree.
 #[derive(Clone, Copy)]
-pub(crate) struct Shared {
+pub(crate) struct SharedBlocks {
     ptr: *mut Block,
     len: usize,
 }
 
 // SAFETY: tasks access disjoint blocks only (see `TaskStore`).
-unsafe impl Send for Shared {}
+unsafe impl Send for SharedBlocks {}
 // SAFETY: as above.
-unsafe impl Sync for Shared {}
+unsafe impl Sync for SharedBlocks {}
 
-impl Shared {
+impl SharedBlocks {
     /// Shares `blocks` for the duration of a parallel apply.
     pub fn new(blocks: &mut [Block]) -> Self {
         Self {
@@ -196,7 +196,7 @@ impl Shared {
 /// only those of its subtree) and blocks of its own, tagged with [`LOCAL`] until the merge.
 /// Local block 0 holds the subtree's root in slot 0.
 pub(crate) struct TaskStore {
-    shared: Shared,
+    shared: SharedBlocks,
     /// Own blocks; `local[0]` is the subtree root's container.
     pub local: Vec<Block>,
     /// Free arena blocks this task owns: given to it or released by it (reused first, then
@@ -211,7 +211,13 @@ pub(crate) struct TaskStore {
 impl TaskStore {
     /// A store over `shared` whose subtree root is `(value, child)`, allocating from the free
     /// arena blocks `spare` first, with room for `expected` blocks of its own.
-    pub fn new(shared: Shared, value: f32, child: u32, spare: Vec<u32>, expected: usize) -> Self {
+    pub fn new(
+        shared: SharedBlocks,
+        value: f32,
+        child: u32,
+        spare: Vec<u32>,
+        expected: usize,
+    ) -> Self {
         let mut root = Block::NONE;
         root.value[0] = value;
         root.child[0] = child;
