@@ -89,6 +89,25 @@ pub extern "C" fn ob_update_params_default() -> ob_update_params {
     }
 }
 
+/// The parameters at `p` (NULL: the defaults).
+///
+/// # Safety
+/// `p` must be NULL or point to an `ob_update_params`.
+unsafe fn update_params(p: *const ob_update_params) -> UpdateParams {
+    let p = p
+        .as_ref()
+        .copied()
+        .unwrap_or_else(|| ob_update_params_default());
+    UpdateParams {
+        maxrange: p.maxrange,
+        discretize: p.discretize,
+        bbx: p.use_bbx_limit.then_some(BoundingBox {
+            min: p.bbx_min,
+            max: p.bbx_max,
+        }),
+    }
+}
+
 /// Creates an updater for cells of `resolution` metres in `*out` (free it with
 /// `ob_updater_free`). `options` may be NULL for the defaults.
 ///
@@ -167,18 +186,7 @@ pub unsafe extern "C" fn ob_updater_compute_update(
         let u = &mut arg_mut(updater, "updater")?.0;
         let b = &mut arg_mut(batch, "batch")?.0;
         let scan = super::scan(xyz, n, origin, frame)?;
-        let p = params
-            .as_ref()
-            .copied()
-            .unwrap_or_else(|| ob_update_params_default());
-        let params = UpdateParams {
-            maxrange: p.maxrange,
-            discretize: p.discretize,
-            bbx: p.use_bbx_limit.then_some(BoundingBox {
-                min: p.bbx_min,
-                max: p.bbx_max,
-            }),
-        };
+        let params = update_params(params);
         Ok(u.compute_update_into(&scan, &params, b)?)
     })
 }
