@@ -87,6 +87,56 @@ fn preemptions() -> u64 {
 /// A job for every member: called once with each member's index.
 type Job<'a> = &'a (dyn Fn(usize) + Sync);
 
+/// The rayon alternative of the comparison benchmark (feature `rayon-team`).
+#[cfg(feature = "rayon-team")]
+mod rayon_team {
+    use super::Job;
+    use crate::error::{Error, Result};
+
+    /// A rayon pool and how a step runs on it.
+    pub(super) enum Pool {
+        /// `OCTOBATCH_TEAM=rayon-scope`: `threads - 1` pool threads; the caller runs share 0
+        /// inside `in_place_scope`, which spawns the other shares.
+        Scope(rayon::ThreadPool),
+        /// `OCTOBATCH_TEAM=rayon-broadcast`: `threads` pool threads, each running the share of
+        /// its index (`broadcast`) while the caller waits.
+        Broadcast(rayon::ThreadPool),
+    }
+
+    impl Pool {
+        /// The pool that `OCTOBATCH_TEAM` asks for, or `None` for the library's own team.
+        pub(super) fn from_env(threads: usize) -> Result<Option<Pool>> {
+            let mode = std::env::var("OCTOBATCH_TEAM").unwrap_or_default();
+            let pool = |n: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(n.max(1))
+                    .build()
+                    .map_err(|e| Error::invalid(format!("cannot start a rayon pool: {e}")))
+            };
+            Ok(match mode.as_str() {
+                "rayon-scope" if threads > 1 => Some(Pool::Scope(pool(threads - 1)?)),
+                "rayon-broadcast" if threads > 1 => Some(Pool::Broadcast(pool(threads)?)),
+                _ => None,
+            })
+        }
+
+        /// Runs `job(share)` for every share `0..threads`.
+        pub(super) fn run(&self, threads: usize, job: Job) {
+            match self {
+                Pool::Scope(pool) => pool.in_place_scope(|scope| {
+                    for share in 1..threads {
+                        scope.spawn(move |_| job(share));
+                    }
+                    job(0);
+                }),
+                Pool::Broadcast(pool) => {
+                    pool.broadcast(|context| job(context.index()));
+                }
+            }
+        }
+    }
+}
+
 /// A job whose lifetime [`Team::run`] vouches for.
 #[derive(Clone, Copy)]
 struct JobRef(*const (dyn Fn(usize) + Sync + 'static));
@@ -151,6 +201,12 @@ impl Drop for Running<'_> {
 pub(crate) struct Team {
     shared: Arc<TeamState>,
     workers: Vec<JoinHandle<()>>,
+    /// The members, the caller included.
+    members: usize,
+    /// With the feature `rayon-team` and `OCTOBATCH_TEAM` set: the rayon pool that runs the
+    /// steps instead of the workers (which then do not exist), for the comparison benchmark.
+    #[cfg(feature = "rayon-team")]
+    rayon: Option<rayon_team::Pool>,
     /// The process that made the team.
     pid: u32,
     /// The caller's preemptions at the end of its last share.
@@ -199,9 +255,16 @@ impl Team {
         let mut team = Team {
             shared,
             workers: Vec::with_capacity(threads - 1),
+            members: threads,
+            #[cfg(feature = "rayon-team")]
+            rayon: rayon_team::Pool::from_env(threads)?,
             pid: std::process::id(),
             preempted: AtomicU64::new(preemptions()),
         };
+        #[cfg(feature = "rayon-team")]
+        if team.rayon.is_some() {
+            return Ok(team);
+        }
         for member in 1..threads {
             let shared = Arc::clone(&team.shared);
             let worker = std::thread::Builder::new()
@@ -215,7 +278,7 @@ impl Team {
 
     /// The number of members.
     pub fn threads(&self) -> usize {
-        self.workers.len() + 1
+        self.members
     }
 
     /// Whether this process is a `fork()`ed child of the one that made the team.
@@ -236,6 +299,10 @@ impl Team {
     /// A job must not call `run` again: a nested run would hand the workers a new job while they
     /// still run this one. It panics instead (before touching the team).
     pub fn run(&self, job: Job) {
+        #[cfg(feature = "rayon-team")]
+        if let Some(pool) = &self.rayon {
+            return pool.run(self.members, job);
+        }
         if self.workers.is_empty() {
             return job(0);
         }
@@ -317,7 +384,7 @@ impl Team {
 
     /// Calls `task(i, &mut items[i])` for every item, the members taking items in turn.
     pub fn for_each_mut<T: Send>(&self, items: &mut [T], task: impl Fn(usize, &mut T) + Sync) {
-        if self.workers.is_empty() || items.len() <= 1 {
+        if self.members == 1 || items.len() <= 1 {
             return items.iter_mut().enumerate().for_each(|(i, t)| task(i, t));
         }
         let next = AtomicUsize::new(0);
