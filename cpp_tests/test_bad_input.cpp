@@ -945,6 +945,27 @@ void test_huge_counts() {
     EXPECT_FAIL(ob_updater_compute_update(u, scan.data(), n, kOrigin, nullptr, nullptr, batch), OB_INVALID_ARGUMENT);
     EXPECT_FAIL(ob_map_insert_point_cloud(m, scan.data(), n, kOrigin, nullptr, -1.0, false, false),
                 OB_INVALID_ARGUMENT);
+    EXPECT_FAIL(ob_map_insert_point_cloud_rays(m, scan.data(), n, kOrigin, -1.0, false), OB_INVALID_ARGUMENT);
+  }
+  // The ray-by-ray inserts: NULL arguments fail; ends outside the key range or not finite are
+  // OctoMap's "not inserted", no error.
+  {
+    const float far_end[3] = {1e6f, 0.0f, 0.0f}, nan_end[3] = {std::nanf(""), 0.0f, 0.0f};
+    bool inserted = true;
+    EXPECT_FAIL(ob_map_insert_ray(nullptr, kOrigin, far_end, -1.0, false, &inserted), OB_NULL_ARGUMENT);
+    EXPECT_FAIL(ob_map_insert_ray(m, nullptr, far_end, -1.0, false, &inserted), OB_NULL_ARGUMENT);
+    EXPECT_FAIL(ob_map_insert_ray(m, kOrigin, nullptr, -1.0, false, &inserted), OB_NULL_ARGUMENT);
+    EXPECT_OK(ob_map_insert_ray(m, kOrigin, far_end, -1.0, false, &inserted));
+    CHECK(!inserted);
+    inserted = true;
+    EXPECT_OK(ob_map_insert_ray(m, kOrigin, nan_end, -1.0, false, &inserted));
+    CHECK(!inserted);
+    EXPECT_OK(ob_map_insert_ray(m, kOrigin, nan_end, -1.0, false, nullptr));
+    EXPECT_FAIL(ob_map_insert_point_cloud_rays(nullptr, scan.data(), 1, kOrigin, -1.0, false), OB_NULL_ARGUMENT);
+    EXPECT_FAIL(ob_map_insert_point_cloud_rays(m, nullptr, 1, kOrigin, -1.0, false), OB_NULL_ARGUMENT);
+    EXPECT_FAIL(ob_map_insert_point_cloud_rays(m, scan.data(), 1, nullptr, -1.0, false), OB_NULL_ARGUMENT);
+    EXPECT_OK(ob_map_insert_point_cloud_rays(m, nullptr, 0, kOrigin, -1.0, false));
+    EXPECT_OK(ob_map_clear(m));
   }
   for (std::size_t n : huge(sizeof(ob_key))) {
     EXPECT_FAIL(ob_map_update_keys(m, keys, n, keys, 0, false), OB_INVALID_ARGUMENT);

@@ -488,6 +488,37 @@ enum ob_status ob_map_insert_point_cloud(struct ob_map *map,
                                          bool lazy_eval,
                                          bool discretize);
 
+/// OctoMap's `insertRay(origin, end, maxrange, lazy_eval)`: the cells from `origin` to `end`
+/// (3 floats each) updated as free, then `end`'s cell as occupied; with `maxrange > 0` a longer
+/// ray is cut there and only its free cells are updated. Writes OctoMap's result to `*inserted`
+/// (may be NULL): false, and nothing changed, when an end is outside the key range or not
+/// finite.
+///
+/// # Safety
+/// `map` NULL or live; `origin` and `end` NULL or 3 readable floats; `inserted` NULL or
+/// writable.
+enum ob_status ob_map_insert_ray(struct ob_map *map,
+                                 const float *origin,
+                                 const float *end,
+                                 double maxrange,
+                                 bool lazy_eval,
+                                 bool *inserted);
+
+/// OctoMap 1.9's `insertPointCloudRays(scan, sensor_origin, maxrange, lazy_eval)` on the `n`
+/// points at `xyz`: for each point in turn, its ray's free cells, then its cell, through
+/// `updateNode` one key at a time (every point counts). `maxrange` is ignored, as OctoMap 1.9
+/// ignores it; points whose ray leaves the key range are skipped, as OctoMap skips them.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` valid for `3 n` floats (NULL when `n` is 0); `origin` NULL or 3
+/// readable floats.
+enum ob_status ob_map_insert_point_cloud_rays(struct ob_map *map,
+                                              const float *xyz,
+                                              size_t n,
+                                              const float *origin,
+                                              double _maxrange,
+                                              bool lazy_eval);
+
 /// Applies a batch as `insertPointCloud` does (every free key a miss, then every occupied key a
 /// hit). Fails with `OB_INVALID_ARGUMENT`, the map unchanged, when the batch was made at another
 /// resolution than the map's; with `OB_OUT_OF_MEMORY`, the map cleared, as

@@ -654,6 +654,26 @@ class Map {
   inline void insertPointCloud(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
                                const octomap::pose6d& frame_origin, double maxrange = -1.0,
                                bool lazy_eval = false, bool discretize = false);
+  /// OctoMap's insertRay(origin, end, maxrange, lazy_eval) on 3 floats each: the ray's cells
+  /// free, then end's cell occupied (a ray longer than maxrange > 0 is cut and has no end cell).
+  /// False, and no change, when an end lies outside the key range.
+  bool insertRay(const float* origin, const float* end, double maxrange = -1.0, bool lazy_eval = false) {
+    bool inserted = false;
+    check(ob_map_insert_ray(h(), origin, end, maxrange, lazy_eval, &inserted));
+    return inserted;
+  }
+  /// OctoMap's insertRay on point3d (needs <octobatch/octomap.hpp>).
+  inline bool insertRay(const octomap::point3d& origin, const octomap::point3d& end, double maxrange = -1.0,
+                        bool lazy_eval = false);
+  /// OctoMap 1.9's insertPointCloudRays on `n` points at `xyz` seen from `origin`: ray after ray,
+  /// the free cells then the end cell, every point counted; `maxrange` is ignored, as there.
+  void insertPointCloudRays(const float* xyz, std::size_t n, const float* origin, double maxrange = -1.0,
+                            bool lazy_eval = false) {
+    check(ob_map_insert_point_cloud_rays(h(), xyz, n, origin, maxrange, lazy_eval));
+  }
+  /// OctoMap 1.9's insertPointCloudRays(scan, sensor_origin, maxrange, lazy_eval).
+  inline void insertPointCloudRays(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
+                                   double maxrange = -1.0, bool lazy_eval = false);
   /// Applies a batch of an Updater of the same resolution, as insertPointCloud does.
   void applyBatch(const Batch& batch, bool lazy_eval = false) {
     check(ob_map_apply_batch(h(), batch.handle(), lazy_eval));

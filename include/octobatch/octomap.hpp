@@ -438,6 +438,16 @@ inline float Map::updateNode(const octomap::OcTreeKey& key, bool occupied, bool 
   return updateNode(Key{{key[0], key[1], key[2]}}, occupied, lazy_eval);
 }
 
+inline bool Map::insertRay(const octomap::point3d& origin, const octomap::point3d& end, double maxrange,
+                           bool lazy_eval) {
+  return insertRay(detail::Xyz(origin).v, detail::Xyz(end).v, maxrange, lazy_eval);
+}
+
+inline void Map::insertPointCloudRays(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
+                                      double maxrange, bool lazy_eval) {
+  insertPointCloudRays(detail::cloudData(scan), scan.size(), detail::Xyz(sensor_origin).v, maxrange, lazy_eval);
+}
+
 inline void Map::insertPointCloud(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
                                   double maxrange, bool lazy_eval, bool discretize) {
   insertPointCloud(detail::cloudData(scan), scan.size(), detail::Xyz(sensor_origin).v, nullptr, maxrange,

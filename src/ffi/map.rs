@@ -8,8 +8,8 @@ use std::ffi::{c_char, c_double, c_uint, c_void, CStr};
 use std::path::PathBuf;
 
 use super::{
-    arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, slice, write, Failure,
-    Result,
+    arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, points, slice, write,
+    Failure, Result,
 };
 use crate::batch::BatchStats;
 use crate::error::Error;
@@ -444,6 +444,57 @@ pub unsafe extern "C" fn ob_map_insert_point_cloud(
         let m = &mut arg_mut(map, "map")?.0;
         let scan = super::scan(xyz, n, origin, frame)?;
         Ok(m.insert_scan(&scan, maxrange, lazy_eval, discretize)?)
+    })
+}
+
+/// OctoMap's `insertRay(origin, end, maxrange, lazy_eval)`: the cells from `origin` to `end`
+/// (3 floats each) updated as free, then `end`'s cell as occupied; with `maxrange > 0` a longer
+/// ray is cut there and only its free cells are updated. Writes OctoMap's result to `*inserted`
+/// (may be NULL): false, and nothing changed, when an end is outside the key range or not
+/// finite.
+///
+/// # Safety
+/// `map` NULL or live; `origin` and `end` NULL or 3 readable floats; `inserted` NULL or
+/// writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_insert_ray(
+    map: *mut ob_map,
+    origin: *const f32,
+    end: *const f32,
+    maxrange: c_double,
+    lazy_eval: bool,
+    inserted: *mut bool,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        let (origin, end) = (point(origin, "origin")?, point(end, "end")?);
+        optional(inserted, m.insert_ray(origin, end, maxrange, lazy_eval));
+        Ok(())
+    })
+}
+
+/// OctoMap 1.9's `insertPointCloudRays(scan, sensor_origin, maxrange, lazy_eval)` on the `n`
+/// points at `xyz`: for each point in turn, its ray's free cells, then its cell, through
+/// `updateNode` one key at a time (every point counts). `maxrange` is ignored, as OctoMap 1.9
+/// ignores it; points whose ray leaves the key range are skipped, as OctoMap skips them.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` valid for `3 n` floats (NULL when `n` is 0); `origin` NULL or 3
+/// readable floats.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_insert_point_cloud_rays(
+    map: *mut ob_map,
+    xyz: *const f32,
+    n: usize,
+    origin: *const f32,
+    _maxrange: c_double,
+    lazy_eval: bool,
+) -> ob_status {
+    guard(|| {
+        let m = &mut arg_mut(map, "map")?.0;
+        let (points, origin) = (points(xyz, n)?, point(origin, "origin")?);
+        m.insert_point_cloud_rays(points, origin, lazy_eval);
+        Ok(())
     })
 }
 

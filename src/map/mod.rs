@@ -29,6 +29,7 @@ mod iter;
 mod ops;
 mod parallel;
 mod query;
+mod rays;
 pub(crate) mod store;
 mod update;
 
