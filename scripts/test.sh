@@ -86,18 +86,26 @@ stage "cargo clippy" cargo clippy --workspace --all-targets --all-features -- -D
 stage "cargo doc" env RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 # One build for the Rust tests that is both fast to run and checked as a debug build is (the
 # `ci` profile); the release profile's LTO is for the CMake build of the library.
-stage "cargo test --profile ci" cargo test --profile ci --workspace --all-features
+# The workspace's default features, which the CMake build of stage 4 builds too: cargo writes a
+# cdylib to one path whatever its features, so a different set here would make every later
+# stage compile the library again. The optional features' own tests (nalgebra's conversions of
+# Pose, in scan::) are unit tests of the library (--lib), which do not touch that build.
+rust_tests() {
+  cargo test --profile ci --workspace
+  cargo test --profile ci -p octobatch --lib --all-features -- scan::
+}
+stage "cargo test --profile ci" rust_tests
 # The C/C++ tests against the library and tool of the `ci` profile (the library's debug checks
 # on, nothing compiled again), then under the sanitizers against the release profile that users
 # build (LTO; the library alone, whose one dependency compiles quickly).
 stage "cmake Release build + ctest" cmake_build_and_test "$build_root/release" -DCMAKE_BUILD_TYPE=Release \
   -DOCTOBATCH_CARGO_PROFILE=ci -DOCTOBATCH_BUILD_TOOLS=ON
 stage "Rust tests on the corridor set of ctest" env \
-  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --profile ci --workspace --all-features --test graph --test cli -- --ignored
+  OCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph" cargo test --profile ci --workspace --test graph --test cli -- --ignored
 # scalar_tests: the tests of the batches with the AVX2 code switched off, as on ARM boards.
 scalar_tests() {
   # (The features of stage 3, so that nothing is compiled again.)
-  OCTOBATCH_SCALAR=1 cargo test --profile ci --workspace --all-features --test methods
+  OCTOBATCH_SCALAR=1 cargo test --profile ci --workspace --test methods
   # The C++ exactness test in its light mode, as in the sanitizer build: every fourth scene, each
   # with every method and thread count (the Rust tests above run the scalar path on all data).
   OCTOBATCH_SCALAR=1 OCTOBATCH_TEST_LIGHT=1 ctest --test-dir "$build_root/release" \
