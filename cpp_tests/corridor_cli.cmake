@@ -4,21 +4,13 @@
 #              -DOUT=<scratch .graph> -P corridor_cli.cmake
 # A missing prerequisite skips the test (ctest's SKIP_REGULAR_EXPRESSION "SKIPPED:"), the line also
 # appended to $ENV{OCTOBATCH_SKIP_LOG}; under CI=true it fails the test instead.
-function(skip why)
-  if("$ENV{CI}" MATCHES "^(true|TRUE|1)$")
-    message(FATAL_ERROR "corridor_cli cannot run: ${why} (CI=true: a missing prerequisite fails the test)")
-  endif()
-  if(DEFINED ENV{OCTOBATCH_SKIP_LOG})
-    file(APPEND "$ENV{OCTOBATCH_SKIP_LOG}" "SKIPPED: corridor_cli (${why})\n")
-  endif()
-  message("SKIPPED: corridor_cli (${why})")
-endfunction()
+include("${CMAKE_CURRENT_LIST_DIR}/skip.cmake")
 if(NOT EXISTS "${DATA}/geb079.bt" OR NOT EXISTS "${DATA}/scan.dat.bz2")
-  skip("${DATA}/geb079.bt or scan.dat.bz2 not found; install the Debian package liboctomap-dev")
+  octobatch_skip(corridor_cli "${DATA}/geb079.bt or scan.dat.bz2 not found; install the Debian package liboctomap-dev")
   return()
 endif()
 if(NOT EXISTS "${REFERENCE}")
-  skip("${REFERENCE} not found; test_corridor writes it")
+  octobatch_skip(corridor_cli "${REFERENCE} not found; test_corridor writes it")
   return()
 endif()
 execute_process(

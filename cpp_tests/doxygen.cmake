@@ -6,16 +6,10 @@
 # $OCTOBATCH_SKIP_LOG; under CI=true it fails instead.
 cmake_minimum_required(VERSION 3.16)
 
+include("${CMAKE_CURRENT_LIST_DIR}/skip.cmake")
 find_program(DOXYGEN doxygen)
 if(NOT DOXYGEN)
-  set(line "SKIPPED: doxygen_headers (no doxygen: apt-get install doxygen)")
-  if("$ENV{CI}" STREQUAL "true")
-    message(FATAL_ERROR "${line}; CI=true, so a skipped test fails")
-  endif()
-  if(DEFINED ENV{OCTOBATCH_SKIP_LOG})
-    file(APPEND "$ENV{OCTOBATCH_SKIP_LOG}" "${line}\n")
-  endif()
-  message("${line}")
+  octobatch_skip(doxygen_headers "no doxygen: apt-get install doxygen")
   return()
 endif()
 

@@ -21,6 +21,17 @@ pub(crate) fn norm(v: Point3) -> f64 {
     ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt()
 }
 
+/// `v` divided by its length, as `octomath::Vector3::normalized`: the length an `f32` sum of
+/// squares with an `f64` root, cast to `f32`; a zero vector stays as it is.
+pub fn normalized(v: Point3) -> Point3 {
+    let len = norm(v);
+    if len > 0.0 {
+        v.map(|c| c / len as f32)
+    } else {
+        v
+    }
+}
+
 /// Receives the cells of a ray, one at a time, in order, as their three keys (kept apart so
 /// that the hot loop never packs them into an `OcTreeKey`).
 pub(crate) trait CellVisitor {

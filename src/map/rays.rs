@@ -4,19 +4,7 @@
 
 use super::Map;
 use crate::key::{OcTreeKey, Point3};
-use crate::ray::{compute_ray_keys, norm, sub};
-
-/// `octomath::Vector3::normalized`: divided by its norm (the `f32` squares summed, then the
-/// square root in `f64`, cast to `f32`); a zero vector stays as it is.
-fn normalized(v: Point3) -> Point3 {
-    let len = norm(v);
-    if len > 0.0 {
-        let len = len as f32;
-        v.map(|c| c / len)
-    } else {
-        v
-    }
-}
+use crate::ray::{compute_ray_keys, norm, normalized, sub};
 
 impl Map {
     /// OctoMap's `insertRay(origin, end, maxrange, lazy_eval)`: the cells from `origin` to `end`

@@ -3,21 +3,10 @@
 //! or where the workload divides, then each thread casts its own cluster into its own part.
 
 use crate::batch::cast::Caster;
-use crate::batch::distribute::{self, Distribution, Split};
+use crate::batch::distribute::Distribution;
 use crate::batch::part::Part;
 use crate::batch::team::Team;
 use crate::key::Point3;
-
-/// Distributes `points` over the team's threads into `distribution`, with `split`.
-pub(super) fn distribute(
-    caster: &Caster,
-    points: &[Point3],
-    team: &Team,
-    split: Split,
-    distribution: &mut Distribution,
-) {
-    distribute::kd_tree(caster, points, team, split, distribution);
-}
 
 /// Casts each thread's rays of `distribution` into its own part, on `team`.
 pub(super) fn batch(

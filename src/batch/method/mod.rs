@@ -14,7 +14,7 @@ mod serial;
 mod shared;
 
 use super::cast::Caster;
-use super::distribute::{Distribution, Split};
+use super::distribute::{self, Distribution, Split};
 use super::part::Part;
 use super::team::Team;
 use super::Method;
@@ -38,8 +38,12 @@ pub(super) fn distribute(
     distribution: &mut Distribution,
 ) {
     match method {
-        Method::KdMidpoint => kd::distribute(caster, points, team, Split::Midpoint, distribution),
-        Method::KdBalanced => kd::distribute(caster, points, team, Split::Balanced, distribution),
+        Method::KdMidpoint => {
+            distribute::kd_tree(caster, points, team, Split::Midpoint, distribution)
+        }
+        Method::KdBalanced => {
+            distribute::kd_tree(caster, points, team, Split::Balanced, distribution)
+        }
         Method::Serial | Method::Shared | Method::Auto => {}
     }
 }

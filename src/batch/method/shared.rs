@@ -1,6 +1,6 @@
-//! `shared`, OctoMap's own OpenMP scheme and the paper's baseline: rays cast in parallel, every ray's keys
-//! inserted into one shared free set and one shared occupied set, each behind its lock (the two
-//! critical sections of `computeUpdate` under `_OPENMP`).
+//! `shared`, OctoMap's own OpenMP scheme and the paper's baseline: rays cast in parallel, every
+//! ray's keys inserted into one shared free set and one shared occupied set, each behind its lock
+//! (the two critical sections of `computeUpdate` under `_OPENMP`).
 
 use std::sync::Mutex;
 use std::time::Instant;

@@ -17,22 +17,13 @@ use crate::args::CorridorArgs;
 use crate::fail::{Fail, Result};
 use crate::output::Output;
 use crate::progress;
+use octobatch::ray::normalized;
 use octobatch::{Map, Options, Point3, Pose};
 use octobatch_tools::{text::read_points, ScanGraph, ScanNode};
 
 /// The sensor origin of scan `i`: `point3d(-4.0f + 0.45f * i, 0, 1)`.
 pub fn sensor_origin(i: u32) -> Point3 {
     [-4.0f32 + 0.45f32 * i as f32, 0.0, 1.0]
-}
-
-/// OctoMap's `Vector3::normalized`: divided by the norm, the squares summed in `f32`.
-fn normalized(v: Point3) -> Point3 {
-    let len = ((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) as f64).sqrt();
-    if len > 0.0 {
-        v.map(|c| c / len as f32)
-    } else {
-        v
-    }
 }
 
 /// The points of one simulated scan, in the sensor frame.
