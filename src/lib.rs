@@ -43,6 +43,8 @@ pub mod map;
 mod memory;
 pub mod ray;
 pub mod scan;
+#[cfg(test)]
+mod testing;
 
 pub use batch::{
     Batch, BatchStats, BoundingBox, Distribution, Method, Options, SphericalBox, ThreadStats,

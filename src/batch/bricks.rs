@@ -389,6 +389,16 @@ pub(super) fn for_each_key(brick: u64, mask: &Mask, mut emit: impl FnMut(OcTreeK
 }
 
 #[cfg(test)]
+impl BrickSet {
+    /// The keys of the set, in Morton order (for the tests).
+    pub fn sorted_keys(&self) -> Vec<OcTreeKey> {
+        let (mut order, mut keys) = (Vec::new(), Vec::new());
+        self.sorted_keys_into(None, &mut order, &mut keys);
+        keys
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
 

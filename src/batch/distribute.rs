@@ -263,3 +263,182 @@ fn partition<T>(items: &mut [T], mut lower: impl FnMut(&T) -> bool) -> usize {
     }
     cut
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::key::KeyMath;
+    use std::f32::consts::{FRAC_PI_2, PI};
+
+    /// A caster from `origin` at 0.1 m, without limits.
+    fn caster(origin: Point3) -> Caster {
+        let keys = KeyMath::new(0.1).unwrap();
+        Caster {
+            keys,
+            origin,
+            key_origin: keys.point_to_key_checked(origin).unwrap(),
+            maxrange: -1.0,
+            limit: None,
+        }
+    }
+
+    /// `n` points around `origin` in random directions, up to 5 m away.
+    fn points(origin: Point3, n: usize) -> Vec<Point3> {
+        let mut rng = crate::testing::Rng(0xD1B5_4A32_D192_ED03);
+        let mut next = move || rng.signed();
+        (0..n)
+            .map(|_| [0, 1, 2].map(|a| origin[a] + 5.0 * next()))
+            .collect()
+    }
+
+    /// The k-d distribution of `points` from `origin` over `threads` threads.
+    fn distribute(origin: Point3, points: &[Point3], threads: usize, split: Split) -> Distribution {
+        let mut out = Distribution::default();
+        kd_tree(
+            &caster(origin),
+            points,
+            &Team::new(threads).unwrap(),
+            split,
+            &mut out,
+        );
+        out
+    }
+
+    /// Checks that every ray of `points` went to exactly one of `threads` threads, in
+    /// consecutive ranges, inside its thread's box, with its workload.
+    fn check_partition(d: &Distribution, origin: Point3, points: &[Point3], threads: usize) {
+        assert_eq!((d.threads(), d.boxes.len()), (threads, threads));
+        let mut seen = vec![0; points.len()];
+        let mut end = 0;
+        for t in 0..threads {
+            assert_eq!(d.ranges[t].start, end, "consecutive ranges");
+            end = d.ranges[t].end;
+            let b = d.boxes[t];
+            for &i in d.rays_of(t) {
+                seen[i as usize] += 1;
+                let [a, p] = d.coords[i as usize];
+                assert!(
+                    b.azimuth[0] <= a && a <= b.azimuth[1] && b.polar[0] <= p && p <= b.polar[1]
+                );
+            }
+        }
+        assert_eq!(end, points.len());
+        assert!(seen.iter().all(|&s| s == 1), "every ray once");
+        let c = caster(origin);
+        let workloads: Vec<u32> = points.iter().map(|&p| c.workload(p)).collect();
+        assert_eq!(d.workloads, workloads);
+        let total: u64 = (0..threads).map(|t| d.workload_of(t)).sum();
+        assert_eq!(total, workloads.iter().map(|&w| w as u64).sum::<u64>());
+    }
+
+    #[test]
+    fn spherical_coordinates_of_the_axes() {
+        assert_eq!(spherical([1.0, 0.0, 0.0]), [0.0, FRAC_PI_2]);
+        assert_eq!(spherical([0.0, 2.0, 0.0]), [FRAC_PI_2, FRAC_PI_2]);
+        assert_eq!(spherical([-1.0, 0.0, 0.0])[0], PI);
+        assert_eq!(spherical([0.0, 0.0, 3.0]), [0.0, 0.0]);
+        assert_eq!(spherical([0.0, 0.0, -0.5]), [0.0, PI]);
+        assert_eq!(spherical([0.0; 3]), [0.0, 0.0], "a zero direction");
+    }
+
+    #[test]
+    fn every_ray_goes_to_exactly_one_thread() {
+        let origin = [0.3, -0.2, 0.1];
+        let points = points(origin, 500);
+        for split in [Split::Midpoint, Split::Balanced] {
+            for threads in [1, 2, 3, 4, 7] {
+                let d = distribute(origin, &points, threads, split);
+                check_partition(&d, origin, &points, threads);
+                assert!(d.imbalance() >= 1.0);
+            }
+        }
+        let one = distribute(origin, &points, 1, Split::Midpoint);
+        assert_eq!(one.rays_of(0).len(), points.len());
+        assert_eq!(one.imbalance(), 1.0);
+    }
+
+    #[test]
+    fn more_threads_than_rays() {
+        let origin = [0.0; 3];
+        for n in [0, 1, 3] {
+            let points = points(origin, n);
+            for split in [Split::Midpoint, Split::Balanced] {
+                let d = distribute(origin, &points, 8, split);
+                check_partition(&d, origin, &points, 8);
+            }
+        }
+        // Rays of one direction (a box of zero extent) are cut by workload in order: the running
+        // workload passes half of the total at the third ray.
+        let same = vec![[1.0, 1.0, 1.0]; 5];
+        let d = distribute(origin, &same, 2, Split::Balanced);
+        check_partition(&d, origin, &same, 2);
+        assert_eq!((d.rays_of(0), d.rays_of(1)), (&[0, 1][..], &[2, 3, 4][..]));
+    }
+
+    #[test]
+    fn midpoint_splits_the_box_in_half() {
+        // Azimuths from -pi/2 to pi/2 in the plane z = 0: the longer edge is the azimuth's.
+        let origin = [0.0; 3];
+        let points: Vec<Point3> = (0..101)
+            .map(|i| {
+                let a = -FRAC_PI_2 + PI * i as f32 / 100.0;
+                [3.0 * a.cos(), 3.0 * a.sin(), 0.0]
+            })
+            .collect();
+        let d = distribute(origin, &points, 2, Split::Midpoint);
+        check_partition(&d, origin, &points, 2);
+        let (lo, hi) = (d.boxes[0].azimuth[0], d.boxes[1].azimuth[1]);
+        let mid = lo + (hi - lo) / 2.0;
+        assert!(d.rays_of(0).iter().all(|&i| d.coords[i as usize][0] < mid));
+        assert!(d.rays_of(1).iter().all(|&i| d.coords[i as usize][0] >= mid));
+        assert!(
+            (d.rays_of(0).len() as i32 - 50).abs() <= 1,
+            "{}",
+            d.rays_of(0).len()
+        );
+    }
+
+    #[test]
+    fn balanced_splits_balance_a_skewed_scan() {
+        // Rays spread evenly over the azimuth, those with negative azimuth ten times longer.
+        let origin = [0.05; 3];
+        let points: Vec<Point3> = (0..400)
+            .map(|i| {
+                let a = -PI * 0.9 + 1.8 * PI * i as f32 / 400.0;
+                let r = if a < 0.0 { 8.0 } else { 0.8 };
+                [
+                    origin[0] + r * a.cos(),
+                    origin[1] + r * a.sin(),
+                    origin[2] + 0.1,
+                ]
+            })
+            .collect();
+        for threads in [2, 4] {
+            let midpoint = distribute(origin, &points, threads, Split::Midpoint);
+            let balanced = distribute(origin, &points, threads, Split::Balanced);
+            check_partition(&balanced, origin, &points, threads);
+            assert!(
+                midpoint.imbalance() > 1.5,
+                "midpoint {}",
+                midpoint.imbalance()
+            );
+            assert!(
+                balanced.imbalance() < 1.1,
+                "balanced {}",
+                balanced.imbalance()
+            );
+        }
+    }
+
+    #[test]
+    fn partition_moves_the_lower_items_first() {
+        let mut items = [5, 1, 8, 2, 9, 3, 0];
+        let cut = partition(&mut items, |&v| v < 4);
+        assert_eq!(cut, 4);
+        let (mut lower, mut upper) = (items[..cut].to_vec(), items[cut..].to_vec());
+        lower.sort_unstable();
+        upper.sort_unstable();
+        assert_eq!((lower, upper), (vec![0, 1, 2, 3], vec![5, 8, 9]));
+        assert_eq!(partition(&mut [] as &mut [i32], |_| true), 0);
+    }
+}

@@ -220,7 +220,8 @@ fn transpose_bytes(rows: &mut [u64; 8]) {
     }
 }
 
-/// The bit grid of one [`KeyBox`].
+/// The bit grid of one [`KeyBox`], or of none (the empty box, holding no cell) for a scan whose
+/// rays are not cast into grids.
 #[derive(Clone, Debug, Default)]
 pub(super) struct DenseGrid {
     key_box: KeyBox,
@@ -228,18 +229,18 @@ pub(super) struct DenseGrid {
 }
 
 impl DenseGrid {
-    /// Empties the grid and makes it cover `key_box`, keeping the memory.
-    pub fn reset(&mut self, key_box: KeyBox) {
-        self.key_box = key_box;
+    /// Empties the grid and makes it cover `key_box`, or no box for `None`, keeping the memory.
+    pub fn reset(&mut self, key_box: Option<KeyBox>) {
+        self.key_box = key_box.unwrap_or_default();
         self.words.clear();
-        let words = key_box.bits() / 64;
+        let words = self.key_box.bits() / 64;
         crate::memory::reserve_or_unwind(&mut self.words, words, "the key box's bit grid");
         self.words.resize(words, 0);
     }
 
-    /// The box the grid covers.
-    pub fn key_box(&self) -> &KeyBox {
-        &self.key_box
+    /// The box the grid covers, or `None` where it covers none (the scan casts no ray into it).
+    pub fn key_box(&self) -> Option<&KeyBox> {
+        (self.key_box.bits() > 0).then_some(&self.key_box)
     }
 
     /// Marks the cell of the key `(x, y, z)` where it lies in the box; tells whether it does.
@@ -363,25 +364,26 @@ impl DenseGrid {
 }
 
 #[cfg(test)]
+impl DenseGrid {
+    /// Adds the cells of the grid to `set` (for the tests).
+    pub fn or_into(&self, set: &mut super::bricks::BrickSet) {
+        let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
+        DenseGrid::union_rows(&[self], 0..self.brick_rows(), &mut scratch, &mut bricks);
+        bricks
+            .iter()
+            .for_each(|(brick, mask)| set.or_mask(*brick, mask));
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::batch::bricks::BrickSet;
 
-    /// The keys of `set`, in Morton order.
-    fn keys(set: &BrickSet) -> Vec<OcTreeKey> {
-        let (mut order, mut keys) = (Vec::new(), Vec::new());
-        set.sorted_keys_into(None, &mut order, &mut keys);
-        keys
-    }
-
     /// The cells of `grid`, as a brick set.
     fn fold(grid: &DenseGrid) -> BrickSet {
         let mut set = BrickSet::new();
-        let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
-        DenseGrid::union_rows(&[grid], 0..grid.brick_rows(), &mut scratch, &mut bricks);
-        bricks
-            .iter()
-            .for_each(|(brick, mask)| set.or_mask(*brick, mask));
+        grid.or_into(&mut set);
         set
     }
 
@@ -406,14 +408,14 @@ mod tests {
         assert!(b.min.iter().all(|m| m % 8 == 0) && b.size.iter().all(|s| s % 8 == 0));
         assert_eq!(b.size[0] % 64, 0);
         let mut grid = DenseGrid::default();
-        grid.reset(b);
+        grid.reset(Some(b));
         let mut expected = BrickSet::new();
         for p in &points[..2] {
             let k = km.point_to_key(*p);
             assert!(grid.mark(k.k[0], k.k[1], k.k[2]));
             expected.insert(k);
         }
-        assert_eq!(keys(&fold(&grid)), keys(&expected));
+        assert_eq!(fold(&grid).sorted_keys(), expected.sorted_keys());
     }
 
     #[test]
@@ -424,7 +426,7 @@ mod tests {
         let points = scan(&[[-32760.0, 32760.0, 0.0]], origin);
         let b = KeyBox::of_scan(&km, origin, -1.0, &points, 1, &solo).unwrap();
         let mut grid = DenseGrid::default();
-        grid.reset(b);
+        grid.reset(Some(b));
         // One step below key 0 and one above 65535 wrap, as the scalar walk's keys do.
         let s = b.strides();
         let below = b.wrapped_index(0, 65535, 32768).unwrap() - s[0] as u64;
@@ -439,7 +441,7 @@ mod tests {
         let points = scan(&[[3.0, -2.0, 1.5], [-2.5, 2.0, -1.0]], [0.0; 3]);
         let b = KeyBox::of_scan(&km, [0.0; 3], -1.0, &points, 3, &solo).unwrap();
         let mut grids: [DenseGrid; 3] = Default::default();
-        grids.iter_mut().for_each(|g| g.reset(b));
+        grids.iter_mut().for_each(|g| g.reset(Some(b)));
         let mut x: u64 = 99;
         // How many grids hold each key.
         let mut holders = std::collections::HashMap::new();
@@ -493,7 +495,7 @@ mod tests {
                 .for_each(|(brick, mask)| set.or_mask(*brick, mask));
             assert_eq!(set.len(), all.len());
             assert_eq!(set.bricks().len(), bricks.len(), "each brick once");
-            assert_eq!(keys(&set), keys(&all));
+            assert_eq!(set.sorted_keys(), all.sorted_keys());
         }
     }
 

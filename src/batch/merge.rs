@@ -57,10 +57,10 @@ const CHUNK_BRICKS: usize = 32;
 
 /// Merges `parts` into `free` and `occupied`; returns the keys found by more than one part (free
 /// cells found free by several parts, and occupied cells found occupied by several parts).
-/// `grids` tells that the parts' grids hold free cells. The merge runs on `team`.
+/// The free cells of the parts' grids count where the grids cover a box. The merge runs on
+/// `team`.
 pub(super) fn merge(
     parts: &[Part],
-    grids: bool,
     team: &Team,
     m: &mut MergeScratch,
     free: &mut Vec<OcTreeKey>,
@@ -75,96 +75,114 @@ pub(super) fn merge(
         bounds,
         counts,
     } = m;
-    let grids: Vec<&DenseGrid> = match grids {
-        true => parts.iter().map(|part| &part.grid).collect(),
-        false => Vec::new(),
-    };
-    let parallel = team.threads() > 1;
-    let unite_occupied = || -> u64 {
-        if let [part] = parts {
-            part.occupied.sorted_keys_into(None, order, occupied);
-            return 0;
-        }
-        united.clear();
-        occupied_twice.clear();
-        for part in parts {
-            for (&brick, mask) in part.occupied.bricks().iter().zip(part.occupied.masks()) {
-                let mut again = united.mask_of(brick);
-                again.iter_mut().zip(mask).for_each(|(a, m)| *a &= m);
-                if again != [0; 8] {
-                    occupied_twice.or_mask(brick, &again);
-                }
-                united.or_mask(brick, mask);
-            }
-        }
-        united.sorted_keys_into(None, order, occupied);
-        occupied_twice.len() as u64
-    };
-    // Ranges of rows of bricks of the grids, several per thread, united beside the occupied
-    // sets (task 0).
-    let grid_rows = grids.first().map_or(0, |grid| grid.brick_rows());
-    let ranges = match parallel {
-        true => (8 * team.threads()).min(grid_rows),
-        false => grid_rows.min(1),
-    };
-    if rows.len() < ranges {
-        rows.resize_with(ranges, Default::default);
-    }
-    let rows = &mut rows[..ranges];
-    let mut tasks: Vec<Unite<_>> = std::iter::once(Unite::Occupied(Some(unite_occupied)))
-        .chain(rows.iter_mut().map(Unite::Rows))
+    let grids: Vec<&DenseGrid> = parts
+        .iter()
+        .map(|part| &part.grid)
+        .filter(|grid| grid.key_box().is_some())
         .collect();
-    let duplicates = AtomicU64::new(0);
-    team.for_each_mut(&mut tasks, |t, task| {
-        let found = match task {
-            Unite::Occupied(unite) => unite.take().map_or(0, |mut unite| unite()),
-            Unite::Rows(rows) => {
-                rows.bricks.clear();
-                let range = grid_rows * (t - 1) / ranges..grid_rows * t / ranges;
-                DenseGrid::union_rows(&grids, range, &mut rows.scratch, &mut rows.bricks)
-            }
-        };
-        duplicates.fetch_add(found, Ordering::Relaxed);
-    });
-    drop(tasks);
-    let mut duplicates = duplicates.into_inner();
+    let grid_rows = grids.first().map_or(0, |grid| grid.brick_rows());
+    let rows = row_ranges(rows, grid_rows, team);
+    let unite_occupied = || unite_occupied(parts, united, occupied_twice, order, occupied);
+    let mut duplicates = unite(unite_occupied, &grids, grid_rows, rows, team);
     let occupied = if parts.len() == 1 {
         &parts[0].occupied
     } else {
         &*united
     };
     let sources = Sources { parts, rows };
-
-    entries.clear();
-    let bricks = parts.iter().map(|p| p.free.bricks().len()).sum::<usize>()
-        + sources.rows.iter().map(|r| r.bricks.len()).sum::<usize>();
-    crate::memory::reserve_or_unwind(entries, bricks, "the free bricks' order");
-    for (p, part) in parts.iter().enumerate() {
-        entries.extend(
-            part.free
-                .bricks()
-                .iter()
-                .enumerate()
-                .map(|(pos, &b)| (brick_origin(b).morton(), p as u32, pos as u32)),
-        );
-    }
-    for (row, rows) in sources.rows.iter().enumerate() {
-        let source = (parts.len() + row) as u32;
-        entries.extend(
-            rows.bricks
-                .iter()
-                .enumerate()
-                .map(|(pos, (b, _))| (brick_origin(*b).morton(), source, pos as u32)),
-        );
-    }
-    let parallel = parallel && entries.len() >= PARALLEL_BRICKS;
-    sort(entries, team);
-
-    // Chunk boundaries at brick boundaries.
-    let chunks = match parallel {
+    sources.sorted_entries(entries, team);
+    let chunks = match team.threads() > 1 && entries.len() >= PARALLEL_BRICKS {
         true => (16 * team.threads()).min(entries.len() / CHUNK_BRICKS),
         false => 1,
     };
+    chunk_bounds(entries, chunks, bounds);
+    let ranges: Vec<&[Entry]> = bounds.windows(2).map(|w| &entries[w[0]..w[1]]).collect();
+    duplicates += sources.count_chunks(&ranges, occupied, team, counts);
+    sources.write_chunks(&ranges, occupied, counts, team, free);
+    duplicates
+}
+
+/// Unites the occupied sets of `parts` into `occupied`, sorted (through `united`, where there are
+/// several parts); returns the occupied cells found by more than one part, which `twice`
+/// collects.
+fn unite_occupied(
+    parts: &[Part],
+    united: &mut BrickSet,
+    twice: &mut BrickSet,
+    order: &mut Vec<(u64, u32)>,
+    occupied: &mut Vec<OcTreeKey>,
+) -> u64 {
+    if let [part] = parts {
+        part.occupied.sorted_keys_into(None, order, occupied);
+        return 0;
+    }
+    united.clear();
+    twice.clear();
+    for part in parts {
+        for (&brick, mask) in part.occupied.bricks().iter().zip(part.occupied.masks()) {
+            let mut again = united.mask_of(brick);
+            again.iter_mut().zip(mask).for_each(|(a, m)| *a &= m);
+            if again != [0; 8] {
+                twice.or_mask(brick, &again);
+            }
+            united.or_mask(brick, mask);
+        }
+    }
+    united.sorted_keys_into(None, order, occupied);
+    twice.len() as u64
+}
+
+/// The ranges of the grids' `grid_rows` rows of bricks to unite, each with its bricks and
+/// scratch space from `rows`: several per thread on a team, one on a single thread, none without
+/// rows.
+fn row_ranges<'a>(
+    rows: &'a mut Vec<GridRows>,
+    grid_rows: usize,
+    team: &Team,
+) -> &'a mut [GridRows] {
+    let ranges = match team.threads() > 1 {
+        true => (8 * team.threads()).min(grid_rows),
+        false => grid_rows.min(1),
+    };
+    if rows.len() < ranges {
+        rows.resize_with(ranges, Default::default);
+    }
+    &mut rows[..ranges]
+}
+
+/// The first step of the merge, on `team`: `unite_occupied` (task 0) beside the union of
+/// `grids` (of `grid_rows` rows of bricks), one task per range of rows in `rows` (see
+/// [`row_ranges`]), which each collect their bricks. Returns the cells found by more than one
+/// part.
+fn unite(
+    unite_occupied: impl FnOnce() -> u64 + Send,
+    grids: &[&DenseGrid],
+    grid_rows: usize,
+    rows: &mut [GridRows],
+    team: &Team,
+) -> u64 {
+    let ranges = rows.len();
+    let mut tasks: Vec<Unite<_>> = std::iter::once(Unite::Occupied(Some(unite_occupied)))
+        .chain(rows.iter_mut().map(Unite::Rows))
+        .collect();
+    let duplicates = AtomicU64::new(0);
+    team.for_each_mut(&mut tasks, |t, task| {
+        let found = match task {
+            Unite::Occupied(unite) => unite.take().map_or(0, |unite| unite()),
+            Unite::Rows(rows) => {
+                rows.bricks.clear();
+                let range = grid_rows * (t - 1) / ranges..grid_rows * t / ranges;
+                DenseGrid::union_rows(grids, range, &mut rows.scratch, &mut rows.bricks)
+            }
+        };
+        duplicates.fetch_add(found, Ordering::Relaxed);
+    });
+    duplicates.into_inner()
+}
+
+/// Cuts the sorted `entries` into at most `chunks` chunks at brick boundaries: `bounds` gets the
+/// entries where chunks start, and the end.
+fn chunk_bounds(entries: &[Entry], chunks: usize, bounds: &mut Vec<usize>) {
     bounds.clear();
     bounds.push(0);
     for c in 1..chunks {
@@ -177,46 +195,6 @@ pub(super) fn merge(
         }
     }
     bounds.push(entries.len());
-    let ranges: Vec<&[Entry]> = bounds.windows(2).map(|w| &entries[w[0]..w[1]]).collect();
-
-    // First pass: each chunk's keys and cross-part duplicates.
-    let count_chunk = |chunk: &&[Entry]| {
-        let (mut keys, mut twice) = (0, 0);
-        sources.for_each_brick(chunk, occupied, |_, mask, d| {
-            keys += count(mask);
-            twice += d;
-        });
-        (keys, twice)
-    };
-    counts.clear();
-    counts.resize(ranges.len(), (0, 0));
-    team.for_each_mut(counts, |c, count| *count = count_chunk(&ranges[c]));
-    duplicates += counts.iter().map(|c| c.1).sum::<u64>();
-
-    // Second pass: each chunk writes its keys into its own part of `free`.
-    let total: usize = counts.iter().map(|c| c.0).sum();
-    free.clear();
-    crate::memory::reserve_or_unwind(free, total, "the batch's free keys");
-    let mut slices = Vec::with_capacity(counts.len());
-    let mut rest = &mut free.spare_capacity_mut()[..total];
-    for &(n, _) in counts.iter() {
-        let (head, tail) = rest.split_at_mut(n);
-        slices.push(head);
-        rest = tail;
-    }
-    team.for_each_mut(&mut slices, |c, out| {
-        let mut slots = out.iter_mut();
-        sources.for_each_brick(ranges[c], occupied, |brick, mask, _| {
-            for_each_key(brick, mask, |key| {
-                slots.next().expect("a counted key").write(key);
-            })
-        });
-        assert!(slots.next().is_none(), "every counted key written");
-    });
-    // SAFETY: the slices cover the first `total` elements of `free`'s spare capacity, and every
-    // element of every slice was written (checked by the assertions above, before this line).
-    unsafe { free.set_len(total) };
-    duplicates
 }
 
 /// A task of the first step of the merge: uniting the occupied sets, or a range of grid rows.
@@ -245,6 +223,95 @@ struct Sources<'a> {
 }
 
 impl Sources<'_> {
+    /// Fills `entries` with every free brick of the parts and of the grids' rows, sorted by
+    /// Morton code (on `team` where they are many).
+    fn sorted_entries(&self, entries: &mut Vec<Entry>, team: &Team) {
+        entries.clear();
+        let bricks = self
+            .parts
+            .iter()
+            .map(|p| p.free.bricks().len())
+            .sum::<usize>()
+            + self.rows.iter().map(|r| r.bricks.len()).sum::<usize>();
+        crate::memory::reserve_or_unwind(entries, bricks, "the free bricks' order");
+        for (p, part) in self.parts.iter().enumerate() {
+            entries.extend(
+                part.free
+                    .bricks()
+                    .iter()
+                    .enumerate()
+                    .map(|(pos, &b)| (brick_origin(b).morton(), p as u32, pos as u32)),
+            );
+        }
+        for (row, rows) in self.rows.iter().enumerate() {
+            let source = (self.parts.len() + row) as u32;
+            entries.extend(
+                rows.bricks
+                    .iter()
+                    .enumerate()
+                    .map(|(pos, (b, _))| (brick_origin(*b).morton(), source, pos as u32)),
+            );
+        }
+        sort(entries, team);
+    }
+
+    /// The first pass over the chunks `ranges` of the sorted entries, on `team`: sets `counts`
+    /// to each chunk's keys (less the `occupied` cells) and cross-part duplicates; returns the
+    /// duplicates of all chunks.
+    fn count_chunks(
+        &self,
+        ranges: &[&[Entry]],
+        occupied: &BrickSet,
+        team: &Team,
+        counts: &mut Vec<(usize, u64)>,
+    ) -> u64 {
+        counts.clear();
+        counts.resize(ranges.len(), (0, 0));
+        team.for_each_mut(counts, |c, (keys, twice)| {
+            self.for_each_brick(ranges[c], occupied, |_, mask, d| {
+                *keys += count(mask);
+                *twice += d;
+            });
+        });
+        counts.iter().map(|c| c.1).sum()
+    }
+
+    /// The second pass, on `team`: each chunk of `ranges` writes its keys (less the `occupied`
+    /// cells), as many as `counts` says, into its own part of `free`, which ends up holding all
+    /// of them in order.
+    fn write_chunks(
+        &self,
+        ranges: &[&[Entry]],
+        occupied: &BrickSet,
+        counts: &[(usize, u64)],
+        team: &Team,
+        free: &mut Vec<OcTreeKey>,
+    ) {
+        let total: usize = counts.iter().map(|c| c.0).sum();
+        free.clear();
+        crate::memory::reserve_or_unwind(free, total, "the batch's free keys");
+        let mut slices = Vec::with_capacity(counts.len());
+        let mut rest = &mut free.spare_capacity_mut()[..total];
+        for &(n, _) in counts {
+            let (head, tail) = rest.split_at_mut(n);
+            slices.push(head);
+            rest = tail;
+        }
+        team.for_each_mut(&mut slices, |c, out| {
+            let mut slots = out.iter_mut();
+            self.for_each_brick(ranges[c], occupied, |brick, mask, _| {
+                for_each_key(brick, mask, |key| {
+                    slots.next().expect("a counted key").write(key);
+                })
+            });
+            assert!(slots.next().is_none(), "every counted key written");
+        });
+        // SAFETY: the slices cover the first `total` elements of `free`'s spare capacity, and
+        // every element of every slice was written (checked by the assertions above, before this
+        // line).
+        unsafe { free.set_len(total) };
+    }
+
     /// The packed brick and the cells of an entry.
     fn brick(&self, &(_, source, pos): &Entry) -> (u64, &Mask) {
         let pos = pos as usize;

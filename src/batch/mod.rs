@@ -74,6 +74,15 @@ impl Method {
     pub fn from_name(name: &str) -> Option<Method> {
         Method::ALL.into_iter().find(|m| m.name() == name)
     }
+
+    /// The method that runs on `threads` threads: this one, except that `auto` on one thread is
+    /// serial.
+    fn on(self, threads: usize) -> Method {
+        match self {
+            Method::Auto if threads == 1 => Method::Serial,
+            m => m,
+        }
+    }
 }
 
 /// Settings of an [`Updater`] that hold for every scan it batches.
@@ -238,6 +247,60 @@ impl Batch {
     pub fn thread_stats(&self) -> &[ThreadStats] {
         &self.threads
     }
+
+    /// Completes the batch's statistics from `stats` (the counts of preparing, the timings and
+    /// the duplicates) and the counts of `parts`, and its threads' statistics. A thread's workload
+    /// is its estimated one where `distribution` distributed the rays up front, else the cells it
+    /// traversed.
+    fn finish(
+        &mut self,
+        parts: &[part::Part],
+        distribution: Option<&Distribution>,
+        mut stats: BatchStats,
+    ) {
+        self.threads.clear();
+        for (t, part) in parts.iter().enumerate() {
+            let c = &part.counts;
+            stats.rays += c.rays;
+            stats.clipped_rays += c.clipped;
+            stats.traversed_cells += c.traversed;
+            stats.nonfinite_points += c.nonfinite;
+            stats.out_of_range_points += c.out_of_range;
+            self.threads.push(ThreadStats {
+                rays: c.rays,
+                workload: distribution.map_or(c.traversed, |d| d.workload_of(t)),
+                traversed_cells: c.traversed,
+                seconds: part.seconds,
+            });
+        }
+        stats.skipped_points = stats.nonfinite_points + stats.out_of_range_points;
+        stats.free_keys = self.free.len() as u64;
+        stats.occupied_keys = self.occupied.len() as u64;
+        self.stats = stats;
+    }
+}
+
+/// The key box of the grids that the rays of `points` are cast into with `method` on `parts`
+/// parts, or `None` where they are cast into brick sets only: with the `shared` method, with a
+/// bounding-box limit, without AVX2, or where the box is too large (see [`KeyBox::of_scan`]).
+fn grid_box(
+    method: Method,
+    caster: &Caster,
+    points: &[Point3],
+    parts: usize,
+    team: &Team,
+) -> Option<KeyBox> {
+    if method == Method::Shared || caster.limit.is_some() || !avx2() {
+        return None;
+    }
+    KeyBox::of_scan(
+        &caster.keys,
+        caster.origin,
+        caster.maxrange,
+        points,
+        parts,
+        team,
+    )
 }
 
 /// Scratch space that stays with an [`Updater`] between calls.
@@ -312,8 +375,7 @@ impl Updater {
         let keys = KeyMath::new(resolution)?;
         let threads = options.resolved_threads()?;
         // The serial path (serial, or auto on one thread) needs no workers.
-        let serial =
-            options.method == Method::Serial || (options.method == Method::Auto && threads == 1);
+        let serial = options.method.on(threads) == Method::Serial;
         let team = Team::new(if serial && !full_team { 1 } else { threads })?;
         Ok(Self {
             keys,
@@ -395,9 +457,14 @@ impl Updater {
         batch: &mut Batch,
     ) -> Result<()> {
         let start = Instant::now();
-        let mut caster = self.caster(scan, params)?;
+        let caster = self.caster(scan, params)?;
+        let method = self.options.method.on(self.threads);
         let mut stats = BatchStats {
             points: scan.points.len() as u64,
+            threads: match method {
+                Method::Serial => 1,
+                _ => self.threads as u32,
+            },
             ..BatchStats::default()
         };
         let Scratch {
@@ -408,86 +475,42 @@ impl Updater {
             distribution,
             distributed,
         } = &mut self.scratch;
-        let (keys, options, threads) = (&self.keys, &self.options, self.threads);
-        let method = match options.method {
-            Method::Auto if threads == 1 => Method::Serial,
-            m => m,
-        };
-        let parts = method::parts(method, threads);
+        let (keys, team) = (&self.keys, &self.team);
+        let parts = method::parts(method, self.threads);
         if all_parts.len() < parts {
             all_parts.resize_with(parts, Default::default);
         }
         let parts = &mut all_parts[..parts];
         *distributed = matches!(method, Method::KdMidpoint | Method::KdBalanced);
-        let team = &self.team;
         let points = prepare::points(
             keys,
             scan,
             params.discretize,
-            options.strict,
+            self.options.strict,
             team,
             buffer,
             endpoints,
             &mut stats,
         )?;
-        if method != Method::Shared && caster.limit.is_none() && avx2() {
-            caster.key_box = KeyBox::of_scan(
-                keys,
-                caster.origin,
-                caster.maxrange,
-                points,
-                parts.len(),
-                team,
-            );
-        }
+        let key_box = grid_box(method, &caster, points, parts.len(), team);
         method::distribute(method, &caster, points, team, distribution);
         stats.distribute_seconds = start.elapsed().as_secs_f64();
 
         let batched = Instant::now();
-        method::batch(method, &caster, points, distribution, parts, team);
+        method::batch(method, &caster, key_box, points, distribution, parts, team);
         stats.batch_seconds = batched.elapsed().as_secs_f64();
 
         let merged = Instant::now();
-        let duplicates = merge::merge(
+        stats.cross_thread_duplicates = merge::merge(
             parts,
-            caster.key_box.is_some(),
             team,
             merge_scratch,
             &mut batch.free,
             &mut batch.occupied,
         );
         stats.merge_seconds = merged.elapsed().as_secs_f64();
-        let distribution = &*distribution;
-
-        batch.threads.clear();
-        for (t, part) in parts.iter().enumerate() {
-            let c = &part.counts;
-            stats.rays += c.rays;
-            stats.clipped_rays += c.clipped;
-            stats.traversed_cells += c.traversed;
-            stats.nonfinite_points += c.nonfinite;
-            stats.out_of_range_points += c.out_of_range;
-            batch.threads.push(ThreadStats {
-                rays: c.rays,
-                workload: if *distributed {
-                    distribution.workload_of(t)
-                } else {
-                    c.traversed
-                },
-                traversed_cells: c.traversed,
-                seconds: part.seconds,
-            });
-        }
-        stats.skipped_points = stats.nonfinite_points + stats.out_of_range_points;
-        stats.threads = match method {
-            Method::Serial => 1,
-            _ => threads as u32,
-        };
-        stats.cross_thread_duplicates = duplicates;
-        stats.free_keys = batch.free.len() as u64;
-        stats.occupied_keys = batch.occupied.len() as u64;
-        batch.stats = stats;
-        batch.resolution = self.resolution();
+        batch.finish(parts, distributed.then_some(&*distribution), stats);
+        batch.resolution = keys.resolution();
         Ok(())
     }
 
@@ -526,7 +549,6 @@ impl Updater {
             key_origin,
             maxrange: params.maxrange,
             limit,
-            key_box: None,
         })
     }
 

@@ -56,13 +56,12 @@ pub(super) struct Cast {
 
 impl Packets {
     /// Packets for the rays of `caster` into `grid`, or `None` when this CPU has no AVX2, when
-    /// the scan needs the bounding-box walk or when its key box has no grid.
+    /// the scan needs the bounding-box walk or when the grid covers no box.
     pub fn new(caster: &Caster, grid: &DenseGrid) -> Option<Self> {
-        caster.key_box?;
+        let key_box = *grid.key_box()?;
         if caster.limit.is_some() || !super::avx2() {
             return None;
         }
-        let key_box = *grid.key_box();
         let resolution = caster.keys.resolution();
         let border = std::array::from_fn(|i| {
             let centre = caster.keys.key_to_coord(caster.key_origin.k[i]);
@@ -270,4 +269,212 @@ unsafe fn axis_masks(t0: __m256d, t1: __m256d, t2: __m256d) -> (__m256d, __m256d
     let all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
     let m2 = _mm256_andnot_pd(_mm256_or_pd(m0, m1), all);
     (m0, m1, m2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::bricks::BrickSet;
+    use crate::batch::grid::KeyBox;
+    use crate::key::KeyMath;
+    use crate::ray::{compute_ray_keys, norm, sub};
+
+    /// Cells of the test grids on each side of the origin's cell, about.
+    const REACH: i32 = 40;
+
+    /// A caster from `origin` (no bounding box) and a key box of about [`REACH`] cells around
+    /// the origin's cell.
+    fn setup(resolution: f64, origin: Point3, maxrange: f64) -> (Caster, KeyBox) {
+        let keys = KeyMath::new(resolution).unwrap();
+        let key_origin = keys.point_to_key_checked(origin).unwrap();
+        let min = key_origin.k.map(|k| (k as i32 - REACH).div_euclid(8) * 8);
+        let key_box = KeyBox {
+            min,
+            size: [128, 88, 88],
+        };
+        let caster = Caster {
+            keys,
+            origin,
+            key_origin,
+            maxrange,
+            limit: None,
+        };
+        (caster, key_box)
+    }
+
+    /// Whether the packets walk the ray of `p`: a finite end inside the key range, within
+    /// `maxrange`, with its cell [`MARGIN`] cells inside the box, and a direction whose `f32`
+    /// length is finite and positive.
+    fn plain(caster: &Caster, key_box: &KeyBox, p: Point3) -> bool {
+        let Some(end) = caster.keys.point_to_key_checked(p) else {
+            return false;
+        };
+        let length = norm(sub(p, caster.origin));
+        let in_grid = (0..3).all(|i| {
+            let offset = end.k[i] as i32 - key_box.min[i];
+            (MARGIN..key_box.size[i] as i32 - MARGIN).contains(&offset)
+        });
+        (caster.maxrange < 0.0 || length <= caster.maxrange)
+            && in_grid
+            && length as f32 > 0.0
+            && (length as f32).is_finite()
+    }
+
+    /// Casts `points` in packets and checks each packet against the scalar walk: the lanes left
+    /// to the caller are the points that are not plain, and the grid holds the cells of
+    /// `compute_ray_keys` of the others, counted once per ray, their end cells occupied.
+    /// Returns the rays the packets walked.
+    fn check(caster: &Caster, key_box: KeyBox, points: &[Point3]) -> u32 {
+        let packets = Packets::new(caster, &{
+            let mut grid = DenseGrid::default();
+            grid.reset(Some(key_box));
+            grid
+        })
+        .expect("packets on an AVX2 CPU");
+        let (mut grid, mut walked) = (DenseGrid::default(), 0);
+        let mut ray = Vec::new();
+        for packet in points.chunks_exact(LANES) {
+            let packet: &[Point3; LANES] = packet.try_into().unwrap();
+            grid.reset(Some(key_box));
+            let mut occupied = BrickSet::new();
+            let cast = packets.cast(packet, &mut grid, &mut BrickWriter::new(&mut occupied));
+            let (mut free, mut ends, mut cells) = (BrickSet::new(), BrickSet::new(), 0);
+            for (lane, &p) in packet.iter().enumerate() {
+                let is_plain = plain(caster, &key_box, p);
+                assert_eq!(cast.left & (1 << lane) == 0, is_plain, "lane {lane}: {p:?}");
+                if is_plain {
+                    compute_ray_keys(&caster.keys, caster.origin, p, &mut ray).unwrap();
+                    ray.iter().for_each(|&k| free.insert(k));
+                    ends.insert(caster.keys.point_to_key(p));
+                    cells += ray.len() as u64;
+                }
+            }
+            let mut marked = BrickSet::new();
+            grid.or_into(&mut marked);
+            assert_eq!(marked.sorted_keys(), free.sorted_keys(), "{packet:?}");
+            assert_eq!(occupied.sorted_keys(), ends.sorted_keys(), "{packet:?}");
+            assert_eq!((cast.rays, cast.cells), (4 - cast.left.count_ones(), cells));
+            walked += cast.rays;
+        }
+        walked
+    }
+
+    /// Points around `origin`: random ones up to `scale` away (some on cell borders), rays
+    /// along each axis both ways, diagonal rays, zero-length rays, rays within the origin's cell, and rays
+    /// ending near and beyond the box's edges or not finite; in an order that puts rays of
+    /// different lengths and kinds in one packet.
+    fn points(caster: &Caster, key_box: &KeyBox, scale: f32) -> Vec<Point3> {
+        let mut rng = crate::testing::Rng(0x2545_F491_4F6C_DD1D);
+        let mut next = move || rng.signed();
+        let (origin, res) = (caster.origin, caster.keys.resolution() as f32);
+        let mut out = Vec::new();
+        for i in 0..64 {
+            let mut p = [0, 1, 2].map(|a| origin[a] + next() * scale);
+            if i % 4 == 0 {
+                p = p.map(|c| (c / res).round() * res);
+            }
+            out.push(p);
+        }
+        for axis in 0..3 {
+            for length in [scale, -scale, 0.5 * res, 3.0 * res] {
+                let mut p = origin;
+                p[axis] += length;
+                out.push(p);
+            }
+        }
+        // Diagonals, whose steps tie between axes where the origin is a cell's centre.
+        for signs in [
+            [1.0, 1.0, 0.0],
+            [0.0, -1.0, 1.0],
+            [-1.0, 0.0, -1.0],
+            [1.0, -1.0, 1.0],
+        ] {
+            out.push([0, 1, 2].map(|a| origin[a] + signs[a] * 0.7 * scale));
+        }
+        out.extend([
+            origin,
+            origin,
+            [origin[0] + 0.2 * res, origin[1], origin[2]],
+        ]);
+        out.extend([[f32::NAN, 0.0, 0.0], [origin[0], f32::INFINITY, origin[2]]]);
+        // End cells at the box's edges, from 3 cells inside to 1 outside, along each axis.
+        for axis in 0..3 {
+            for inside in -1..=3 {
+                for high in [false, true] {
+                    let mut p = origin;
+                    let edge = match high {
+                        false => key_box.min[axis] + inside,
+                        true => key_box.min[axis] + key_box.size[axis] as i32 - 1 - inside,
+                    };
+                    p[axis] = caster.keys.key_to_coord(edge as u16) as f32;
+                    out.push(p);
+                }
+            }
+        }
+        out.resize(out.len().next_multiple_of(LANES), origin);
+        // Interleave the kinds of rays.
+        let stride = 7;
+        (0..stride)
+            .flat_map(|s| {
+                out.iter()
+                    .skip(s)
+                    .step_by(stride)
+                    .copied()
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn packets_walk_the_cells_of_compute_ray_keys() {
+        if !crate::batch::avx2() {
+            return;
+        }
+        let origins = [(0.1, [0.03, -0.21, 1.0]), (0.2, [0.1; 3]), (1.0, [2.5; 3])];
+        for (resolution, origin) in origins {
+            // Some of the random rays reach beyond maxrange, and the box's edges are beyond it.
+            for maxrange in [-1.0, 25.0 * resolution] {
+                let (caster, key_box) = setup(resolution, origin, maxrange);
+                let scale = 20.0 * resolution as f32;
+                let walked = check(&caster, key_box, &points(&caster, &key_box, scale));
+                assert!(walked > 40, "res {resolution}: {walked} rays walked");
+            }
+        }
+    }
+
+    #[test]
+    fn packets_need_a_grid_and_no_bounding_box() {
+        if !crate::batch::avx2() {
+            return;
+        }
+        let (mut caster, key_box) = setup(0.1, [0.0; 3], -1.0);
+        let mut grid = DenseGrid::default();
+        assert!(Packets::new(&caster, &grid).is_none(), "no box");
+        grid.reset(Some(key_box));
+        assert!(Packets::new(&caster, &grid).is_some());
+        let key = caster.key_origin;
+        caster.limit = Some(crate::batch::cast::BoxLimit {
+            min: [-1.0; 3],
+            max: [1.0; 3],
+            key_min: key,
+            key_max: key,
+        });
+        assert!(Packets::new(&caster, &grid).is_none(), "a bounding box");
+    }
+
+    #[test]
+    fn packets_at_the_key_range_edge_wrap_as_the_scalar_walk() {
+        if !crate::batch::avx2() {
+            return;
+        }
+        // The box reaches below key 0 along x and above 65535 along y.
+        let origin = [-32766.5, 32765.5, 0.5];
+        let (caster, key_box) = setup(1.0, origin, -1.0);
+        assert!(key_box.min[0] < 0 && key_box.min[1] + key_box.size[1] as i32 > 65536);
+        let mut points = points(&caster, &key_box, 30.0);
+        // Rays past the range's edge have no end key and are left to the caller.
+        points.retain(|p| p[0] > -32768.0 && p[1] < 32768.0);
+        points.truncate(points.len() / LANES * LANES);
+        assert!(check(&caster, key_box, &points) > 20);
+    }
 }

@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use super::bricks::{BrickSet, BrickWriter};
 use super::cast::{Caster, KeySink, Outcome};
-use super::grid::DenseGrid;
+use super::grid::{DenseGrid, KeyBox};
 #[cfg(target_arch = "x86_64")]
 use super::packet::{Packets, LANES};
 use crate::key::{OcTreeKey, Point3};
@@ -93,29 +93,34 @@ impl KeySink for PartSink<'_> {
 }
 
 impl Part {
-    /// Empties the sets and counts, and readies the grid for the scan of `caster`.
-    pub fn start(&mut self, caster: &Caster) {
+    /// Empties the sets and counts, and makes the grid cover the scan's `key_box` (no box where
+    /// the scan casts no ray into grids).
+    pub fn start(&mut self, key_box: Option<KeyBox>) {
         self.free.clear();
         self.occupied.clear();
         self.counts = Counts::default();
         self.seconds = 0.0;
-        if let Some(key_box) = caster.key_box {
-            self.grid.reset(key_box);
-        }
+        self.grid.reset(key_box);
     }
 
-    /// Casts `points` into the emptied part's sets.
-    pub fn batch(&mut self, caster: &Caster, points: impl Iterator<Item = Point3>) {
-        self.start(caster);
+    /// Casts `points` into the part's sets, emptied and with the grid over `key_box` first.
+    pub fn batch(
+        &mut self,
+        caster: &Caster,
+        key_box: Option<KeyBox>,
+        points: impl Iterator<Item = Point3>,
+    ) {
+        self.start(key_box);
         self.add(caster, points);
     }
 
     /// Casts `points` into the part's sets, adding to what they hold: plain rays in packets
-    /// where the CPU has them, every other point one at a time.
+    /// where the CPU has them, every other point one at a time; free cells inside the grid's box
+    /// (where it covers one) into the grid.
     pub fn add(&mut self, caster: &Caster, mut points: impl Iterator<Item = Point3>) {
         let start = Instant::now();
         let mut sink = PartSink {
-            grid: caster.key_box.map(|_| &mut self.grid),
+            grid: self.grid.key_box().is_some().then_some(&mut self.grid),
             free: BrickWriter::new(&mut self.free),
             occupied: BrickWriter::new(&mut self.occupied),
             traversed: 0,
@@ -167,28 +172,21 @@ impl Part {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::batch::grid::KeyBox;
     use crate::batch::team::Team;
     use crate::key::KeyMath;
 
-    /// The sorted free and occupied keys and the counts of `points` cast into one part.
-    fn cast(caster: &Caster, points: &[Point3]) -> (Vec<OcTreeKey>, Vec<OcTreeKey>, Counts) {
+    /// The sorted free and occupied keys and the counts of `points` cast into one part, with
+    /// its grid over `key_box`.
+    fn cast(
+        caster: &Caster,
+        key_box: Option<KeyBox>,
+        points: &[Point3],
+    ) -> (Vec<OcTreeKey>, Vec<OcTreeKey>, Counts) {
         let mut part = Part::default();
-        part.batch(caster, points.iter().copied());
-        let mut free_set = part.free.clone();
-        if caster.key_box.is_some() {
-            let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
-            let rows = 0..part.grid.brick_rows();
-            DenseGrid::union_rows(&[&part.grid], rows, &mut scratch, &mut bricks);
-            bricks
-                .iter()
-                .for_each(|(b, mask)| free_set.or_mask(*b, mask));
-        }
-        let (mut order, mut free, mut occupied) = (Vec::new(), Vec::new(), Vec::new());
-        free_set.sorted_keys_into(None, &mut order, &mut free);
-        part.occupied
-            .sorted_keys_into(None, &mut order, &mut occupied);
-        (free, occupied, part.counts)
+        part.batch(caster, key_box, points.iter().copied());
+        let mut free = part.free.clone();
+        part.grid.or_into(&mut free);
+        (free.sorted_keys(), part.occupied.sorted_keys(), part.counts)
     }
 
     #[test]
@@ -229,22 +227,21 @@ mod tests {
                 points.push(p);
             }
             for maxrange in [-1.0, scale as f64 * 0.7] {
-                let mut caster = Caster {
+                let caster = Caster {
                     keys,
                     origin,
                     key_origin: keys.point_to_key_checked(origin).unwrap(),
                     maxrange,
                     limit: None,
-                    key_box: None,
                 };
-                let scalar = cast(&caster, &points);
+                let scalar = cast(&caster, None, &points);
                 let team = Team::new(1 + grids as usize % 3).unwrap();
-                caster.key_box = KeyBox::of_scan(&keys, origin, maxrange, &points, 1, &team);
+                let key_box = KeyBox::of_scan(&keys, origin, maxrange, &points, 1, &team);
                 let solo =
                     KeyBox::of_scan(&keys, origin, maxrange, &points, 1, &Team::new(1).unwrap());
-                assert_eq!(caster.key_box, solo, "the same box on any team");
-                grids += caster.key_box.is_some() as u32;
-                if let (Some(key_box), true) = (caster.key_box, maxrange < 0.0) {
+                assert_eq!(key_box, solo, "the same box on any team");
+                grids += key_box.is_some() as u32;
+                if let (Some(key_box), true) = (key_box, maxrange < 0.0) {
                     let far = points.iter().skip(700).step_by(1000);
                     let outside = far.filter(|&&p| {
                         let [x, y, z] = keys.point_to_key(p).k;
@@ -253,7 +250,7 @@ mod tests {
                     assert_eq!(outside.count(), 5, "res {res}: far points outside the box");
                 }
                 assert_eq!(
-                    cast(&caster, &points),
+                    cast(&caster, key_box, &points),
                     scalar,
                     "res {res} maxrange {maxrange}"
                 );

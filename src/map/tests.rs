@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::key::OcTreeKey;
+use crate::testing::Rng;
 
 fn map(threads: usize) -> Map {
     Map::new(
@@ -69,19 +70,6 @@ fn dump(m: &Map) -> Vec<(u32, [u16; 3], u32, bool)> {
         rec(m, v, c, 0, [32768; 3], &mut out);
     }
     out
-}
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
 }
 
 /// A random batch in a cube of `side` cells at `lo`: disjoint free and occupied keys, sorted.

@@ -5,6 +5,7 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::batch::cast::Caster;
+use crate::batch::grid::KeyBox;
 use crate::batch::part::Part;
 use crate::batch::team::Team;
 use crate::key::Point3;
@@ -13,8 +14,15 @@ use crate::key::Point3;
 const RUN: usize = 256;
 
 /// Casts `points` into `parts` on `team`: short contiguous runs of the scan, each claimed by
-/// whichever member is free (a shared counter), and cast into that member's own part.
-pub(super) fn batch(caster: &Caster, points: &[Point3], parts: &mut [Part], team: &Team) {
+/// whichever member is free (a shared counter), and cast into that member's own part, with its
+/// grid over `key_box`.
+pub(super) fn batch(
+    caster: &Caster,
+    key_box: Option<KeyBox>,
+    points: &[Point3],
+    parts: &mut [Part],
+    team: &Team,
+) {
     let next = AtomicUsize::new(0);
     let runs = points.chunks(RUN);
     let claimed = || {
@@ -22,5 +30,5 @@ pub(super) fn batch(caster: &Caster, points: &[Point3], parts: &mut [Part], team
             .flatten()
             .copied()
     };
-    team.for_each_mut(parts, |_, part| part.batch(caster, claimed()));
+    team.for_each_mut(parts, |_, part| part.batch(caster, key_box, claimed()));
 }

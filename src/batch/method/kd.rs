@@ -4,13 +4,16 @@
 
 use crate::batch::cast::Caster;
 use crate::batch::distribute::Distribution;
+use crate::batch::grid::KeyBox;
 use crate::batch::part::Part;
 use crate::batch::team::Team;
 use crate::key::Point3;
 
-/// Casts each thread's rays of `distribution` into its own part, on `team`.
+/// Casts each thread's rays of `distribution` into its own part, with its grid over `key_box`,
+/// on `team`.
 pub(super) fn batch(
     caster: &Caster,
+    key_box: Option<KeyBox>,
     points: &[Point3],
     distribution: &Distribution,
     parts: &mut [Part],
@@ -18,6 +21,6 @@ pub(super) fn batch(
 ) {
     team.for_each_mut(parts, |t, part| {
         let rays = distribution.rays_of(t).iter();
-        part.batch(caster, rays.map(|&i| points[i as usize]))
+        part.batch(caster, key_box, rays.map(|&i| points[i as usize]))
     });
 }

@@ -15,6 +15,7 @@ mod shared;
 
 use super::cast::Caster;
 use super::distribute::{self, Distribution, Split};
+use super::grid::KeyBox;
 use super::part::Part;
 use super::team::Team;
 use super::Method;
@@ -48,21 +49,23 @@ pub(super) fn distribute(
     }
 }
 
-/// Casts the rays of `points` into `parts` (as many as [`parts`] says) with `method`.
+/// Casts the rays of `points` into `parts` (as many as [`parts`] says) with `method`, their
+/// grids over `key_box` (the methods that cast into grids: all but `shared`).
 pub(super) fn batch(
     method: Method,
     caster: &Caster,
+    key_box: Option<KeyBox>,
     points: &[Point3],
     distribution: &Distribution,
     parts: &mut [Part],
     team: &Team,
 ) {
     match method {
-        Method::Serial => serial::batch(caster, points, &mut parts[0]),
+        Method::Serial => serial::batch(caster, key_box, points, &mut parts[0]),
         Method::Shared => shared::batch(caster, points, &mut parts[0], team),
-        Method::Auto => auto::batch(caster, points, parts, team),
+        Method::Auto => auto::batch(caster, key_box, points, parts, team),
         Method::KdMidpoint | Method::KdBalanced => {
-            kd::batch(caster, points, distribution, parts, team)
+            kd::batch(caster, key_box, points, distribution, parts, team)
         }
     }
 }

@@ -30,10 +30,11 @@ impl KeySink for RayKeys {
 }
 
 /// Casts `points` on `team` into `part`'s sets, shared behind two locks. Each member takes one
-/// contiguous block of the points, as OpenMP's `parallel for` does by default.
+/// contiguous block of the points, as OpenMP's `parallel for` does by default. The shared sets
+/// have no grid.
 pub(super) fn batch(caster: &Caster, points: &[Point3], part: &mut Part, team: &Team) {
     let start = Instant::now();
-    part.start(caster);
+    part.start(None);
     let free = Mutex::new(std::mem::take(&mut part.free));
     let occupied = Mutex::new(std::mem::take(&mut part.occupied));
     let total = Mutex::new(Counts::default());
