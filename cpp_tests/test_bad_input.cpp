@@ -88,7 +88,6 @@ void report_status(ob_status got, ob_status want, const char* call, int line) {
 
 // Sentinels that outputs are pre-filled with; a failing call must leave them as they are.
 ob_updater* const kUpdaterSentinel = reinterpret_cast<ob_updater*>(std::uintptr_t(0xDEAD0001));
-const ob_key* const kKeysSentinel = reinterpret_cast<const ob_key*>(std::uintptr_t(0xDEAD0004));
 const std::size_t kCountSentinel = 0xDEADBEEF;
 const double kDoubleSentinel = -4242.25;
 const float kFloatSentinel = -777.5f;
@@ -133,8 +132,8 @@ struct BatchSnapshot {
   explicit BatchSnapshot(const ob_batch* b) {
     std::memset(&stats, 0, sizeof stats);
     std::size_t nf = 0, no = 0;
-    if (ob_batch_free_keys(b, &free_ptr, &nf) != OB_OK ||
-        ob_batch_occupied_keys(b, &occupied_ptr, &no) != OB_OK ||
+    if (ob_batch_free_cells(b, &free_ptr, &nf) != OB_OK ||
+        ob_batch_occupied_cells(b, &occupied_ptr, &no) != OB_OK ||
         ob_batch_get_stats(b, &stats) != OB_OK) {
       std::fprintf(stderr, "BatchSnapshot: reading the batch failed: %s\n", ob_last_error_message());
       ++g_failures;
@@ -286,6 +285,27 @@ void test_updater_new() {
   ob_key_ray_free(nullptr);
 }
 
+// --- views -------------------------------------------------------------------------------------
+
+// Every view call (handle, const T** data, size_t* n): NULL arguments fail with
+// OB_NULL_ARGUMENT and write neither output; on success the count goes to `*n`, returned.
+template <class H, class T>
+std::size_t check_view(ob_status (*fn)(const H*, const T**, size_t*), const H* h) {
+  const T* const sentinel = reinterpret_cast<const T*>(std::uintptr_t(0xDEAD0004));
+  const T* data = sentinel;
+  std::size_t n = kCountSentinel;
+  EXPECT_FAIL(fn(nullptr, &data, &n), OB_NULL_ARGUMENT);
+  CHECK(data == sentinel && n == kCountSentinel);
+  EXPECT_FAIL(fn(h, nullptr, &n), OB_NULL_ARGUMENT);
+  CHECK(n == kCountSentinel);  // both outputs or neither
+  EXPECT_FAIL(fn(h, &data, nullptr), OB_NULL_ARGUMENT);
+  CHECK(data == sentinel);
+  EXPECT_FAIL(fn(nullptr, nullptr, nullptr), OB_NULL_ARGUMENT);
+  EXPECT_OK(fn(h, &data, &n));
+  CHECK((n == 0) == (data == nullptr));
+  return n;
+}
+
 // --- ob_batch_* --------------------------------------------------------------------------------
 
 void test_batch_accessors() {
@@ -295,21 +315,9 @@ void test_batch_accessors() {
   EXPECT_OK(ob_batch_new(&b));
   CHECK(b != nullptr);
 
-  typedef ob_status (*KeysFn)(const ob_batch*, const ob_key**, size_t*);
-  for (KeysFn fn : {KeysFn(ob_batch_free_keys), KeysFn(ob_batch_occupied_keys)}) {
-    const ob_key* keys = kKeysSentinel;
-    std::size_t n = kCountSentinel;
-    EXPECT_FAIL(fn(nullptr, &keys, &n), OB_NULL_ARGUMENT);
-    CHECK(keys == kKeysSentinel && n == kCountSentinel);
-    EXPECT_FAIL(fn(b, nullptr, &n), OB_NULL_ARGUMENT);
-    CHECK(n == kCountSentinel);  // both outputs or neither
-    EXPECT_FAIL(fn(b, &keys, nullptr), OB_NULL_ARGUMENT);
-    CHECK(keys == kKeysSentinel);
-    EXPECT_FAIL(fn(nullptr, nullptr, nullptr), OB_NULL_ARGUMENT);
-    // A new batch is empty.
-    EXPECT_OK(fn(b, &keys, &n));
-    CHECK(n == 0);
-  }
+  // A new batch is empty.
+  CHECK(check_view(ob_batch_free_cells, static_cast<const ob_batch*>(b)) == 0);
+  CHECK(check_view(ob_batch_occupied_cells, static_cast<const ob_batch*>(b)) == 0);
 
   ob_batch_stats s;
   std::memset(&s, 0xAB, sizeof s);
@@ -321,23 +329,12 @@ void test_batch_accessors() {
   EXPECT_OK(ob_batch_get_stats(b, &s));
   CHECK(s.points == 0 && s.rays == 0 && s.free_keys == 0 && s.occupied_keys == 0);
 
-  std::size_t threads = kCountSentinel;
-  EXPECT_FAIL(ob_batch_thread_count(nullptr, &threads), OB_NULL_ARGUMENT);
-  CHECK(threads == kCountSentinel);
-  EXPECT_FAIL(ob_batch_thread_count(b, nullptr), OB_NULL_ARGUMENT);
-  EXPECT_OK(ob_batch_thread_count(b, &threads));
-  ob_thread_stats ts;
-  std::memset(&ts, 0xAB, sizeof ts);
-  const ob_thread_stats ts_sentinel = ts;
-  EXPECT_FAIL(ob_batch_thread_stats(nullptr, 0, &ts), OB_NULL_ARGUMENT);
-  EXPECT_FAIL(ob_batch_thread_stats(b, threads, &ts), OB_OUT_OF_RANGE);
-  EXPECT_FAIL(ob_batch_thread_stats(b, std::numeric_limits<std::size_t>::max(), &ts), OB_OUT_OF_RANGE);
-  CHECK(std::memcmp(&ts, &ts_sentinel, sizeof ts) == 0);
+  CHECK(check_view(ob_batch_thread_stats, static_cast<const ob_batch*>(b)) == 0);
   ob_batch_free(b);
 }
 
-// ob_batch_thread_count / ob_batch_thread_stats on a computed batch, ob_updater_threads and
-// ob_updater_distribution: NULL arguments and indices past the end.
+// ob_batch_thread_stats on a computed batch, ob_updater_threads and ob_updater_distribution:
+// NULL arguments, and views that agree with the batch's statistics.
 void test_thread_accessors(ob_updater* u, const ob_batch* b) {
   std::size_t threads = kCountSentinel;
   EXPECT_FAIL(ob_updater_threads(nullptr, &threads), OB_NULL_ARGUMENT);
@@ -346,49 +343,30 @@ void test_thread_accessors(ob_updater* u, const ob_batch* b) {
   EXPECT_OK(ob_updater_threads(u, &threads));
   CHECK(threads >= 1 && threads <= OB_MAX_THREADS);
 
-  std::size_t entries = kCountSentinel;
-  EXPECT_OK(ob_batch_thread_count(b, &entries));
+  const std::size_t entries = check_view(ob_batch_thread_stats, b);
   CHECK(entries >= 1 && entries <= threads);
-  ob_thread_stats ts;
-  std::memset(&ts, 0xAB, sizeof ts);
-  const ob_thread_stats ts_sentinel = ts;
-  EXPECT_FAIL(ob_batch_thread_stats(b, entries, &ts), OB_OUT_OF_RANGE);
-  EXPECT_FAIL(ob_batch_thread_stats(b, std::numeric_limits<std::size_t>::max(), &ts), OB_OUT_OF_RANGE);
-  EXPECT_FAIL(ob_batch_thread_stats(nullptr, 0, &ts), OB_NULL_ARGUMENT);
-  CHECK(std::memcmp(&ts, &ts_sentinel, sizeof ts) == 0);
-  EXPECT_FAIL(ob_batch_thread_stats(b, 0, nullptr), OB_NULL_ARGUMENT);
-  EXPECT_OK(ob_batch_thread_stats(b, entries - 1, &ts));
+  ob_batch_stats stats;
+  EXPECT_OK(ob_batch_get_stats(b, &stats));
+  const ob_thread_stats* ts = nullptr;
+  std::size_t n = 0;
+  EXPECT_OK(ob_batch_thread_stats(b, &ts, &n));
+  std::uint64_t rays = 0;
+  for (std::size_t i = 0; i < n; ++i) rays += ts[i].rays;
+  CHECK(rays == stats.rays);
 
-  float box[4] = {kFloatSentinel, kFloatSentinel, kFloatSentinel, kFloatSentinel};
-  std::size_t rays = kCountSentinel;
-  std::uint64_t workload = kCountSentinel;
-  auto untouched = [&] {
-    return box[0] == kFloatSentinel && box[1] == kFloatSentinel && box[2] == kFloatSentinel &&
-           box[3] == kFloatSentinel && rays == kCountSentinel && workload == kCountSentinel;
-  };
-  EXPECT_FAIL(ob_updater_distribution(nullptr, 0, box, &rays, &workload), OB_NULL_ARGUMENT);
-  CHECK(untouched());
-  EXPECT_FAIL(ob_updater_distribution(u, 0, nullptr, &rays, &workload), OB_NULL_ARGUMENT);
-  CHECK(untouched());
-  EXPECT_FAIL(ob_updater_distribution(u, 0, box, nullptr, &workload), OB_NULL_ARGUMENT);
-  CHECK(untouched());
-  EXPECT_FAIL(ob_updater_distribution(u, 0, box, &rays, nullptr), OB_NULL_ARGUMENT);
-  CHECK(untouched());
-  EXPECT_FAIL(ob_updater_distribution(u, threads, box, &rays, &workload), OB_OUT_OF_RANGE);
-  EXPECT_FAIL(ob_updater_distribution(u, std::numeric_limits<std::size_t>::max(), box, &rays, &workload),
-              OB_OUT_OF_RANGE);
-  CHECK(untouched());
+  const std::size_t shares = check_view(ob_updater_distribution, static_cast<const ob_updater*>(u));
+  CHECK(shares == 0 || shares == threads);
 }
 
 // The distribution of the last batch, thread by thread (empty when it was not distributed).
 std::vector<std::vector<double>> distribution_of(const ob_updater* u) {
+  const ob_thread_share* shares = nullptr;
+  std::size_t n = 0;
+  EXPECT_OK(ob_updater_distribution(u, &shares, &n));
   std::vector<std::vector<double>> d;
-  for (std::size_t t = 0; t <= OB_MAX_THREADS; ++t) {
-    float box[4];
-    std::size_t rays = 0;
-    std::uint64_t workload = 0;
-    if (ob_updater_distribution(u, t, box, &rays, &workload) != OB_OK) break;
-    d.push_back({box[0], box[1], box[2], box[3], double(rays), double(workload)});
+  for (std::size_t t = 0; t < n; ++t) {
+    const ob_thread_share& s = shares[t];
+    d.push_back({s.azimuth_min, s.azimuth_max, s.polar_min, s.polar_max, double(s.rays), double(s.workload)});
   }
   return d;
 }
@@ -401,22 +379,15 @@ void test_key_ray(ob_updater* u) {
   EXPECT_OK(ob_key_ray_new(&ray));
   CHECK(ray != nullptr);
 
-  const ob_key* keys = kKeysSentinel;
-  std::size_t n = kCountSentinel;
-  EXPECT_FAIL(ob_key_ray_keys(nullptr, &keys, &n), OB_NULL_ARGUMENT);
-  CHECK(keys == kKeysSentinel && n == kCountSentinel);
-  EXPECT_FAIL(ob_key_ray_keys(ray, nullptr, &n), OB_NULL_ARGUMENT);
-  CHECK(n == kCountSentinel);
-  EXPECT_FAIL(ob_key_ray_keys(ray, &keys, nullptr), OB_NULL_ARGUMENT);
-  CHECK(keys == kKeysSentinel);
-  EXPECT_OK(ob_key_ray_keys(ray, &keys, &n));
-  CHECK(n == 0);
+  CHECK(check_view(ob_key_ray_view, static_cast<const ob_key_ray*>(ray)) == 0);
+  const ob_key* keys = nullptr;
+  std::size_t n = 0;
 
   // A good ray first, then failing casts into the same ray must leave it as it is.
   const float origin[3] = {0.05f, 0.05f, 0.05f};
   const float end[3] = {2.0f, 1.0f, -0.5f};
   EXPECT_OK(ob_updater_compute_ray_keys(u, origin, end, ray));
-  EXPECT_OK(ob_key_ray_keys(ray, &keys, &n));
+  EXPECT_OK(ob_key_ray_view(ray, &keys, &n));
   CHECK(n > 10);
   const std::vector<ob_key> good(keys, keys + n);
   const ob_key* good_ptr = keys;
@@ -435,7 +406,7 @@ void test_key_ray(ob_updater* u) {
     EXPECT_FAIL(ob_updater_compute_ray_keys(u, origin, p, ray), OB_OUT_OF_RANGE);
     EXPECT_FAIL(ob_updater_compute_ray_keys(u, p, end, ray), OB_OUT_OF_RANGE);
   }
-  EXPECT_OK(ob_key_ray_keys(ray, &keys, &n));
+  EXPECT_OK(ob_key_ray_view(ray, &keys, &n));
   CHECK(n == good.size() && keys == good_ptr &&
         std::memcmp(keys, good.data(), n * sizeof(ob_key)) == 0);
 
@@ -983,7 +954,7 @@ void test_huge_counts() {
   CHECK(size == 0);
   const ob_key* view = nullptr;
   std::size_t n_free = kCountSentinel;
-  EXPECT_OK(ob_batch_free_keys(batch, &view, &n_free));
+  EXPECT_OK(ob_batch_free_cells(batch, &view, &n_free));
   CHECK(n_free == 0);
   ob_map_free(m);
   ob_batch_free(batch);
@@ -1057,11 +1028,7 @@ int main() {
   }
   {
     // No batch yet: no distribution.
-    float box[4];
-    std::size_t rays = kCountSentinel;
-    std::uint64_t workload = kCountSentinel;
-    EXPECT_FAIL(ob_updater_distribution(u, 0, box, &rays, &workload), OB_OUT_OF_RANGE);
-    CHECK(rays == kCountSentinel && workload == kCountSentinel);
+    CHECK(check_view(ob_updater_distribution, static_cast<const ob_updater*>(u)) == 0);
   }
   test_key_ray(u);
   test_key_math(u);

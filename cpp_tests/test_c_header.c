@@ -57,8 +57,8 @@ int main(void) {
 
   params.maxrange = 5.0;
   CHECK_OK(ob_updater_compute_update(updater, &xyz[0][0], 4, origin, NULL, &params, batch));
-  CHECK_OK(ob_batch_free_keys(batch, &free_keys, &n_free));
-  CHECK_OK(ob_batch_occupied_keys(batch, &occupied_keys, &n_occupied));
+  CHECK_OK(ob_batch_free_cells(batch, &free_keys, &n_free));
+  CHECK_OK(ob_batch_occupied_cells(batch, &occupied_keys, &n_occupied));
   CHECK_OK(ob_batch_get_stats(batch, &stats));
   CHECK(n_occupied == 4 && occupied_keys != NULL);
   CHECK(n_free > 20 && free_keys != NULL);

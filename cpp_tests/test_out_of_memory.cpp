@@ -56,8 +56,8 @@ bool outOfMemory(const std::string& what, ob_status s) {
 std::pair<size_t, size_t> counts(const ob_batch* b) {
   const ob_key* keys = nullptr;
   size_t n_free = 0, n_occupied = 0;
-  if (ob_batch_free_keys(b, &keys, &n_free) != OB_OK) return {0, 0};
-  if (ob_batch_occupied_keys(b, &keys, &n_occupied) != OB_OK) return {0, 0};
+  if (ob_batch_free_cells(b, &keys, &n_free) != OB_OK) return {0, 0};
+  if (ob_batch_occupied_cells(b, &keys, &n_occupied) != OB_OK) return {0, 0};
   return {n_free, n_occupied};
 }
 

@@ -87,25 +87,19 @@ fn batches_through_the_c_abi_equal_the_rust_api() {
                     &params,
                     batch,
                 ));
-                let free = keys_of(|k, n| ob_batch_free_keys(batch, k, n));
-                let occupied = keys_of(|k, n| ob_batch_occupied_keys(batch, k, n));
+                let free = keys_of(|k, n| ob_batch_free_cells(batch, k, n));
+                let occupied = keys_of(|k, n| ob_batch_occupied_cells(batch, k, n));
                 assert_eq!(free, reference.free(), "method {method}");
                 assert_eq!(occupied, reference.occupied(), "method {method}");
             }
             let mut stats = std::mem::zeroed();
             ok(ob_batch_get_stats(batch, &mut stats));
             assert_eq!(stats.skipped_points, 2);
-            let mut threads = 0;
-            ok(ob_batch_thread_count(batch, &mut threads));
-            for t in 0..threads {
-                let mut s = std::mem::zeroed();
-                ok(ob_batch_thread_stats(batch, t, &mut s));
-            }
-            let mut s = std::mem::zeroed();
-            assert_eq!(
-                ob_batch_thread_stats(batch, threads, &mut s),
-                ob_status::OB_OUT_OF_RANGE
-            );
+            let (mut data, mut threads) = (ptr::null(), 0);
+            ok(ob_batch_thread_stats(batch, &mut data, &mut threads));
+            let per_thread = std::slice::from_raw_parts(data, threads);
+            let rays: u64 = per_thread.iter().map(|t| t.rays).sum();
+            assert_eq!(rays, stats.rays);
             ob_batch_free(batch);
             ob_updater_free(updater);
         }
@@ -153,10 +147,10 @@ fn bad_arguments_are_errors_not_accesses() {
             ob_status::OB_INVALID_ARGUMENT
         );
         // A failed call leaves the batch as it was (empty), and NULL outputs are refused.
-        assert!(keys_of(|k, n| ob_batch_free_keys(batch, k, n)).is_empty());
+        assert!(keys_of(|k, n| ob_batch_free_cells(batch, k, n)).is_empty());
         let mut n = 0;
         assert_eq!(
-            ob_batch_free_keys(batch, ptr::null_mut(), &mut n),
+            ob_batch_free_cells(batch, ptr::null_mut(), &mut n),
             ob_status::OB_NULL_ARGUMENT
         );
         ok(compute(ptr::null(), 0, origin.as_ptr()));
@@ -177,7 +171,7 @@ fn bad_arguments_are_errors_not_accesses() {
             end.as_ptr(),
             ray,
         ));
-        let ray_keys = keys_of(|k, n| ob_key_ray_keys(ray, k, n));
+        let ray_keys = keys_of(|k, n| ob_key_ray_view(ray, k, n));
         assert!(ray_keys.len() >= 5, "{ray_keys:?}");
         assert_eq!(ray_keys[0], key, "the ray starts in the origin's cell");
         ob_key_ray_free(ray);
@@ -227,21 +221,15 @@ fn a_map_through_the_c_abi() {
             &mut node,
         ));
         assert!(found && node.log_odds > 0.0);
-        // Changed keys: the count, then the keys into a buffer of that size.
-        let mut n = 0;
-        ok(ob_map_changed_keys(map, ptr::null_mut(), 0, &mut n));
+        // Changed keys: a snapshot, and its view.
+        let mut keys = ptr::null_mut();
+        ok(ob_map_changed_keys(map, &mut keys));
+        let (mut data, mut n) = (ptr::null(), 0);
+        ok(ob_changed_keys_view(keys, &mut data, &mut n));
         assert!(n > 0);
-        let mut changed = Vec::with_capacity(n);
-        let mut written = 0;
-        ok(ob_map_changed_keys(
-            map,
-            changed.as_mut_ptr(),
-            n,
-            &mut written,
-        ));
-        assert_eq!(written, n);
-        changed.set_len(written);
+        let changed = std::slice::from_raw_parts(data, n);
         assert!(changed.iter().all(|c: &ob_changed_key| c.is_new));
+        ob_changed_keys_free(keys);
         // Keys applied directly; then the leaves as a snapshot.
         let free = [OcTreeKey::new(40000, 40000, 40000)];
         let occupied = [OcTreeKey::new(40001, 40000, 40000)];

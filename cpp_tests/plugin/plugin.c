@@ -19,8 +19,8 @@ __attribute__((visibility("default"))) long plugin_keys(void) {
   options.threads = 2;
   if (ob_updater_new(0.1, &options, &updater) == OB_OK && ob_batch_new(&batch) == OB_OK &&
       ob_updater_compute_update(updater, &xyz[0][0], 2, origin, NULL, &params, batch) == OB_OK &&
-      ob_batch_free_keys(batch, &keys, &n_free) == OB_OK &&
-      ob_batch_occupied_keys(batch, &keys, &n_occupied) == OB_OK)
+      ob_batch_free_cells(batch, &keys, &n_free) == OB_OK &&
+      ob_batch_occupied_cells(batch, &keys, &n_occupied) == OB_OK)
     result = (long)(n_free + n_occupied);
   ob_batch_free(batch);
   ob_updater_free(updater);

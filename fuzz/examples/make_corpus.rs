@@ -11,7 +11,7 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use octobatch::{Map, OcTreeKey, Options, Point3, Pose};
-use octobatch_fuzz::Case;
+use octobatch_fuzz::{c_abi_calls, Case, MAX_CALLS, OPS};
 use octobatch_tools::{ScanEdge, ScanGraph};
 
 const DATA: &str = "/usr/share/doc/liboctomap-dev/examples/data";
@@ -354,13 +354,96 @@ fn sequences(c: &mut Corpus, scan: &[Point3]) {
     }
     // C ABI call sequences (see src/c_abi.rs): each call is its op byte, a byte of valid
     // pointers, then its arguments. A map, an updater, a batch, a scan, an apply, buffers,
-    // files and leaves.
+    // files, changed keys and leaves.
     let mut abi = vec![
         25, 0xff, 0, 0, 4, 0, // ob_map_new(0.1, 1 thread, auto)
+        66, 0xff, 1, // ob_map_enable_change_detection
         1, 0xff, 0, 0, 4, 0, // ob_updater_new(0.1, 1 thread, auto)
         15, 0xff, // ob_batch_new
-        5, 0x0f, 16, // ob_updater_compute_update of 16 points
     ];
+    abi.extend_from_slice(&abi_update(scan)); // ob_updater_compute_update of 16 points
+    abi.extend_from_slice(&[47, 0x03, 0, 0]); // ob_map_apply_batch
+    abi.extend_from_slice(&[59, 0xff]); // counts
+    abi.extend_from_slice(&[67, 0xff, 68, 0x07]); // ob_map_changed_keys, its view
+    abi.extend_from_slice(&[77, 0xff, 2]); // ob_map_write_buffer
+    abi.extend_from_slice(&[80, 0x34, 0, 0, 4, 0]); // ob_map_read_buffer of it
+    abi.extend_from_slice(&[72, 0xff, 0]); // ob_map_write_binary to the scratch file
+    abi.extend_from_slice(&[75, 0xff, 0]); // ob_map_read_binary of it
+    abi.extend_from_slice(&[74, 0xff, 0]); // ob_map_write (.ot) to the scratch file
+    abi.extend_from_slice(&[76, 0xff, 0, 4, 0, 0]); // ob_map_read of it
+    abi.extend_from_slice(&[69, 0xff, 1, 1, 0, 0, 1, 255, 255, 70, 0xff]); // ob_map_leaves
+    abi.extend_from_slice(&[68, 0xff]); // the changed keys' view, their end
+    let mut seeds = vec![("map-updater-batch".to_string(), abi)];
+    // Every operation with valid pointers, on handles that hold something: two threads and the
+    // k-d method (a distribution), a scan batched, applied and inserted with change detection
+    // on, then the rest in order (each with the arguments that zeros decode to), the frees
+    // last; in two halves (the two codes of ob_map_new and ob_updater_new one in each), for the
+    // calls an execution makes at most.
+    let frees = [3u8, 16, 23, 27, 71, 83];
+    let setup = [1u8, 2, 15, 22, 25, 26, 66, 5, 47, 43];
+    let rest: Vec<u8> = (0..OPS)
+        .filter(|op| !frees.contains(op) && !setup.contains(op))
+        .collect();
+    let (first, second) = rest.split_at(rest.len() / 2);
+    for (i, part) in [first, second].into_iter().enumerate() {
+        let i = i as u8;
+        let mut seed = vec![
+            25 + i,
+            0xff,
+            0,
+            2,
+            3,
+            0, // ob_map_new(0.1, 2 threads, kd balanced)
+            66,
+            0xff,
+            1, // ob_map_enable_change_detection
+            1 + i,
+            0xff,
+            0,
+            2,
+            3,
+            0, // ob_updater_new(0.1, 2 threads, kd balanced)
+            15,
+            0xff, // ob_batch_new
+            22,
+            0xff, // ob_key_ray_new
+        ];
+        seed.extend_from_slice(&abi_update(scan)); // ob_updater_compute_update
+        seed.extend_from_slice(&[47, 0xff, 0, 0]); // ob_map_apply_batch
+        seed.extend_from_slice(&abi_insert(&scan[2500..])); // ob_map_insert_point_cloud
+        for &op in part.iter().chain(&frees) {
+            seed = with_call(seed, op);
+        }
+        seeds.push((format!("every-op-{}", i + 1), seed));
+    }
+    // Every operation must be reached by a seed.
+    let mut reached = [false; OPS as usize];
+    for (name, seed) in &seeds {
+        let calls = c_abi_calls(seed);
+        assert!(
+            calls.len() <= MAX_CALLS,
+            "c_abi/{name}: {} calls",
+            calls.len()
+        );
+        for (op, _) in calls {
+            reached[op as usize] = true;
+        }
+        c.add("c_abi", name, seed);
+    }
+    let missed: Vec<usize> = (0..reached.len()).filter(|&op| !reached[op]).collect();
+    assert!(
+        missed.is_empty(),
+        "no c_abi seed reaches the operations {missed:?}"
+    );
+    for i in 0..6 {
+        c.add("c_abi", &format!("random-{i}"), &rng.bytes(256));
+    }
+}
+
+/// The bytes of a `c_abi` call `op` with the `valid` pointer byte on 16 points of `scan` (every
+/// 5000th), from the origin, with an identity frame, then `tail`.
+fn abi_points(op: u8, valid: u8, scan: &[Point3], tail: &[u8]) -> Vec<u8> {
+    let mut abi = vec![op, valid, 16];
     for p in scan.iter().step_by(5000).take(16) {
         for v in p {
             abi.push(0);
@@ -370,21 +453,36 @@ fn sequences(c: &mut Corpus, scan: &[Point3]) {
     }
     abi.extend_from_slice(&[0; 18]); // origin, frame translation
     abi.extend_from_slice(&[100, 0, 0, 0]); // frame rotation
-    abi.extend_from_slice(&[0; 21]); // params
-    abi.push(3); // the points with their count
-    abi.extend_from_slice(&[47, 0x03, 0, 0]); // ob_map_apply_batch
-    abi.extend_from_slice(&[59, 0xff]); // counts
-    abi.extend_from_slice(&[77, 0xff, 2]); // ob_map_write_buffer
-    abi.extend_from_slice(&[80, 0x34, 0, 0, 0, 4, 0]); // ob_map_read_buffer of it
-    abi.extend_from_slice(&[72, 0xff, 0]); // ob_map_write_binary to the scratch file
-    abi.extend_from_slice(&[76, 0xff, 0, 0, 4, 0, 0]); // ob_map_read of it
-    abi.extend_from_slice(&[75, 0xff, 0]); // ob_map_read_binary of it
-    abi.extend_from_slice(&[68, 0x09, 0, 1, 0, 0, 1, 0, 0, 10]); // ob_map_for_each_leaf
-    abi.extend_from_slice(&[69, 0xff, 1, 1, 0, 0, 1, 255, 255, 70, 0xff]); // ob_map_leaves
-    c.add("c_abi", "map-updater-batch", &abi);
-    for i in 0..6 {
-        c.add("c_abi", &format!("random-{i}"), &rng.bytes(256));
-    }
+    abi.extend_from_slice(tail);
+    abi
+}
+
+/// `ob_updater_compute_update` of 16 points of `scan` into the batch of slot 0, with the default
+/// parameters; the points with their count.
+fn abi_update(scan: &[Point3]) -> Vec<u8> {
+    let mut tail = [0; 22];
+    tail[21] = 3;
+    abi_points(5, 0x0f, scan, &tail)
+}
+
+/// `ob_map_insert_point_cloud` of 16 points of `scan` into the map of slot 0: no maxrange, not
+/// lazy, no discretize, the points with their count; its statistics read back.
+fn abi_insert(scan: &[Point3]) -> Vec<u8> {
+    abi_points(43, 0xff, scan, &[0, 0, 0, 1])
+}
+
+/// `seed` with a call of `op` on slot 0 appended, every pointer valid and every argument byte
+/// zero: as many zeros as the call reads.
+fn with_call(mut seed: Vec<u8>, op: u8) -> Vec<u8> {
+    let before = c_abi_calls(&seed).len();
+    assert!(before < MAX_CALLS, "no call left for op {op}");
+    let start = seed.len();
+    seed.extend_from_slice(&[op, 0xff]);
+    seed.resize(start + 2 + 256, 0);
+    let (called, end) = c_abi_calls(&seed)[before];
+    assert_eq!(called, op, "the call appended");
+    seed.truncate(end.max(start + 2));
+    seed
 }
 
 fn main() {

@@ -1,19 +1,24 @@
 //! `c_abi`: the exported `ob_*` functions, called through their C signatures with fuzz-chosen
 //! handles, NULL or valid pointers, counts and values.
 
-use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::ffi::{c_char, c_int, CStr, CString};
+use std::hint::black_box;
 use std::path::PathBuf;
-use std::ptr::{null, null_mut};
+use std::ptr::{null, null_mut, NonNull};
 
-use octobatch::batch::{BatchStats, ThreadStats};
+use octobatch::batch::{BatchStats, ThreadStats, MAX_THREADS};
 use octobatch::ffi::*;
-use octobatch::map::{Leaf, NodeInfo, Occupancy, Probabilities};
+use octobatch::map::{NodeInfo, Occupancy, Probabilities};
 use octobatch::OcTreeKey;
 
 use crate::input::Input;
 
 /// The most calls of one execution.
 pub const MAX_CALLS: usize = 64;
+
+/// The number of operations: an op byte picks operation `(byte & 127) % OPS` on slot
+/// `byte >> 7`.
+pub const OPS: u8 = 84;
 
 /// Resolutions handed to `ob_updater_new` and `ob_map_new` (valid and invalid ones).
 const RESOLUTIONS: [f64; 12] = [
@@ -74,6 +79,12 @@ const MAX_EXPANDED_LEAVES: f64 = 50_000.0;
 const SENTINEL_F64: f64 = -12345.5;
 const SENTINEL_USIZE: usize = 0xdead_beef;
 
+/// The view pointer that no call writes (dangling, never read): a failed view call must leave
+/// it so.
+fn sentinel_ptr<T>() -> *const T {
+    NonNull::dangling().as_ptr()
+}
+
 /// The handles of one execution, freed at its end.
 struct Handles {
     updaters: [*mut ob_updater; 2],
@@ -81,6 +92,7 @@ struct Handles {
     rays: [*mut ob_key_ray; 2],
     maps: [*mut ob_map; 2],
     leaves: [*mut ob_leaves; 2],
+    changed: [*mut ob_changed_keys; 2],
     bytes: [*mut ob_bytes; 2],
 }
 
@@ -93,6 +105,7 @@ impl Drop for Handles {
             self.rays.iter().for_each(|&h| ob_key_ray_free(h));
             self.maps.iter().for_each(|&h| ob_map_free(h));
             self.leaves.iter().for_each(|&h| ob_leaves_free(h));
+            self.changed.iter().for_each(|&h| ob_changed_keys_free(h));
             self.bytes.iter().for_each(|&h| ob_bytes_free(h));
         }
     }
@@ -125,6 +138,19 @@ fn check(status: ob_status, what: &str) -> bool {
         );
     }
     status == ob_status::OB_OK
+}
+
+/// Checks a call that fails only on a NULL argument (a getter or a view): `OB_NULL_ARGUMENT`
+/// when `null` (one of its pointers or handles is NULL), `OB_OK` otherwise.
+fn getter(status: ob_status, null: bool, what: &str) -> bool {
+    let ok = check(status, what);
+    let expected = if null {
+        ob_status::OB_NULL_ARGUMENT
+    } else {
+        ob_status::OB_OK
+    };
+    assert_eq!(status, expected, "{what} (a NULL argument: {null})");
+    ok
 }
 
 /// Asserts that a failed call left an output alone.
@@ -244,41 +270,25 @@ fn params(input: &mut Input) -> ob_update_params {
     }
 }
 
-/// Called by `ob_map_for_each_leaf`: counts leaves and their expanded size; stops after `stop`.
-struct LeafCount {
-    leaves: usize,
-    expanded: f64,
-    stop: usize,
-}
-
-unsafe extern "C" fn count_leaf(leaf: *const Leaf, user: *mut c_void) -> bool {
-    let count = &mut *user.cast::<LeafCount>();
-    let leaf = &*leaf;
-    assert!(leaf.depth <= 16, "leaf depth {}", leaf.depth);
-    count.leaves += 1;
-    count.expanded += 8f64.powi(16 - leaf.depth as i32);
-    count.leaves < count.stop
-}
-
-/// The leaves `ob_map_expand` would leave in `map` (through `ob_map_for_each_leaf`).
+/// The leaves `ob_map_expand` would leave in `map` (through a snapshot of its leaves).
 unsafe fn expanded_leaves(map: *const ob_map) -> f64 {
-    let mut count = LeafCount {
-        leaves: 0,
-        expanded: 0.0,
-        stop: usize::MAX,
-    };
-    let mut completed = false;
-    let s = ob_map_for_each_leaf(
-        map,
-        0,
-        null(),
-        null(),
-        Some(count_leaf),
-        (&mut count as *mut LeafCount).cast(),
-        &mut completed,
-    );
-    assert!(check(s, "ob_map_for_each_leaf") && completed);
-    count.expanded
+    let mut leaves = null_mut();
+    assert!(check(
+        ob_map_leaves(map, 0, null(), null(), &mut leaves),
+        "ob_map_leaves"
+    ));
+    let (mut data, mut n) = (null(), 0usize);
+    let ok = check(ob_leaves_view(leaves, &mut data, &mut n), "ob_leaves_view");
+    let expanded = view_of(data, n, "ob_leaves_view")
+        .iter()
+        .map(|l| {
+            assert!(l.depth <= 16, "leaf depth {}", l.depth);
+            8f64.powi(16 - l.depth as i32)
+        })
+        .sum();
+    ob_leaves_free(leaves);
+    assert!(ok);
+    expanded
 }
 
 /// The scratch directory of this process (files are written there).
@@ -297,9 +307,27 @@ fn c_path(p: PathBuf) -> CString {
 /// buffers (or huge ones with NULL), NaN and infinite floats, invalid resolutions, methods,
 /// thread counts and depths, fuzz bytes as `.bt`/`.ot` buffers, and files in a scratch directory
 /// (or in one that does not exist). Every call must return a status other than `OB_PANIC`, name
-/// its failure in `ob_last_error_message`, and leave its outputs alone when it fails; key views
-/// must be readable for their length. Every handle is freed at the end.
+/// its failure in `ob_last_error_message`, and leave its outputs alone when it fails (no call
+/// may panic, so no handle is ever poisoned); getters and views fail exactly when an argument
+/// is NULL, with `OB_NULL_ARGUMENT`; views are NULL exactly when empty and readable for their
+/// length, and agree with the counts that other calls give (batch statistics, thread statistics
+/// and distributions, changed keys, leaves). Every handle, snapshots included, is freed at the
+/// end.
 pub fn c_abi(data: &[u8]) {
+    run(data, &mut |_, _| {});
+}
+
+/// The calls that [`c_abi`] makes on `data`, in order: each one's operation (below [`OPS`]) and
+/// the input position after it (past the end where it read zeros there). For building seeds
+/// (`examples/make_corpus.rs` checks that its seeds reach every operation).
+pub fn c_abi_calls(data: &[u8]) -> Vec<(u8, usize)> {
+    let mut calls = Vec::new();
+    run(data, &mut |op, end| calls.push((op, end)));
+    calls
+}
+
+/// [`c_abi`], reporting each call's operation and end to `trace`.
+fn run(data: &[u8], trace: &mut dyn FnMut(u8, usize)) {
     let mut input = Input::new(data);
     let mut h = Handles {
         updaters: [null_mut(); 2],
@@ -307,6 +335,7 @@ pub fn c_abi(data: &[u8]) {
         rays: [null_mut(); 2],
         maps: [null_mut(); 2],
         leaves: [null_mut(); 2],
+        changed: [null_mut(); 2],
         bytes: [null_mut(); 2],
     };
     let dir = scratch();
@@ -325,9 +354,13 @@ pub fn c_abi(data: &[u8]) {
         let slot = (op >> 7) as usize;
         // SAFETY: every pointer handed over is NULL, a live handle of its type, or points to a
         // local value of the type and size the function reads or writes.
-        unsafe { call(op & 127, slot, &mut input, &mut h, &paths) };
+        unsafe { call((op & 127) % OPS, slot, &mut input, &mut h, &paths) };
+        trace((op & 127) % OPS, input.position());
     }
 }
+
+/// A view call: a handle, then the view's pointer and count.
+type ViewFn<H, T> = unsafe extern "C" fn(*const H, *mut *const T, *mut usize) -> ob_status;
 
 /// Replaces the handle in `slot` by `new` (freeing the old one) when a creating call succeeded.
 fn keep<T>(ok: bool, slot: &mut *mut T, new: *mut T, free: unsafe extern "C" fn(*mut T)) {
@@ -341,16 +374,59 @@ fn keep<T>(ok: bool, slot: &mut *mut T, new: *mut T, free: unsafe extern "C" fn(
     }
 }
 
-/// Reads a key view: NULL only when empty, every key readable.
-unsafe fn read_view(keys: *const OcTreeKey, n: usize) -> u64 {
+/// The items of a view that a call returned: `data` NULL exactly when `n` is 0, every item
+/// read (so that AddressSanitizer sees a view shorter than its count).
+///
+/// # Safety
+/// `data` must be NULL or valid for reads of `n` items for `'a`.
+unsafe fn view_of<'a, T: Copy>(data: *const T, n: usize, what: &str) -> &'a [T] {
     if n == 0 {
-        return 0;
+        assert!(data.is_null(), "{what}: an empty view is not NULL");
+        return &[];
     }
-    assert!(!keys.is_null(), "a view of {n} keys is NULL");
-    std::slice::from_raw_parts(keys, n)
-        .iter()
-        .map(|k| k.morton())
-        .fold(0, u64::wrapping_add)
+    assert!(!data.is_null(), "{what}: a view of {n} items is NULL");
+    let items = std::slice::from_raw_parts(data, n);
+    items.iter().for_each(|&item| {
+        black_box(item);
+    });
+    items
+}
+
+/// Reads a key view (see [`view_of`]); with `sorted`, its keys must be distinct and in
+/// ascending Morton order (a set of cells).
+///
+/// # Safety
+/// As [`view_of`].
+unsafe fn read_keys(keys: *const OcTreeKey, n: usize, sorted: bool, what: &str) {
+    let keys = view_of(keys, n, what);
+    if sorted {
+        assert!(
+            keys.windows(2).all(|w| w[0].morton() < w[1].morton()),
+            "{what}: keys not in ascending Morton order"
+        );
+    }
+}
+
+/// The statistics of a live batch.
+///
+/// # Safety
+/// `batch` must be a live batch.
+unsafe fn batch_stats(batch: *const ob_batch) -> BatchStats {
+    let mut stats = BatchStats::default();
+    assert!(check(
+        ob_batch_get_stats(batch, &mut stats),
+        "ob_batch_get_stats"
+    ));
+    stats
+}
+
+/// Checks a batch's thread statistics against its statistics: their rays and traversed cells
+/// add up to the batch's.
+fn check_threads(threads: &[ThreadStats], stats: &BatchStats) {
+    let rays: u64 = threads.iter().map(|t| t.rays).sum();
+    let cells: u64 = threads.iter().map(|t| t.traversed_cells).sum();
+    assert_eq!(rays, stats.rays, "the threads' rays");
+    assert_eq!(cells, stats.traversed_cells, "the threads' traversed cells");
 }
 
 unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CString; 3]) {
@@ -367,7 +443,7 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             i => paths[i].as_ptr(),
         }
     };
-    match op % 84 {
+    match op {
         // --- globals ---------------------------------------------------------------------
         0 => {
             let code = input.u8() as i8 as c_int;
@@ -439,8 +515,33 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             );
             if ok {
                 let (mut keys, mut n) = (null(), 0usize);
-                assert!(check(ob_batch_free_keys(target, &mut keys, &mut n), "view"));
-                read_view(keys, n);
+                assert!(check(
+                    ob_batch_free_cells(target, &mut keys, &mut n),
+                    "view"
+                ));
+                read_keys(keys, n, true, "ob_batch_free_cells");
+                let (mut t, mut tn) = (null(), 0usize);
+                assert!(check(
+                    ob_batch_thread_stats(target, &mut t, &mut tn),
+                    "view"
+                ));
+                let threads = view_of(t, tn, "ob_batch_thread_stats");
+                check_threads(threads, &batch_stats(target));
+                // The updater's distribution is this batch's: a distributing method's threads
+                // have the estimated workloads of their shares and cast at most their rays.
+                let (mut d, mut dn) = (null(), 0usize);
+                assert!(check(
+                    ob_updater_distribution(updater, &mut d, &mut dn),
+                    "view"
+                ));
+                let shares = view_of(d, dn, "ob_updater_distribution");
+                if !shares.is_empty() {
+                    assert_eq!(shares.len(), threads.len(), "shares and threads");
+                    for (share, thread) in shares.iter().zip(threads) {
+                        assert_eq!(share.workload, thread.workload, "a share's workload");
+                        assert!(share.rays as u64 >= thread.rays, "a share's rays");
+                    }
+                }
             }
         }
         9 => {
@@ -480,24 +581,23 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             unchanged(ok, out, SENTINEL_USIZE, "ob_updater_threads");
         }
         14 => {
-            let thread = input.below(5);
-            let (mut b, mut rays, mut work) = ([7f32; 4], SENTINEL_USIZE, 7u64);
-            let ok = check(
-                ob_updater_distribution(
-                    updater,
-                    thread,
-                    opt(v(1), &mut b).cast(),
-                    opt(v(2), &mut rays),
-                    opt(v(3), &mut work),
-                ),
+            let (mut d, mut n) = (sentinel_ptr(), SENTINEL_USIZE);
+            let ok = getter(
+                ob_updater_distribution(updater, opt(v(1), &mut d), opt(v(2), &mut n)),
+                updater.is_null() || !v(1) || !v(2),
                 "ob_updater_distribution",
             );
-            unchanged(
-                ok,
-                (b, rays, work),
-                ([7f32; 4], SENTINEL_USIZE, 7),
-                "distribution",
-            );
+            unchanged(ok, (d, n), (sentinel_ptr(), SENTINEL_USIZE), "distribution");
+            if ok {
+                let shares = view_of(d, n, "ob_updater_distribution");
+                if !shares.is_empty() {
+                    // One share per thread of the updater.
+                    let mut threads = 0usize;
+                    assert!(check(ob_updater_threads(updater, &mut threads), "threads"));
+                    assert!(threads <= MAX_THREADS);
+                    assert_eq!(shares.len(), threads, "ob_updater_distribution's shares");
+                }
+            }
         }
         // --- batch -----------------------------------------------------------------------
         15 => {
@@ -510,19 +610,31 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             h.batches[s] = null_mut();
         }
         17 | 18 => {
-            let (mut keys, mut n) = (null(), SENTINEL_USIZE);
-            let f = if op % 84 == 17 {
-                ob_batch_free_keys
+            let (mut keys, mut n) = (sentinel_ptr(), SENTINEL_USIZE);
+            let (f, what) = if op == 17 {
+                (ob_batch_free_cells as ViewFn<_, _>, "ob_batch_free_cells")
             } else {
-                ob_batch_occupied_keys
+                (
+                    ob_batch_occupied_cells as ViewFn<_, _>,
+                    "ob_batch_occupied_cells",
+                )
             };
-            let ok = check(
+            let ok = getter(
                 f(batch, opt(v(1), &mut keys), opt(v(2), &mut n)),
-                "batch keys",
+                batch.is_null() || !v(1) || !v(2),
+                what,
             );
-            unchanged(ok, n, SENTINEL_USIZE, "batch keys");
+            unchanged(ok, (keys, n), (sentinel_ptr(), SENTINEL_USIZE), what);
             if ok {
-                read_view(keys, n);
+                read_keys(keys, n, true, what);
+                // The statistics count the same keys.
+                let stats = batch_stats(batch);
+                let counted = if op == 17 {
+                    stats.free_keys
+                } else {
+                    stats.occupied_keys
+                };
+                assert_eq!(n as u64, counted, "{what}: the count of the statistics");
             }
         }
         19 => {
@@ -542,26 +654,23 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             unchanged(ok, out, SENTINEL_F64, "ob_batch_resolution");
         }
         21 => {
-            let mut n = SENTINEL_USIZE;
-            let ok = check(
-                ob_batch_thread_count(batch, opt(v(1), &mut n)),
-                "thread count",
-            );
-            unchanged(ok, n, SENTINEL_USIZE, "ob_batch_thread_count");
-            let mut t = ThreadStats {
-                rays: 77,
-                ..ThreadStats::default()
-            };
-            let index = if input.bool() {
-                usize::MAX
-            } else {
-                input.below(4)
-            };
-            let ok = check(
-                ob_batch_thread_stats(batch, index, opt(v(2), &mut t)),
+            let (mut t, mut n) = (sentinel_ptr(), SENTINEL_USIZE);
+            let ok = getter(
+                ob_batch_thread_stats(batch, opt(v(1), &mut t), opt(v(2), &mut n)),
+                batch.is_null() || !v(1) || !v(2),
                 "ob_batch_thread_stats",
             );
-            unchanged(ok, t.rays, 77, "ob_batch_thread_stats");
+            unchanged(
+                ok,
+                (t, n),
+                (sentinel_ptr(), SENTINEL_USIZE),
+                "ob_batch_thread_stats",
+            );
+            if ok {
+                let threads = view_of(t, n, "ob_batch_thread_stats");
+                assert!(threads.len() <= MAX_THREADS);
+                check_threads(threads, &batch_stats(batch));
+            }
         }
         // --- key ray ---------------------------------------------------------------------
         22 => {
@@ -575,14 +684,20 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
         }
         24 => {
             let ray = if v(0) { h.rays[s] } else { null_mut() };
-            let (mut keys, mut n) = (null(), SENTINEL_USIZE);
-            let ok = check(
-                ob_key_ray_keys(ray, opt(v(1), &mut keys), opt(v(2), &mut n)),
-                "ob_key_ray_keys",
+            let (mut keys, mut n) = (sentinel_ptr(), SENTINEL_USIZE);
+            let ok = getter(
+                ob_key_ray_view(ray, opt(v(1), &mut keys), opt(v(2), &mut n)),
+                ray.is_null() || !v(1) || !v(2),
+                "ob_key_ray_view",
             );
-            unchanged(ok, n, SENTINEL_USIZE, "ob_key_ray_keys");
+            unchanged(
+                ok,
+                (keys, n),
+                (sentinel_ptr(), SENTINEL_USIZE),
+                "ob_key_ray_view",
+            );
             if ok {
-                read_view(keys, n);
+                read_keys(keys, n, false, "ob_key_ray_view");
             }
         }
         // --- map: lifetime and parameters --------------------------------------------------
@@ -654,7 +769,7 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
                 ob_map_set_occupancy_thres,
                 ob_map_set_clamping_thres_min,
                 ob_map_set_clamping_thres_max,
-            ][(op % 84 - 31) as usize];
+            ][(op - 31) as usize];
             check(f(map, p), "a probability setter");
         }
         36 => {
@@ -737,7 +852,7 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             }
             let discretize = bound_discretize(discretize, res, &mut xyz);
             let count = if input.u8() == 0 { usize::MAX / 8 } else { n };
-            check(
+            let inserted = check(
                 ob_map_insert_point_cloud(
                     map,
                     if count == n && (n > 0 || v(4)) {
@@ -754,26 +869,28 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
                 ),
                 "ob_map_insert_point_cloud",
             );
-            let mut stats = BatchStats {
-                points: 77,
-                ..BatchStats::default()
+            let mut stats = ob_insert_stats {
+                batch: BatchStats {
+                    points: 77,
+                    ..BatchStats::default()
+                },
+                apply_seconds: SENTINEL_F64,
+                tasks: SENTINEL_USIZE,
             };
-            let (mut secs, mut tasks) = (SENTINEL_F64, SENTINEL_USIZE);
-            let ok = check(
-                ob_map_last_insert_stats(
-                    map,
-                    opt(v(3), &mut stats),
-                    opt(v(5), &mut secs),
-                    opt(v(6), &mut tasks),
-                ),
+            let ok = getter(
+                ob_map_last_insert_stats(map, opt(v(3), &mut stats)),
+                map.is_null() || !v(3),
                 "ob_map_last_insert_stats",
             );
             unchanged(
                 ok,
-                (stats.points, secs, tasks),
+                (stats.batch.points, stats.apply_seconds, stats.tasks),
                 (77, SENTINEL_F64, SENTINEL_USIZE),
-                "stats",
+                "ob_map_last_insert_stats",
             );
+            if ok && inserted {
+                assert_eq!(stats.batch.points, n as u64, "the inserted points");
+            }
         }
         47 => {
             let b = if v(1) {
@@ -796,11 +913,11 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             let (mut op_, mut on) = (o.as_ptr(), no);
             if v(2) && !h.batches[s].is_null() {
                 assert!(check(
-                    ob_batch_free_keys(h.batches[s], &mut fp, &mut fnn),
+                    ob_batch_free_cells(h.batches[s], &mut fp, &mut fnn),
                     "view"
                 ));
                 assert!(check(
-                    ob_batch_occupied_keys(h.batches[s], &mut op_, &mut on),
+                    ob_batch_occupied_cells(h.batches[s], &mut op_, &mut on),
                     "view"
                 ));
             }
@@ -888,26 +1005,31 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
                 (1, false) => f64::NAN,
                 (b, _) => b as f64 * 2.0 + 1.0,
             };
-            let (mut hit, mut end_set, mut end) = (true, true, [7f32; 3]);
-            let ok = check(
+            let mut out = ob_ray_hit {
+                hit: true,
+                end_set: true,
+                end: [7.0; 3],
+            };
+            let ok = getter(
                 ob_map_cast_ray(
                     map,
                     opt_const(v(1), &o).cast(),
                     opt_const(v(2), &d).cast(),
                     ignore,
                     range,
-                    opt(v(3), &mut hit),
-                    opt(v(4), &mut end_set),
-                    opt(v(5), &mut end).cast(),
+                    opt(v(3), &mut out),
                 ),
+                map.is_null() || !v(1) || !v(2) || !v(3),
                 "ob_map_cast_ray",
             );
             unchanged(
                 ok,
-                (hit, end_set, end),
+                (out.hit, out.end_set, out.end),
                 (true, true, [7.0; 3]),
                 "ob_map_cast_ray",
             );
+            // OctoMap sets `end` whenever it reports a hit.
+            assert!(!ok || !out.hit || out.end_set, "a hit without an end");
         }
         59 => {
             let mut n = [SENTINEL_USIZE; 4];
@@ -962,7 +1084,7 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
         // --- map: bounding box and change detection --------------------------------------
         63 | 64 => {
             let p = point(input);
-            let f = if op % 84 == 63 {
+            let f = if op == 63 {
                 ob_map_set_bbx_min
             } else {
                 ob_map_set_bbx_max
@@ -974,19 +1096,19 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             );
         }
         65 => {
-            let (mut min, mut max, mut on) = ([7f32; 3], [7f32; 3], true);
-            let ok = check(
-                ob_map_get_bbx(
-                    map,
-                    opt(v(1), &mut min).cast(),
-                    opt(v(2), &mut max).cast(),
-                    opt(v(3), &mut on),
-                ),
+            let mut bbx = ob_bbx {
+                min: [7.0; 3],
+                max: [7.0; 3],
+                enabled: true,
+            };
+            let ok = getter(
+                ob_map_get_bbx(map, opt(v(1), &mut bbx)),
+                map.is_null() || !v(1),
                 "ob_map_get_bbx",
             );
             unchanged(
                 ok,
-                (min, max, on),
+                (bbx.min, bbx.max, bbx.enabled),
                 ([7.0; 3], [7.0; 3], true),
                 "ob_map_get_bbx",
             );
@@ -1005,72 +1127,102 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             );
         }
         67 => {
-            let mut keys = [ob_changed_key {
-                key: OcTreeKey::new(1, 2, 3),
-                is_new: false,
-            }; 8];
-            let capacity = input.below(9);
-            let mut n = SENTINEL_USIZE;
-            let out = if v(1) { keys.as_mut_ptr() } else { null_mut() };
-            let ok = check(
-                ob_map_changed_keys(map, out, capacity, opt(v(2), &mut n)),
+            // A snapshot of the changed keys: the map's count of them, distinct, in Morton order.
+            let mut out = null_mut();
+            let ok = getter(
+                ob_map_changed_keys(map, opt(v(1), &mut out)),
+                map.is_null() || !v(1),
                 "ob_map_changed_keys",
             );
-            unchanged(ok, n, SENTINEL_USIZE, "ob_map_changed_keys");
+            keep(ok, &mut h.changed[s], out, ob_changed_keys_free);
+            if ok {
+                let (mut data, mut n) = (null(), 0usize);
+                assert!(check(ob_changed_keys_view(out, &mut data, &mut n), "view"));
+                let keys = view_of(data, n, "ob_changed_keys_view");
+                let mut count = SENTINEL_USIZE;
+                assert!(check(
+                    ob_map_num_changes_detected(map, &mut count),
+                    "changes"
+                ));
+                assert_eq!(n, count, "ob_map_changed_keys against num_changes_detected");
+                assert!(
+                    keys.windows(2)
+                        .all(|w| w[0].key.morton() < w[1].key.morton()),
+                    "changed keys not in ascending Morton order"
+                );
+            }
         }
-        // --- map: leaves -----------------------------------------------------------------
         68 => {
-            let depth = input.pick(&DEPTHS);
-            let (lo, hi) = (key(input), key(input));
-            let mut count = LeafCount {
-                leaves: 0,
-                expanded: 0.0,
-                stop: input.below(64) + 1,
-            };
-            let mut completed = true;
-            let both = v(1);
-            let ok = check(
-                ob_map_for_each_leaf(
-                    map,
-                    depth,
-                    if both { &lo } else { null() },
-                    if both || v(2) { &hi } else { null() },
-                    if v(3) { Some(count_leaf) } else { None },
-                    (&mut count as *mut LeafCount).cast(),
-                    opt(v(4), &mut completed),
-                ),
-                "ob_map_for_each_leaf",
+            // The view of a snapshot of changed keys, then (v(3)) its end.
+            let keys = if v(0) { h.changed[s] } else { null_mut() };
+            let (mut data, mut n) = (sentinel_ptr(), SENTINEL_USIZE);
+            let ok = getter(
+                ob_changed_keys_view(keys, opt(v(1), &mut data), opt(v(2), &mut n)),
+                keys.is_null() || !v(1) || !v(2),
+                "ob_changed_keys_view",
             );
-            unchanged(ok, count.leaves, 0, "ob_map_for_each_leaf");
+            unchanged(
+                ok,
+                (data, n),
+                (sentinel_ptr(), SENTINEL_USIZE),
+                "ob_changed_keys_view",
+            );
+            if ok {
+                view_of(data, n, "ob_changed_keys_view");
+            }
+            if v(3) {
+                ob_changed_keys_free(h.changed[s]);
+                h.changed[s] = null_mut();
+            }
         }
         69 => {
             let depth = input.pick(&DEPTHS);
             let (lo, hi) = (key(input), key(input));
-            let bbx = v(1);
+            // Both corners of the box, none, or (v(3) alone) only one: a NULL argument.
+            let (min, max) = (v(1), v(1) || v(3));
             let mut out = null_mut();
-            let ok = check(
-                ob_map_leaves(
-                    map,
-                    depth,
-                    if bbx { &lo } else { null() },
-                    if bbx { &hi } else { null() },
-                    opt(v(2), &mut out),
-                ),
-                "ob_map_leaves",
+            let status = ob_map_leaves(
+                map,
+                depth,
+                if min { &lo } else { null() },
+                if max { &hi } else { null() },
+                opt(v(2), &mut out),
             );
+            let ok = check(status, "ob_map_leaves");
+            if map.is_null() || min != max {
+                assert_eq!(status, ob_status::OB_NULL_ARGUMENT, "ob_map_leaves");
+            } else if depth > 16 {
+                assert_eq!(status, ob_status::OB_INVALID_ARGUMENT, "ob_map_leaves");
+            } else if !v(2) {
+                assert_eq!(status, ob_status::OB_NULL_ARGUMENT, "ob_map_leaves");
+            }
             keep(ok, &mut h.leaves[s], out, ob_leaves_free);
+            if ok && !min && (depth == 0 || depth == 16) {
+                // Every leaf of the tree: OctoMap's getNumLeafNodes.
+                let (mut data, mut n) = (null(), 0usize);
+                assert!(check(ob_leaves_view(out, &mut data, &mut n), "view"));
+                view_of(data, n, "ob_leaves_view");
+                let mut leaves = SENTINEL_USIZE;
+                assert!(check(ob_map_num_leaf_nodes(map, &mut leaves), "leaves"));
+                assert_eq!(n, leaves, "ob_map_leaves against ob_map_num_leaf_nodes");
+            }
         }
         70 => {
             let l = if v(0) { h.leaves[s] } else { null_mut() };
-            let (mut data, mut n) = (null(), SENTINEL_USIZE);
-            let ok = check(
+            let (mut data, mut n) = (sentinel_ptr(), SENTINEL_USIZE);
+            let ok = getter(
                 ob_leaves_view(l, opt(v(1), &mut data), opt(v(2), &mut n)),
+                l.is_null() || !v(1) || !v(2),
                 "ob_leaves_view",
             );
-            unchanged(ok, n, SENTINEL_USIZE, "ob_leaves_view");
-            if ok && n > 0 {
-                assert!(!data.is_null());
-                let leaves = std::slice::from_raw_parts(data, n);
+            unchanged(
+                ok,
+                (data, n),
+                (sentinel_ptr(), SENTINEL_USIZE),
+                "ob_leaves_view",
+            );
+            if ok {
+                let leaves = view_of(data, n, "ob_leaves_view");
                 assert!(leaves.iter().all(|l| l.depth <= 16));
             }
         }
@@ -1156,15 +1308,20 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
         }
         82 => {
             let b = if v(0) { h.bytes[s] } else { null_mut() };
-            let (mut data, mut n) = (null(), SENTINEL_USIZE);
-            let ok = check(
+            let (mut data, mut n) = (sentinel_ptr(), SENTINEL_USIZE);
+            let ok = getter(
                 ob_bytes_view(b, opt(v(1), &mut data), opt(v(2), &mut n)),
-                "view",
+                b.is_null() || !v(1) || !v(2),
+                "ob_bytes_view",
             );
-            unchanged(ok, n, SENTINEL_USIZE, "ob_bytes_view");
-            if ok && n > 0 {
-                assert!(!data.is_null());
-                let bytes = std::slice::from_raw_parts(data, n);
+            unchanged(
+                ok,
+                (data, n),
+                (sentinel_ptr(), SENTINEL_USIZE),
+                "ob_bytes_view",
+            );
+            if ok {
+                let bytes = view_of(data, n, "ob_bytes_view");
                 assert!(bytes.starts_with(b"# Octomap OcTree"), "a tree file");
             }
         }

@@ -16,6 +16,11 @@ impl<'a> Input<'a> {
         Self { data, pos: 0 }
     }
 
+    /// The number of bytes read so far (past the end, counting the zeros read there).
+    pub fn position(&self) -> usize {
+        self.pos
+    }
+
     /// True when every byte was read.
     pub fn is_empty(&self) -> bool {
         self.pos >= self.data.len()

@@ -29,7 +29,7 @@ mod map_ops;
 mod readers;
 
 pub use batch::{compute_update, Case, CELLS, MAX_POINTS, RESOLUTIONS};
-pub use c_abi::{c_abi, MAX_CALLS};
+pub use c_abi::{c_abi, c_abi_calls, MAX_CALLS, OPS};
 pub use map_ops::{map_ops, MAX_OPS};
 pub use readers::{bt, graph, ot, pcd, text, TEXT_LIMITS};
 

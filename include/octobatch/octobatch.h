@@ -5,7 +5,10 @@
  *
  * Conventions: every call returns an ob_status (OB_OK = 0); outputs are written only on OB_OK;
  * ob_last_error_message() explains the last failure on the calling thread; *_free(NULL) is a
- * no-op; one handle is used by one thread at a time.
+ * no-op; one handle is used by one thread at a time. Data of variable length comes back as a
+ * view (a pointer and a count, see ob_batch_free_cells) into a handle, valid while that handle
+ * lives and is not changed. A handle passed to a call that returned OB_PANIC (a bug inside the
+ * library) is poisoned: every later call with it returns OB_PANIC again; free it as usual.
  */
 
 #ifndef OCTOBATCH_H
@@ -47,7 +50,8 @@ typedef enum ob_status {
   OB_IO = 4,
   /// A file or buffer is not in the expected format.
   OB_FORMAT = 5,
-  /// A panic inside octobatch was caught at the boundary (a bug: please report it).
+  /// A panic inside octobatch was caught at the boundary (a bug: please report it). The
+  /// handles passed to the call are poisoned: every later call with them returns `OB_PANIC`.
   OB_PANIC = 6,
   /// Memory that the input asked for could not be allocated; the handle stays usable (a map
   /// that ran out while applying updates is cleared, see `ob_map_insert_point_cloud`).
@@ -61,6 +65,10 @@ typedef struct ob_batch ob_batch;
 
 /// Bytes in memory, such as a `.bt` or `.ot` file (see `ob_map_write_binary_buffer`).
 typedef struct ob_bytes ob_bytes;
+
+/// The changed keys of change detection, a snapshot (see `ob_map_changed_keys`). One thread at
+/// a time.
+typedef struct ob_changed_keys ob_changed_keys;
 
 /// The keys of one cast ray (see `ob_updater_compute_ray_keys`). One thread at a time.
 typedef struct ob_key_ray ob_key_ray;
@@ -190,6 +198,16 @@ typedef struct ob_pose {
   float rotation[4];
 } ob_pose;
 
+/// What the last `ob_map_insert_point_cloud` did (see `ob_map_last_insert_stats`).
+typedef struct ob_insert_stats {
+  /// The statistics of its batch.
+  struct ob_batch_stats batch;
+  /// Seconds that applying the batch took.
+  double apply_seconds;
+  /// Subtrees the apply was split into (1: serial).
+  size_t tasks;
+} ob_insert_stats;
+
 /// A node found by a search (`Map::search`, `ob_map_search`): its log-odds and its depth
 /// (smaller than the requested depth when a pruned leaf covers the key). The layout of the C
 /// ABI's `ob_node`.
@@ -199,6 +217,26 @@ typedef struct ob_node {
   /// The node's depth (1..=16; 0 for the root).
   uint32_t depth;
 } ob_node;
+
+/// OctoMap's `castRay` result (see `ob_map_cast_ray`).
+typedef struct ob_ray_hit {
+  /// OctoMap's return value: the ray hit an occupied cell.
+  bool hit;
+  /// Whether OctoMap sets its `end` argument; `end` is meaningful only then.
+  bool end_set;
+  /// The centre of the cell where the ray stopped.
+  float end[3];
+} ob_ray_hit;
+
+/// The bounding-box limit of a map (see `ob_map_get_bbx`).
+typedef struct ob_bbx {
+  /// Minimum corner (OctoMap's `getBBXMin`).
+  float min[3];
+  /// Maximum corner (OctoMap's `getBBXMax`).
+  float max[3];
+  /// Whether the limit is on (OctoMap's `bbxSet`).
+  bool enabled;
+} ob_bbx;
 
 /// One changed key of change detection.
 typedef struct ob_changed_key {
@@ -223,10 +261,6 @@ typedef struct ob_leaf {
   double center[3];
 } ob_leaf;
 
-/// Called for each leaf by `ob_map_for_each_leaf`; return true to go on, false to stop. It must
-/// not unwind (throw) into the library.
-typedef bool (*ob_leaf_callback)(const struct ob_leaf *leaf, void *user);
-
 /// Per-scan settings; start from `ob_update_params_default()`.
 typedef struct ob_update_params {
   /// Rays longer than this are cut there and add no occupied cell; negative: no limit. Not NaN.
@@ -240,6 +274,22 @@ typedef struct ob_update_params {
   /// Maximum corner of the box.
   float bbx_max[3];
 } ob_update_params;
+
+/// One thread's share of a batch's ray distribution (see `ob_updater_distribution`).
+typedef struct ob_thread_share {
+  /// Smallest azimuth of the share's box in spherical coordinates (radians).
+  float azimuth_min;
+  /// Largest azimuth of the box.
+  float azimuth_max;
+  /// Smallest polar angle of the box (radians).
+  float polar_min;
+  /// Largest polar angle of the box.
+  float polar_max;
+  /// Rays in the share.
+  size_t rays;
+  /// Estimated workload: cells to traverse.
+  uint64_t workload;
+} ob_thread_share;
 
 /// `Method::Serial`: one thread, the reference.
 #define OB_METHOD_SERIAL 0
@@ -282,29 +332,30 @@ const char *ob_version_string(void);
 /// `out` must be NULL or valid for writing a pointer.
 enum ob_status ob_batch_new(struct ob_batch **out);
 
-/// Frees a batch made by `ob_batch_new`; NULL does nothing. Its key views become invalid.
+/// Frees a batch made by `ob_batch_new`; NULL does nothing. Its views become invalid.
 ///
 /// # Safety
 /// `batch` must be NULL or a batch from `ob_batch_new` that was not freed yet.
 void ob_batch_free(struct ob_batch *batch);
 
-/// Writes a view of the batch's free keys (Morton order) to `*keys` and their count to `*n`.
-/// `*keys` may be NULL when `*n` is 0. The view lives until the batch is freed or filled again.
+/// Writes a view of the batch's free cells (OctoMap's `free_cells`, in Morton order) to `*data`
+/// and their count to `*n`. `*data` is NULL when `*n` is 0. The view lives until the batch is
+/// freed or filled again.
 ///
 /// # Safety
-/// `batch` must be NULL or a live batch; `keys` and `n` NULL or valid for writes.
-enum ob_status ob_batch_free_keys(const struct ob_batch *batch,
-                                  const struct ob_key **keys,
-                                  size_t *n);
+/// `batch` must be NULL or a live batch; `data` and `n` NULL or valid for writes.
+enum ob_status ob_batch_free_cells(const struct ob_batch *batch,
+                                   const struct ob_key **data,
+                                   size_t *n);
 
-/// Writes a view of the batch's occupied keys (Morton order) to `*keys` and their count to `*n`.
-/// `*keys` may be NULL when `*n` is 0. The view lives until the batch is freed or filled again.
+/// Writes a view of the batch's occupied cells (OctoMap's `occupied_cells`, in Morton order) to
+/// `*data` and their count to `*n`, as `ob_batch_free_cells`.
 ///
 /// # Safety
-/// `batch` must be NULL or a live batch; `keys` and `n` NULL or valid for writes.
-enum ob_status ob_batch_occupied_keys(const struct ob_batch *batch,
-                                      const struct ob_key **keys,
-                                      size_t *n);
+/// `batch` must be NULL or a live batch; `data` and `n` NULL or valid for writes.
+enum ob_status ob_batch_occupied_cells(const struct ob_batch *batch,
+                                       const struct ob_key **data,
+                                       size_t *n);
 
 /// Copies the batch's statistics to `*out`.
 ///
@@ -319,20 +370,14 @@ enum ob_status ob_batch_get_stats(const struct ob_batch *batch, struct ob_batch_
 /// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
 enum ob_status ob_batch_resolution(const struct ob_batch *batch, double *out);
 
-/// Writes the number of per-thread entries of the batch's statistics to `*n`.
+/// Writes a view of what each thread did for the batch (one entry per thread, in thread order)
+/// to `*data` and the number of entries to `*n`, as `ob_batch_free_cells`.
 ///
 /// # Safety
-/// `batch` must be NULL or a live batch; `n` NULL or valid for writes.
-enum ob_status ob_batch_thread_count(const struct ob_batch *batch, size_t *n);
-
-/// Copies what thread `index` did for the batch to `*out`; `OB_OUT_OF_RANGE` when `index` is not
-/// below `ob_batch_thread_count`.
-///
-/// # Safety
-/// `batch` must be NULL or a live batch; `out` NULL or valid for writes.
+/// `batch` must be NULL or a live batch; `data` and `n` NULL or valid for writes.
 enum ob_status ob_batch_thread_stats(const struct ob_batch *batch,
-                                     size_t index,
-                                     struct ob_thread_stats *out);
+                                     const struct ob_thread_stats **data,
+                                     size_t *n);
 
 /// Creates an empty map with cells of `resolution` metres and OctoMap's default parameters in
 /// `*out` (free it with `ob_map_free`). `options` (may be NULL for the defaults) sets the
@@ -529,30 +574,27 @@ enum ob_status ob_map_insert_point_cloud_rays(struct ob_map *map,
 enum ob_status ob_map_apply_batch(struct ob_map *map, const struct ob_batch *batch, bool lazy_eval);
 
 /// OctoMap's loop over key lists: `updateNode(key, false, lazy_eval)` for each of the `n_free`
-/// keys at `free`, in order, then `updateNode(key, true, lazy_eval)` for each of the
-/// `n_occupied` keys at `occupied` (e.g. an `octomap::KeySet` copied into arrays). Lists
+/// keys at `free_cells`, in order, then `updateNode(key, true, lazy_eval)` for each of the
+/// `n_occupied` keys at `occupied_cells` (e.g. an `octomap::KeySet` copied into arrays). Lists
 /// without repeated keys and without keys in both are applied as a batch, in parallel; the
 /// result is the same. The pointers may be NULL when their count is 0. `OB_OUT_OF_MEMORY` clears
 /// the map, as `ob_map_insert_point_cloud`.
 ///
 /// # Safety
-/// `map` NULL or live; `free` and `occupied` valid for their counts.
+/// `map` NULL or live; `free_cells` and `occupied_cells` valid for their counts.
 enum ob_status ob_map_update_keys(struct ob_map *map,
-                                  const struct ob_key *free,
+                                  const struct ob_key *free_cells,
                                   size_t n_free,
-                                  const struct ob_key *occupied,
+                                  const struct ob_key *occupied_cells,
                                   size_t n_occupied,
                                   bool lazy_eval);
 
-/// The statistics of the last `ob_map_insert_point_cloud`'s batch to `*stats`, the seconds its
-/// apply took to `*apply_seconds` and the subtrees it was split into (1: serial) to `*tasks`.
+/// What the last `ob_map_insert_point_cloud` did, to `*out`: its batch's statistics, the seconds
+/// its apply took and the subtrees the apply was split into.
 ///
 /// # Safety
-/// `map` NULL or live; the outputs NULL or writable.
-enum ob_status ob_map_last_insert_stats(const struct ob_map *map,
-                                        struct ob_batch_stats *stats,
-                                        double *apply_seconds,
-                                        size_t *tasks);
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_last_insert_stats(const struct ob_map *map, struct ob_insert_stats *out);
 
 /// OctoMap's `updateInnerOccupancy()`: every inner node to its largest child.
 ///
@@ -612,21 +654,19 @@ enum ob_status ob_map_search_point(const struct ob_map *map,
                                    bool *found,
                                    struct ob_node *node);
 
-/// OctoMap's `castRay(origin, direction, end, ignoreUnknownCells, maxRange)`: `*hit` is its
-/// return value; `*end_set` tells whether OctoMap sets `end`, and if so `end` (3 floats) gets
-/// it. A ray from outside the key range or with a zero direction is no hit, with no end.
+/// OctoMap's `castRay(origin, direction, end, ignoreUnknownCells, maxRange)`, to `*out`: its
+/// return value, whether OctoMap sets `end`, and if so `end`. A ray from outside the key range
+/// or with a zero direction is no hit, with no end.
 ///
 /// # Safety
-/// `map` NULL or live; `origin` and `direction` NULL or 3 readable floats; `hit` and `end_set`
-/// NULL or writable; `end` NULL or 3 writable floats.
+/// `map` NULL or live; `origin` and `direction` NULL or 3 readable floats; `out` NULL or
+/// writable.
 enum ob_status ob_map_cast_ray(const struct ob_map *map,
                                const float *origin,
                                const float *direction,
                                bool ignore_unknown,
                                double max_range,
-                               bool *hit,
-                               bool *end_set,
-                               float *end);
+                               struct ob_ray_hit *out);
 
 /// OctoMap's `size()`: the number of nodes, to `*out`.
 ///
@@ -717,12 +757,11 @@ enum ob_status ob_map_set_bbx_max(struct ob_map *map, const float *xyz);
 /// `map` must be NULL or live.
 enum ob_status ob_map_use_bbx_limit(struct ob_map *map, bool enable);
 
-/// The box's corners to `min` and `max` (3 floats each) and whether the limit is on
-/// (OctoMap's `bbxSet`) to `*enabled`.
+/// The bounding-box limit, to `*out`: its corners and whether it is on.
 ///
 /// # Safety
-/// `map` NULL or live; `min`, `max` NULL or 3 writable floats; `enabled` NULL or writable.
-enum ob_status ob_map_get_bbx(const struct ob_map *map, float *min, float *max, bool *enabled);
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_get_bbx(const struct ob_map *map, struct ob_bbx *out);
 
 /// OctoMap's `inBBX(point)` to `*out`.
 ///
@@ -736,34 +775,32 @@ enum ob_status ob_map_in_bbx(const struct ob_map *map, const float *xyz, bool *o
 /// `map` must be NULL or live.
 enum ob_status ob_map_enable_change_detection(struct ob_map *map, bool enable);
 
-/// The changed keys in Morton order: writes the first `min(capacity, total)` to `out` (may be
-/// NULL when `capacity` is 0) and the total to `*n`. Call with `capacity` 0 to learn the count.
+/// A snapshot of the changed keys, in Morton order, in `*out` (free it with
+/// `ob_changed_keys_free`; it does not change with the map).
 ///
 /// # Safety
-/// `map` NULL or live; `out` NULL or valid for `capacity` writes; `n` NULL or writable.
-enum ob_status ob_map_changed_keys(const struct ob_map *map,
-                                   struct ob_changed_key *out,
-                                   size_t capacity,
-                                   size_t *n);
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_changed_keys(const struct ob_map *map, struct ob_changed_keys **out);
 
-/// Calls `callback(leaf, user)` for every leaf in OctoMap's order (depth first, children 0..7),
-/// down to `max_depth` (0 = 16), within the key box `bbx_min`..`bbx_max` (both NULL for none;
-/// OctoMap's `leaf_bbx_iterator`), until it returns false. `*completed` (may be NULL) tells
-/// whether every leaf was visited. `OB_INVALID_ARGUMENT` for a depth above 16.
+/// A view of the snapshot's keys: `*data` (NULL when `*n` is 0) and `*n`, valid until
+/// `ob_changed_keys_free`.
 ///
 /// # Safety
-/// `map` NULL or live and not changed by the callback; `bbx_min`/`bbx_max` NULL or readable;
-/// `callback` must not unwind; `completed` NULL or writable.
-enum ob_status ob_map_for_each_leaf(const struct ob_map *map,
-                                    unsigned int max_depth,
-                                    const struct ob_key *bbx_min,
-                                    const struct ob_key *bbx_max,
-                                    ob_leaf_callback callback,
-                                    void *user,
-                                    bool *completed);
+/// `keys` NULL or live; `data` and `n` NULL or writable.
+enum ob_status ob_changed_keys_view(const struct ob_changed_keys *keys,
+                                    const struct ob_changed_key **data,
+                                    size_t *n);
 
-/// A snapshot of the leaves that `ob_map_for_each_leaf` would visit, in `*out` (free it with
-/// `ob_leaves_free`; it does not change with the map).
+/// Frees a snapshot of changed keys; NULL does nothing.
+///
+/// # Safety
+/// `keys` must be NULL or a snapshot from `ob_map_changed_keys` that was not freed yet.
+void ob_changed_keys_free(struct ob_changed_keys *keys);
+
+/// A snapshot of the leaves in OctoMap's order (depth first, children 0..7), down to `max_depth`
+/// (0 = 16), within the key box `bbx_min`..`bbx_max` (both NULL for none; OctoMap's
+/// `leaf_bbx_iterator`), in `*out` (free it with `ob_leaves_free`; it does not change with the
+/// map). `OB_INVALID_ARGUMENT` for a depth above 16.
 ///
 /// # Safety
 /// `map` NULL or live; `bbx_min`/`bbx_max` NULL or readable; `out` NULL or writable.
@@ -879,12 +916,12 @@ enum ob_status ob_key_ray_new(struct ob_key_ray **out);
 /// `ray` must be NULL or a key ray from `ob_key_ray_new` that was not freed yet.
 void ob_key_ray_free(struct ob_key_ray *ray);
 
-/// Writes a view of the ray's keys to `*keys` and their count to `*n` (`*keys` may be NULL when
-/// `*n` is 0). The view lives until the ray is freed or cast again.
+/// Writes a view of the ray's keys to `*data` and their count to `*n` (`*data` is NULL when `*n`
+/// is 0). The view lives until the ray is freed or cast again.
 ///
 /// # Safety
-/// `ray` must be NULL or a live key ray; `keys` and `n` NULL or valid for writes.
-enum ob_status ob_key_ray_keys(const struct ob_key_ray *ray, const struct ob_key **keys, size_t *n);
+/// `ray` must be NULL or a live key ray; `data` and `n` NULL or valid for writes.
+enum ob_status ob_key_ray_view(const struct ob_key_ray *ray, const struct ob_key **data, size_t *n);
 
 /// The default options: all cores, `OB_METHOD_AUTO`, not strict. Thread-safe.
 struct ob_options ob_options_default(void);
@@ -977,20 +1014,16 @@ enum ob_status ob_updater_compute_ray_keys(const struct ob_updater *updater,
 /// `updater` must be NULL or live; `out` NULL or valid for writes.
 enum ob_status ob_updater_threads(const struct ob_updater *updater, size_t *out);
 
-/// Describes thread `thread`'s share of the last batch's ray distribution: its box in spherical
-/// coordinates (`box_out` = azimuth min, azimuth max, polar min, polar max; radians), its ray
-/// count and its estimated workload. `OB_OUT_OF_RANGE` when the last batch was not distributed
-/// (only `OB_METHOD_KD_MIDPOINT` and `OB_METHOD_KD_BALANCED` distribute; or no batch yet) or
-/// `thread` is not below the thread count.
+/// Writes a view of the last batch's ray distribution, one share per thread, to `*data` and
+/// the number of shares to `*n` (0 when the last batch was not distributed: only
+/// `OB_METHOD_KD_MIDPOINT` and `OB_METHOD_KD_BALANCED` distribute rays up front). The view
+/// lives until the updater is freed or batches again.
 ///
 /// # Safety
-/// `updater` NULL or live; `box_out` NULL or 4 writable floats; `rays` and `workload` NULL or
-/// writable.
+/// `updater` NULL or live; `data` and `n` NULL or writable.
 enum ob_status ob_updater_distribution(const struct ob_updater *updater,
-                                       size_t thread,
-                                       float *box_out,
-                                       size_t *rays,
-                                       uint64_t *workload);
+                                       const struct ob_thread_share **data,
+                                       size_t *n);
 
 #ifdef __cplusplus
 }  // extern "C"

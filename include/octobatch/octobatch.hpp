@@ -117,14 +117,11 @@ typedef ob_thread_stats ThreadStats;
 
 /// One thread's share of a ray distribution: its box in spherical coordinates (radians), its
 /// rays and its estimated workload (cells to traverse).
-struct ThreadShare {
-  float azimuth_min = 0;     ///< smallest azimuth of the box
-  float azimuth_max = 0;     ///< largest azimuth of the box
-  float polar_min = 0;       ///< smallest polar angle of the box
-  float polar_max = 0;       ///< largest polar angle of the box
-  std::size_t rays = 0;      ///< rays in the share
-  std::uint64_t workload = 0;  ///< estimated cells to traverse
-};
+typedef ob_thread_share ThreadShare;
+
+/// What one insertPointCloud of a Map did: its batch's statistics, the seconds its apply took
+/// and the subtrees the apply was split into (1: serial).
+typedef ob_insert_stats InsertStats;
 
 /// A read-only view of contiguous elements.
 template <class T>
@@ -184,9 +181,9 @@ class Batch {
   }
 
   /// The free keys (cells crossed by rays, minus the occupied ones).
-  Span<Key> freeKeys() const { return view(ob_batch_free_keys); }
+  Span<Key> freeKeys() const { return view(ob_batch_free_cells); }
   /// The occupied keys (cells of measured end points).
-  Span<Key> occupiedKeys() const { return view(ob_batch_occupied_keys); }
+  Span<Key> occupiedKeys() const { return view(ob_batch_occupied_cells); }
   /// The free keys as octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
   inline Span<octomap::OcTreeKey> free() const;
   /// The occupied keys as octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
@@ -215,11 +212,10 @@ class Batch {
 
   /// What each thread did (one entry for the serial and shared methods).
   std::vector<ThreadStats> threadStats() const {
+    const ThreadStats* data = nullptr;
     std::size_t n = 0;
-    check(ob_batch_thread_count(h_.get(), &n));
-    std::vector<ThreadStats> out(n);
-    for (std::size_t i = 0; i < n; ++i) check(ob_batch_thread_stats(h_.get(), i, &out[i]));
-    return out;
+    check(ob_batch_thread_stats(h_.get(), &data, &n));
+    return std::vector<ThreadStats>(data, data + n);
   }
 
   /// The C handle.
@@ -254,7 +250,7 @@ class KeyRay {
   Span<Key> keys() const {
     const ob_key* keys = nullptr;
     size_t n = 0;
-    check(ob_key_ray_keys(h_.get(), &keys, &n));
+    check(ob_key_ray_view(h_.get(), &keys, &n));
     return Span<Key>(keys, n);
   }
   const Key* begin() const { return keys().begin(); }  ///< first key
@@ -388,20 +384,10 @@ class Updater {
   /// How the last batch's rays were distributed over threads (empty unless the method is
   /// Method::KdMidpoint or Method::KdBalanced, which distribute rays up front).
   std::vector<ThreadShare> distribution() const {
-    std::vector<ThreadShare> out;
-    for (std::size_t t = 0;; ++t) {
-      float b[4];
-      ThreadShare share;
-      const ob_status s = ob_updater_distribution(h_.get(), t, b, &share.rays, &share.workload);
-      if (s == OB_OUT_OF_RANGE) break;
-      check(s);
-      share.azimuth_min = b[0];
-      share.azimuth_max = b[1];
-      share.polar_min = b[2];
-      share.polar_max = b[3];
-      out.push_back(share);
-    }
-    return out;
+    const ob_thread_share* data = nullptr;
+    std::size_t n = 0;
+    check(ob_updater_distribution(h_.get(), &data, &n));
+    return std::vector<ThreadShare>(data, data + n);
   }
 
   /// The batch of the last insertPointCloud call.
@@ -695,20 +681,14 @@ class Map {
     updateKeys(f.data(), f.size(), o.data(), o.size(), lazy_eval);
   }
   /// Statistics of the last insertPointCloud's batch.
-  BatchStats lastBatchStats() const {
-    BatchStats s;
-    double secs = 0;
-    std::size_t tasks = 0;
-    check(ob_map_last_insert_stats(h(), &s, &secs, &tasks));
-    return s;
-  }
+  BatchStats lastBatchStats() const { return lastInsertStats().batch; }
   /// Seconds the last batch took to apply.
-  double lastApplySeconds() const {
-    BatchStats s;
-    double secs = 0;
-    std::size_t tasks = 0;
-    check(ob_map_last_insert_stats(h(), &s, &secs, &tasks));
-    return secs;
+  double lastApplySeconds() const { return lastInsertStats().apply_seconds; }
+  /// What the last insertPointCloud did: its batch's statistics, the apply's seconds and tasks.
+  InsertStats lastInsertStats() const {
+    InsertStats s;
+    check(ob_map_last_insert_stats(h(), &s));
+    return s;
   }
 
   void updateInnerOccupancy() { check(ob_map_update_inner_occupancy(h())); }  ///< OctoMap's
@@ -746,11 +726,10 @@ class Map {
   /// sets it and left alone otherwise.
   bool castRay(const float* origin, const float* direction, float* end, bool ignoreUnknownCells = false,
                double maxRange = -1.0) const {
-    bool hit = false, set = false;
-    float e[3];
-    check(ob_map_cast_ray(h(), origin, direction, ignoreUnknownCells, maxRange, &hit, &set, e));
-    if (set) std::copy(e, e + 3, end);
-    return hit;
+    ob_ray_hit r;
+    check(ob_map_cast_ray(h(), origin, direction, ignoreUnknownCells, maxRange, &r));
+    if (r.end_set) std::copy(r.end, r.end + 3, end);
+    return r.hit;
   }
   /// OctoMap's castRay(origin, direction, end, ignoreUnknownCells, maxRange) (needs
   /// <octobatch/octomap.hpp>).
@@ -783,16 +762,18 @@ class Map {
   inline void setBBXMax(const octomap::point3d& max);  ///< (needs <octobatch/octomap.hpp>)
   void useBBXLimit(bool enable) { check(ob_map_use_bbx_limit(h(), enable)); }  ///< OctoMap's
   /// OctoMap's bbxSet.
-  bool bbxSet() const {
-    float a[3], b[3];
-    bool on = false;
-    check(ob_map_get_bbx(h(), a, b, &on));
-    return on;
+  bool bbxSet() const { return getBBX().enabled; }
+  /// The box's corners and whether the limit is on.
+  ob_bbx getBBX() const {
+    ob_bbx b;
+    check(ob_map_get_bbx(h(), &b));
+    return b;
   }
-  /// The box's corners.
+  /// The box's corners, 3 floats each.
   void getBBX(float* min, float* max) const {
-    bool on = false;
-    check(ob_map_get_bbx(h(), min, max, &on));
+    const ob_bbx b = getBBX();
+    std::copy(b.min, b.min + 3, min);
+    std::copy(b.max, b.max + 3, max);
   }
   inline octomap::point3d getBBXMin() const;  ///< (needs <octobatch/octomap.hpp>)
   inline octomap::point3d getBBXMax() const;  ///< (needs <octobatch/octomap.hpp>)
@@ -810,12 +791,13 @@ class Map {
   std::size_t numChangesDetected() const { return get<std::size_t>(ob_map_num_changes_detected); }  ///< OctoMap's
   /// The changed keys, in Morton order (OctoMap's changedKeysBegin..End as a vector).
   std::vector<ChangedKey> changedKeys() const {
+    ob_changed_keys* keys = nullptr;
+    check(ob_map_changed_keys(h(), &keys));
+    Handle<ob_changed_keys, ob_changed_keys_free> owner(keys);
+    const ChangedKey* data = nullptr;
     std::size_t n = 0;
-    check(ob_map_changed_keys(h(), nullptr, 0, &n));
-    std::vector<ChangedKey> out(n);
-    if (n) check(ob_map_changed_keys(h(), out.data(), n, &n));
-    out.resize(std::min(n, out.size()));
-    return out;
+    check(ob_changed_keys_view(keys, &data, &n));
+    return std::vector<ChangedKey>(data, data + n);
   }
 
   // --- leaves ------------------------------------------------------------------------------
@@ -828,15 +810,16 @@ class Map {
   /// A snapshot of the leaves in the box between two points (begin_leafs_bbx(min, max,
   /// maxDepth)): none when a corner is outside the key range (needs <octobatch/octomap.hpp>).
   inline Leaves leavesBBX(const octomap::point3d& min, const octomap::point3d& max, unsigned maxDepth = 0) const;
-  /// Calls f(const Leaf&) for every leaf; f may return bool (false stops) or nothing.
+  /// Calls f(const Leaf&) for every leaf (of a snapshot); f may return bool (false stops) or
+  /// nothing.
   template <class F>
   void forEachLeaf(F&& f, unsigned maxDepth = 0) const {
-    visit(maxDepth, nullptr, nullptr, f);
+    visit(leaves(maxDepth), f);
   }
   /// Calls f(const Leaf&) for every leaf in the key box.
   template <class F>
   void forEachLeafBBX(const Key& min, const Key& max, F&& f, unsigned maxDepth = 0) const {
-    visit(maxDepth, &min, &max, f);
+    visit(leavesBBX(min, max, maxDepth), f);
   }
 
   // --- files -------------------------------------------------------------------------------
@@ -937,27 +920,14 @@ class Map {
     return Leaves(l);
   }
   template <class F>
-  struct Visit {
-    F* f;
-    std::exception_ptr error;
-    static bool call(F& f, const Leaf& l, std::true_type) { return f(l); }
-    static bool call(F& f, const Leaf& l, std::false_type) { return f(l), true; }
-    static bool trampoline(const ob_leaf* leaf, void* user) {
-      Visit* v = static_cast<Visit*>(user);
-      try {
-        typedef decltype((*v->f)(std::declval<const Leaf&>())) R;
-        return call(*v->f, *static_cast<const Leaf*>(leaf), std::is_same<R, bool>());
-      } catch (...) {
-        v->error = std::current_exception();
-        return false;
-      }
-    }
-  };
+  static bool call(F& f, const Leaf& l, std::true_type) { return f(l); }
   template <class F>
-  void visit(unsigned maxDepth, const Key* min, const Key* max, F& f) const {
-    Visit<F> v{&f, nullptr};
-    check(ob_map_for_each_leaf(h(), maxDepth, min, max, &Visit<F>::trampoline, &v, nullptr));
-    if (v.error) std::rethrow_exception(v.error);
+  static bool call(F& f, const Leaf& l, std::false_type) { return f(l), true; }
+  template <class F>
+  static void visit(const Leaves& leaves, F& f) {
+    typedef decltype(f(std::declval<const Leaf&>())) R;
+    for (const Leaf& l : leaves)
+      if (!call(f, l, std::is_same<R, bool>())) return;
   }
 
   Handle<ob_map, ob_map_free> h_;

@@ -4,12 +4,12 @@
 //! Every function follows the module's conventions. Optional outputs are marked "may be NULL".
 //! File buffers come back as an `ob_bytes` handle that the caller frees with `ob_bytes_free`.
 
-use std::ffi::{c_char, c_double, c_uint, c_void, CStr};
+use std::ffi::{c_char, c_double, c_uint, CStr};
 use std::path::PathBuf;
 
 use super::{
-    arg, arg_mut, guard, ob_batch, ob_options, ob_pose, ob_status, point, points, slice, write,
-    Failure, Result,
+    arg, guard, handle, handle_mut, handles, new_handle, ob_batch, ob_options, ob_pose, ob_status,
+    point, points, slice, view, write, write_array, Failure, Poison, Result,
 };
 use crate::batch::BatchStats;
 use crate::error::Error;
@@ -22,13 +22,24 @@ use crate::map::{Leaf, Map, NodeInfo, Occupancy, Probabilities};
 /// After `fork()`, a map made before it works in the child too (the child has none of its
 /// threads, so the calling thread does all the work there, with the same results) and is freed
 /// there as anywhere. `ob_map_free` returns after the map's threads have exited.
-pub struct ob_map(pub(crate) Map);
+pub struct ob_map(pub(crate) Map, Poison);
 
 /// A snapshot of leaves (see `ob_map_leaves`). One thread at a time.
-pub struct ob_leaves(Vec<Leaf>);
+pub struct ob_leaves(Vec<Leaf>, Poison);
+
+/// The changed keys of change detection, a snapshot (see `ob_map_changed_keys`). One thread at
+/// a time.
+pub struct ob_changed_keys(Vec<ob_changed_key>, Poison);
 
 /// Bytes in memory, such as a `.bt` or `.ot` file (see `ob_map_write_binary_buffer`).
-pub struct ob_bytes(Vec<u8>);
+pub struct ob_bytes(Vec<u8>, Poison);
+
+handles!(
+    ob_map(Map),
+    ob_leaves(Vec<Leaf>),
+    ob_changed_keys(Vec<ob_changed_key>),
+    ob_bytes(Vec<u8>),
+);
 
 /// One changed key of change detection.
 #[repr(C)]
@@ -40,21 +51,40 @@ pub struct ob_changed_key {
     pub is_new: bool,
 }
 
-/// Called for each leaf by `ob_map_for_each_leaf`; return true to go on, false to stop. It must
-/// not unwind (throw) into the library.
-pub type ob_leaf_callback =
-    Option<unsafe extern "C" fn(leaf: *const Leaf, user: *mut c_void) -> bool>;
+/// OctoMap's `castRay` result (see `ob_map_cast_ray`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ob_ray_hit {
+    /// OctoMap's return value: the ray hit an occupied cell.
+    pub hit: bool,
+    /// Whether OctoMap sets its `end` argument; `end` is meaningful only then.
+    pub end_set: bool,
+    /// The centre of the cell where the ray stopped.
+    pub end: [f32; 3],
+}
 
-/// Boxes `map` into `*out`.
-///
-/// # Safety
-/// `out` must be NULL or valid for writing a pointer.
-unsafe fn new_handle(map: Map, out: *mut *mut ob_map) -> Result<()> {
-    if out.is_null() {
-        return Err(Failure::null("out is NULL"));
-    }
-    out.write(Box::into_raw(Box::new(ob_map(map))));
-    Ok(())
+/// What the last `ob_map_insert_point_cloud` did (see `ob_map_last_insert_stats`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ob_insert_stats {
+    /// The statistics of its batch.
+    pub batch: BatchStats,
+    /// Seconds that applying the batch took.
+    pub apply_seconds: c_double,
+    /// Subtrees the apply was split into (1: serial).
+    pub tasks: usize,
+}
+
+/// The bounding-box limit of a map (see `ob_map_get_bbx`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ob_bbx {
+    /// Minimum corner (OctoMap's `getBBXMin`).
+    pub min: [f32; 3],
+    /// Maximum corner (OctoMap's `getBBXMax`).
+    pub max: [f32; 3],
+    /// Whether the limit is on (OctoMap's `bbxSet`).
+    pub enabled: bool,
 }
 
 /// # Safety
@@ -63,7 +93,8 @@ unsafe fn path(path: *const c_char) -> Result<PathBuf> {
     if path.is_null() {
         return Err(Failure::null("path is NULL"));
     }
-    let bytes = CStr::from_ptr(path).to_bytes();
+    // SAFETY: non-null, and the caller promises a NUL-terminated string.
+    let bytes = unsafe { CStr::from_ptr(path) }.to_bytes();
     #[cfg(unix)]
     {
         use std::os::unix::ffi::OsStrExt;
@@ -78,35 +109,19 @@ unsafe fn path(path: *const c_char) -> Result<PathBuf> {
 /// # Safety
 /// `data` must be NULL only when `n` is 0, otherwise valid for reads of `n` bytes.
 unsafe fn bytes<'a>(data: *const u8, n: usize) -> Result<&'a [u8]> {
-    slice(data, n, "data")
+    // SAFETY: as the caller promises.
+    unsafe { slice(data, n, "data") }
 }
 
+/// Writes `value` to `*out` unless `out` is NULL (an optional output).
+///
 /// # Safety
-/// `out` must be NULL or valid for writing a pointer.
-unsafe fn bytes_out(v: Vec<u8>, out: *mut *mut ob_bytes) -> Result<()> {
-    if out.is_null() {
-        return Err(Failure::null("out is NULL"));
-    }
-    out.write(Box::into_raw(Box::new(ob_bytes(v))));
-    Ok(())
-}
-
-/// # Safety
-/// `out` must be NULL or valid for writing a float.
+/// `out` must be NULL or valid for writing a `T`.
 unsafe fn optional<T>(out: *mut T, value: T) {
     if !out.is_null() {
-        out.write(value);
+        // SAFETY: non-null, and writable as the caller promises.
+        unsafe { out.write(value) };
     }
-}
-
-/// # Safety
-/// `out` must be NULL or valid for writing three doubles.
-unsafe fn write3(out: *mut f64, v: [f64; 3]) -> Result<()> {
-    if out.is_null() {
-        return Err(Failure::null("out is NULL"));
-    }
-    std::ptr::copy_nonoverlapping(v.as_ptr(), out, 3);
-    Ok(())
 }
 
 /// # Safety
@@ -115,7 +130,8 @@ unsafe fn key_box(
     min: *const OcTreeKey,
     max: *const OcTreeKey,
 ) -> Result<Option<(OcTreeKey, OcTreeKey)>> {
-    match (min.as_ref(), max.as_ref()) {
+    // SAFETY: as the caller promises.
+    match unsafe { (min.as_ref(), max.as_ref()) } {
         (None, None) => Ok(None),
         (Some(a), Some(b)) => Ok(Some((*a, *b))),
         _ => Err(Failure::null(
@@ -129,10 +145,8 @@ unsafe fn key_box(
 /// # Safety
 /// `map` must be NULL or live.
 unsafe fn on_map(map: *mut ob_map, op: impl FnOnce(&mut Map)) -> ob_status {
-    guard(|| {
-        op(&mut arg_mut(map, "map")?.0);
-        Ok(())
-    })
+    // SAFETY: as the caller promises.
+    guard(|| unsafe { handle_mut(map, "map") }.map(op))
 }
 
 /// Writes what `get` reads of the map behind `map` to `*out` (`OB_NULL_ARGUMENT` for NULLs).
@@ -140,7 +154,8 @@ unsafe fn on_map(map: *mut ob_map, op: impl FnOnce(&mut Map)) -> ob_status {
 /// # Safety
 /// `map` must be NULL or live, `out` NULL or writable.
 unsafe fn from_map<T>(map: *const ob_map, out: *mut T, get: impl FnOnce(&Map) -> T) -> ob_status {
-    guard(|| write(out, get(&arg(map, "map")?.0), "out"))
+    // SAFETY: as the caller promises.
+    guard(|| unsafe { write(out, get(handle(map, "map")?), "out") })
 }
 
 fn depth_arg(depth: c_uint) -> Result<u32> {
@@ -167,7 +182,8 @@ pub unsafe extern "C" fn ob_map_new(
     options: *const ob_options,
     out: *mut *mut ob_map,
 ) -> ob_status {
-    guard(|| {
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
         if out.is_null() {
             return Err(Failure::null("out is NULL"));
         }
@@ -181,7 +197,8 @@ pub unsafe extern "C" fn ob_map_new(
 /// `map` must be NULL or a map from this library that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_free(map: *mut ob_map) {
-    super::free(map)
+    // SAFETY: the handle is as the caller promises.
+    unsafe { super::free(map) }
 }
 
 /// Writes the map's resolution to `*out`.
@@ -190,7 +207,8 @@ pub unsafe extern "C" fn ob_map_free(map: *mut ob_map) {
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_resolution(map: *const ob_map, out: *mut c_double) -> ob_status {
-    guard(|| write(out, arg(map, "map")?.0.resolution(), "out"))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write(out, handle(map, "map")?.resolution(), "out") })
 }
 
 /// Writes the number of threads the map works with to `*out`.
@@ -199,7 +217,8 @@ pub unsafe extern "C" fn ob_map_resolution(map: *const ob_map, out: *mut c_doubl
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_threads(map: *const ob_map, out: *mut usize) -> ob_status {
-    guard(|| write(out, arg(map, "map")?.0.threads(), "out"))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write(out, handle(map, "map")?.threads(), "out") })
 }
 
 // --- parameters --------------------------------------------------------------------------------
@@ -213,7 +232,8 @@ pub unsafe extern "C" fn ob_map_get_occupancy(
     map: *const ob_map,
     out: *mut Occupancy,
 ) -> ob_status {
-    guard(|| write(out, arg(map, "map")?.0.occupancy(), "out"))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write(out, handle(map, "map")?.occupancy(), "out") })
 }
 
 /// Sets the log-odds parameters directly (to copy them from an `octomap::OcTree` exactly).
@@ -226,8 +246,9 @@ pub unsafe extern "C" fn ob_map_set_occupancy(
     map: *mut ob_map,
     occupancy: *const Occupancy,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         Ok(m.set_occupancy(*arg(occupancy, "occupancy")?)?)
     })
 }
@@ -242,7 +263,8 @@ pub unsafe extern "C" fn ob_map_get_probabilities(
     map: *const ob_map,
     out: *mut Probabilities,
 ) -> ob_status {
-    guard(|| write(out, arg(map, "map")?.0.probabilities(), "out"))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write(out, handle(map, "map")?.probabilities(), "out") })
 }
 
 /// OctoMap's `setProbHit`: `OB_INVALID_ARGUMENT` unless in [0.5, 1).
@@ -251,7 +273,8 @@ pub unsafe extern "C" fn ob_map_get_probabilities(
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_set_prob_hit(map: *mut ob_map, probability: c_double) -> ob_status {
-    guard(|| Ok(arg_mut(map, "map")?.0.set_prob_hit(probability)?))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { Ok(handle_mut(map, "map")?.set_prob_hit(probability)?) })
 }
 /// OctoMap's `setProbMiss`: `OB_INVALID_ARGUMENT` unless in (0, 0.5].
 ///
@@ -262,7 +285,8 @@ pub unsafe extern "C" fn ob_map_set_prob_miss(
     map: *mut ob_map,
     probability: c_double,
 ) -> ob_status {
-    guard(|| Ok(arg_mut(map, "map")?.0.set_prob_miss(probability)?))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { Ok(handle_mut(map, "map")?.set_prob_miss(probability)?) })
 }
 /// OctoMap's `setOccupancyThres`: `OB_INVALID_ARGUMENT` unless in (0, 1).
 ///
@@ -273,7 +297,8 @@ pub unsafe extern "C" fn ob_map_set_occupancy_thres(
     map: *mut ob_map,
     probability: c_double,
 ) -> ob_status {
-    guard(|| Ok(arg_mut(map, "map")?.0.set_occupancy_thres(probability)?))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { Ok(handle_mut(map, "map")?.set_occupancy_thres(probability)?) })
 }
 /// OctoMap's `setClampingThresMin`: `OB_INVALID_ARGUMENT` unless in (0, 1).
 ///
@@ -284,7 +309,8 @@ pub unsafe extern "C" fn ob_map_set_clamping_thres_min(
     map: *mut ob_map,
     probability: c_double,
 ) -> ob_status {
-    guard(|| Ok(arg_mut(map, "map")?.0.set_clamping_thres_min(probability)?))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { Ok(handle_mut(map, "map")?.set_clamping_thres_min(probability)?) })
 }
 /// OctoMap's `setClampingThresMax`: `OB_INVALID_ARGUMENT` unless in (0, 1).
 ///
@@ -295,7 +321,8 @@ pub unsafe extern "C" fn ob_map_set_clamping_thres_max(
     map: *mut ob_map,
     probability: c_double,
 ) -> ob_status {
-    guard(|| Ok(arg_mut(map, "map")?.0.set_clamping_thres_max(probability)?))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { Ok(handle_mut(map, "map")?.set_clamping_thres_max(probability)?) })
 }
 
 /// OctoMap's `isNodeOccupied` for a node of log-odds `log_odds`, to `*out`.
@@ -308,7 +335,8 @@ pub unsafe extern "C" fn ob_map_is_node_occupied(
     log_odds: f32,
     out: *mut bool,
 ) -> ob_status {
-    guard(|| write(out, arg(map, "map")?.0.is_occupied(log_odds), "out"))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write(out, handle(map, "map")?.is_occupied(log_odds), "out") })
 }
 
 /// OctoMap's `isNodeAtThreshold` for a node of log-odds `log_odds`, to `*out`.
@@ -321,7 +349,8 @@ pub unsafe extern "C" fn ob_map_is_node_at_threshold(
     log_odds: f32,
     out: *mut bool,
 ) -> ob_status {
-    guard(|| write(out, arg(map, "map")?.0.is_at_threshold(log_odds), "out"))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write(out, handle(map, "map")?.is_at_threshold(log_odds), "out") })
 }
 
 // --- updates -----------------------------------------------------------------------------------
@@ -339,10 +368,9 @@ pub unsafe extern "C" fn ob_map_update_node(
     lazy_eval: bool,
     log_odds: *mut f32,
 ) -> ob_status {
-    guard(|| {
-        let v = arg_mut(map, "map")?
-            .0
-            .update_node(key, log_odds_update, lazy_eval);
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let v = handle_mut(map, "map")?.update_node(key, log_odds_update, lazy_eval);
         optional(log_odds, v);
         Ok(())
     })
@@ -361,10 +389,9 @@ pub unsafe extern "C" fn ob_map_update_node_occupied(
     lazy_eval: bool,
     log_odds: *mut f32,
 ) -> ob_status {
-    guard(|| {
-        let v = arg_mut(map, "map")?
-            .0
-            .update_node_occupied(key, occupied, lazy_eval);
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let v = handle_mut(map, "map")?.update_node_occupied(key, occupied, lazy_eval);
         optional(log_odds, v);
         Ok(())
     })
@@ -383,8 +410,9 @@ pub unsafe extern "C" fn ob_map_update_node_point(
     lazy_eval: bool,
     log_odds: *mut f32,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         let p = point(xyz, "xyz")?;
         let v = m
             .update_node_point(p, log_odds_update, lazy_eval)
@@ -407,8 +435,9 @@ pub unsafe extern "C" fn ob_map_update_node_point_occupied(
     lazy_eval: bool,
     log_odds: *mut f32,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         let p = point(xyz, "xyz")?;
         let key = m
             .keys()
@@ -440,8 +469,9 @@ pub unsafe extern "C" fn ob_map_insert_point_cloud(
     lazy_eval: bool,
     discretize: bool,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         let scan = super::scan(xyz, n, origin, frame)?;
         Ok(m.insert_scan(&scan, maxrange, lazy_eval, discretize)?)
     })
@@ -465,8 +495,9 @@ pub unsafe extern "C" fn ob_map_insert_ray(
     lazy_eval: bool,
     inserted: *mut bool,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         let (origin, end) = (point(origin, "origin")?, point(end, "end")?);
         optional(inserted, m.insert_ray(origin, end, maxrange, lazy_eval));
         Ok(())
@@ -490,8 +521,9 @@ pub unsafe extern "C" fn ob_map_insert_point_cloud_rays(
     _maxrange: c_double,
     lazy_eval: bool,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         let (points, origin) = (points(xyz, n)?, point(origin, "origin")?);
         m.insert_point_cloud_rays(points, origin, lazy_eval);
         Ok(())
@@ -511,62 +543,68 @@ pub unsafe extern "C" fn ob_map_apply_batch(
     batch: *const ob_batch,
     lazy_eval: bool,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
-        Ok(m.apply_batch(&arg(batch, "batch")?.0, lazy_eval)?)
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
+        Ok(m.apply_batch(handle(batch, "batch")?, lazy_eval)?)
     })
 }
 
 /// OctoMap's loop over key lists: `updateNode(key, false, lazy_eval)` for each of the `n_free`
-/// keys at `free`, in order, then `updateNode(key, true, lazy_eval)` for each of the
-/// `n_occupied` keys at `occupied` (e.g. an `octomap::KeySet` copied into arrays). Lists
+/// keys at `free_cells`, in order, then `updateNode(key, true, lazy_eval)` for each of the
+/// `n_occupied` keys at `occupied_cells` (e.g. an `octomap::KeySet` copied into arrays). Lists
 /// without repeated keys and without keys in both are applied as a batch, in parallel; the
 /// result is the same. The pointers may be NULL when their count is 0. `OB_OUT_OF_MEMORY` clears
 /// the map, as `ob_map_insert_point_cloud`.
 ///
 /// # Safety
-/// `map` NULL or live; `free` and `occupied` valid for their counts.
+/// `map` NULL or live; `free_cells` and `occupied_cells` valid for their counts.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_update_keys(
     map: *mut ob_map,
-    free: *const OcTreeKey,
+    free_cells: *const OcTreeKey,
     n_free: usize,
-    occupied: *const OcTreeKey,
+    occupied_cells: *const OcTreeKey,
     n_occupied: usize,
     lazy_eval: bool,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
-        let (f, o) = (
-            slice(free, n_free, "free")?,
-            slice(occupied, n_occupied, "occupied")?,
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
+        let free = slice(free_cells, n_free, "free_cells")?;
+        m.update_keys(
+            free,
+            slice(occupied_cells, n_occupied, "occupied_cells")?,
+            lazy_eval,
         );
-        m.update_keys(f, o, lazy_eval);
         Ok(())
     })
 }
 
-/// The statistics of the last `ob_map_insert_point_cloud`'s batch to `*stats`, the seconds its
-/// apply took to `*apply_seconds` and the subtrees it was split into (1: serial) to `*tasks`.
+/// What the last `ob_map_insert_point_cloud` did, to `*out`: its batch's statistics, the seconds
+/// its apply took and the subtrees the apply was split into.
 ///
 /// # Safety
-/// `map` NULL or live; the outputs NULL or writable.
+/// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_last_insert_stats(
     map: *const ob_map,
-    stats: *mut BatchStats,
-    apply_seconds: *mut c_double,
-    tasks: *mut usize,
+    out: *mut ob_insert_stats,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        if stats.is_null() || apply_seconds.is_null() || tasks.is_null() {
-            return Err(Failure::null("an output is NULL"));
-        }
-        stats.write(*m.last_batch().stats());
-        apply_seconds.write(m.last_apply().seconds);
-        tasks.write(m.last_apply().tasks);
-        Ok(())
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle(map, "map")?;
+        let (batch, apply) = (*m.last_batch().stats(), m.last_apply());
+        let (apply_seconds, tasks) = (apply.seconds, apply.tasks);
+        write(
+            out,
+            ob_insert_stats {
+                batch,
+                apply_seconds,
+                tasks,
+            },
+            "out",
+        )
     })
 }
 
@@ -576,7 +614,8 @@ pub unsafe extern "C" fn ob_map_last_insert_stats(
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_update_inner_occupancy(map: *mut ob_map) -> ob_status {
-    on_map(map, Map::update_inner_occupancy)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { on_map(map, Map::update_inner_occupancy) }
 }
 
 /// OctoMap's `prune()`.
@@ -585,7 +624,8 @@ pub unsafe extern "C" fn ob_map_update_inner_occupancy(map: *mut ob_map) -> ob_s
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_prune(map: *mut ob_map) -> ob_status {
-    on_map(map, Map::prune)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { on_map(map, Map::prune) }
 }
 
 /// OctoMap's `expand()`: every pruned node expanded down to depth 16.
@@ -594,7 +634,8 @@ pub unsafe extern "C" fn ob_map_prune(map: *mut ob_map) -> ob_status {
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_expand(map: *mut ob_map) -> ob_status {
-    on_map(map, Map::expand)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { on_map(map, Map::expand) }
 }
 
 /// OctoMap's `toMaxLikelihood()`.
@@ -603,7 +644,8 @@ pub unsafe extern "C" fn ob_map_expand(map: *mut ob_map) -> ob_status {
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_to_max_likelihood(map: *mut ob_map) -> ob_status {
-    on_map(map, Map::to_max_likelihood)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { on_map(map, Map::to_max_likelihood) }
 }
 
 /// OctoMap's `clear()`: deletes every node.
@@ -612,7 +654,8 @@ pub unsafe extern "C" fn ob_map_to_max_likelihood(map: *mut ob_map) -> ob_status
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_clear(map: *mut ob_map) -> ob_status {
-    on_map(map, Map::clear)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { on_map(map, Map::clear) }
 }
 
 /// OctoMap's `resetChangeDetection()`.
@@ -621,7 +664,8 @@ pub unsafe extern "C" fn ob_map_clear(map: *mut ob_map) -> ob_status {
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_reset_change_detection(map: *mut ob_map) -> ob_status {
-    on_map(map, Map::reset_change_detection)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { on_map(map, Map::reset_change_detection) }
 }
 
 // --- queries -----------------------------------------------------------------------------------
@@ -639,8 +683,9 @@ pub unsafe extern "C" fn ob_map_search(
     found: *mut bool,
     node: *mut NodeInfo,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle(map, "map")?;
         let depth = depth_arg(depth)?;
         if found.is_null() || node.is_null() {
             return Err(Failure::null("found or node is NULL"));
@@ -667,8 +712,9 @@ pub unsafe extern "C" fn ob_map_search_point(
     found: *mut bool,
     node: *mut NodeInfo,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle(map, "map")?;
         let p = point(xyz, "xyz")?;
         let depth = depth_arg(depth)?;
         if found.is_null() || node.is_null() {
@@ -683,13 +729,13 @@ pub unsafe extern "C" fn ob_map_search_point(
     })
 }
 
-/// OctoMap's `castRay(origin, direction, end, ignoreUnknownCells, maxRange)`: `*hit` is its
-/// return value; `*end_set` tells whether OctoMap sets `end`, and if so `end` (3 floats) gets
-/// it. A ray from outside the key range or with a zero direction is no hit, with no end.
+/// OctoMap's `castRay(origin, direction, end, ignoreUnknownCells, maxRange)`, to `*out`: its
+/// return value, whether OctoMap sets `end`, and if so `end`. A ray from outside the key range
+/// or with a zero direction is no hit, with no end.
 ///
 /// # Safety
-/// `map` NULL or live; `origin` and `direction` NULL or 3 readable floats; `hit` and `end_set`
-/// NULL or writable; `end` NULL or 3 writable floats.
+/// `map` NULL or live; `origin` and `direction` NULL or 3 readable floats; `out` NULL or
+/// writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_cast_ray(
     map: *const ob_map,
@@ -697,23 +743,15 @@ pub unsafe extern "C" fn ob_map_cast_ray(
     direction: *const f32,
     ignore_unknown: bool,
     max_range: c_double,
-    hit: *mut bool,
-    end_set: *mut bool,
-    end: *mut f32,
+    out: *mut ob_ray_hit,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle(map, "map")?;
         let (o, d) = (point(origin, "origin")?, point(direction, "direction")?);
-        if hit.is_null() || end_set.is_null() || end.is_null() {
-            return Err(Failure::null("an output is NULL"));
-        }
         let r = m.cast_ray(o, d, ignore_unknown, max_range);
-        hit.write(r.hit);
-        end_set.write(r.end.is_some());
-        if let Some(e) = r.end {
-            std::ptr::copy_nonoverlapping(e.as_ptr(), end, 3);
-        }
-        Ok(())
+        let (hit, end_set, end) = (r.hit, r.end.is_some(), r.end.unwrap_or_default());
+        write(out, ob_ray_hit { hit, end_set, end }, "out")
     })
 }
 
@@ -723,7 +761,8 @@ pub unsafe extern "C" fn ob_map_cast_ray(
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_size(map: *const ob_map, out: *mut usize) -> ob_status {
-    from_map(map, out, Map::size)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { from_map(map, out, Map::size) }
 }
 
 /// OctoMap's `getNumLeafNodes()`, to `*out`.
@@ -732,7 +771,8 @@ pub unsafe extern "C" fn ob_map_size(map: *const ob_map, out: *mut usize) -> ob_
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_num_leaf_nodes(map: *const ob_map, out: *mut usize) -> ob_status {
-    from_map(map, out, Map::num_leaf_nodes)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { from_map(map, out, Map::num_leaf_nodes) }
 }
 
 /// The bytes the map holds (node store and the map itself), to `*out`.
@@ -741,7 +781,8 @@ pub unsafe extern "C" fn ob_map_num_leaf_nodes(map: *const ob_map, out: *mut usi
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_memory_usage(map: *const ob_map, out: *mut usize) -> ob_status {
-    from_map(map, out, Map::memory_usage)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { from_map(map, out, Map::memory_usage) }
 }
 
 /// OctoMap's `volume()`, to `*out`.
@@ -750,7 +791,8 @@ pub unsafe extern "C" fn ob_map_memory_usage(map: *const ob_map, out: *mut usize
 /// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_volume(map: *const ob_map, out: *mut c_double) -> ob_status {
-    from_map(map, out, Map::volume)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { from_map(map, out, Map::volume) }
 }
 
 /// OctoMap's `isChangeDetectionEnabled()`, to `*out`.
@@ -762,7 +804,8 @@ pub unsafe extern "C" fn ob_map_change_detection_enabled(
     map: *const ob_map,
     out: *mut bool,
 ) -> ob_status {
-    from_map(map, out, Map::change_detection_enabled)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { from_map(map, out, Map::change_detection_enabled) }
 }
 
 /// OctoMap's `numChangesDetected()`, to `*out`.
@@ -774,7 +817,8 @@ pub unsafe extern "C" fn ob_map_num_changes_detected(
     map: *const ob_map,
     out: *mut usize,
 ) -> ob_status {
-    from_map(map, out, Map::num_changes_detected)
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { from_map(map, out, Map::num_changes_detected) }
 }
 
 /// OctoMap's `getMetricMin(x, y, z)` to `out` (3 doubles).
@@ -783,7 +827,8 @@ pub unsafe extern "C" fn ob_map_num_changes_detected(
 /// `map` NULL or live; `out` NULL or 3 writable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_metric_min(map: *const ob_map, out: *mut c_double) -> ob_status {
-    guard(|| write3(out, arg(map, "map")?.0.metric_min()))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write_array(out, &handle(map, "map")?.metric_min(), "out") })
 }
 /// OctoMap's `getMetricMax(x, y, z)` to `out` (3 doubles).
 ///
@@ -791,7 +836,8 @@ pub unsafe extern "C" fn ob_map_metric_min(map: *const ob_map, out: *mut c_doubl
 /// `map` NULL or live; `out` NULL or 3 writable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_metric_max(map: *const ob_map, out: *mut c_double) -> ob_status {
-    guard(|| write3(out, arg(map, "map")?.0.metric_max()))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write_array(out, &handle(map, "map")?.metric_max(), "out") })
 }
 /// OctoMap's `getMetricSize(x, y, z)` to `out` (3 doubles).
 ///
@@ -799,7 +845,8 @@ pub unsafe extern "C" fn ob_map_metric_max(map: *const ob_map, out: *mut c_doubl
 /// `map` NULL or live; `out` NULL or 3 writable doubles.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_metric_size(map: *const ob_map, out: *mut c_double) -> ob_status {
-    guard(|| write3(out, arg(map, "map")?.0.metric_size()))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write_array(out, &handle(map, "map")?.metric_size(), "out") })
 }
 
 /// The key of the point `xyz` (OctoMap's `coordToKeyChecked`) to `*out`; `OB_OUT_OF_RANGE` when
@@ -813,8 +860,9 @@ pub unsafe extern "C" fn ob_map_coord_to_key(
     xyz: *const f32,
     out: *mut OcTreeKey,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle(map, "map")?;
         let p = point(xyz, "xyz")?;
         let k = m
             .keys()
@@ -836,9 +884,10 @@ pub unsafe extern "C" fn ob_map_key_to_coord(
     depth: c_uint,
     out: *mut c_double,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        write3(out, m.key_to_coord(key, depth_arg(depth)?))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle(map, "map")?;
+        write_array(out, &m.key_to_coord(key, depth_arg(depth)?), "out")
     })
 }
 
@@ -850,8 +899,9 @@ pub unsafe extern "C" fn ob_map_key_to_coord(
 /// `map` NULL or live; `xyz` NULL or 3 readable floats.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_set_bbx_min(map: *mut ob_map, xyz: *const f32) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         Ok(m.set_bbx_min(point(xyz, "xyz")?)?)
     })
 }
@@ -862,8 +912,9 @@ pub unsafe extern "C" fn ob_map_set_bbx_min(map: *mut ob_map, xyz: *const f32) -
 /// `map` NULL or live; `xyz` NULL or 3 readable floats.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_set_bbx_max(map: *mut ob_map, xyz: *const f32) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         Ok(m.set_bbx_max(point(xyz, "xyz")?)?)
     })
 }
@@ -874,33 +925,24 @@ pub unsafe extern "C" fn ob_map_set_bbx_max(map: *mut ob_map, xyz: *const f32) -
 /// `map` must be NULL or live.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_use_bbx_limit(map: *mut ob_map, enable: bool) -> ob_status {
-    guard(|| {
-        arg_mut(map, "map")?.0.use_bbx_limit(enable);
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        handle_mut(map, "map")?.use_bbx_limit(enable);
         Ok(())
     })
 }
 
-/// The box's corners to `min` and `max` (3 floats each) and whether the limit is on
-/// (OctoMap's `bbxSet`) to `*enabled`.
+/// The bounding-box limit, to `*out`: its corners and whether it is on.
 ///
 /// # Safety
-/// `map` NULL or live; `min`, `max` NULL or 3 writable floats; `enabled` NULL or writable.
+/// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
-pub unsafe extern "C" fn ob_map_get_bbx(
-    map: *const ob_map,
-    min: *mut f32,
-    max: *mut f32,
-    enabled: *mut bool,
-) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        if min.is_null() || max.is_null() || enabled.is_null() {
-            return Err(Failure::null("an output is NULL"));
-        }
-        std::ptr::copy_nonoverlapping(m.bbx_min().as_ptr(), min, 3);
-        std::ptr::copy_nonoverlapping(m.bbx_max().as_ptr(), max, 3);
-        enabled.write(m.bbx_set());
-        Ok(())
+pub unsafe extern "C" fn ob_map_get_bbx(map: *const ob_map, out: *mut ob_bbx) -> ob_status {
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle(map, "map")?;
+        let (min, max, enabled) = (m.bbx_min(), m.bbx_max(), m.bbx_set());
+        write(out, ob_bbx { min, max, enabled }, "out")
     })
 }
 
@@ -914,8 +956,9 @@ pub unsafe extern "C" fn ob_map_in_bbx(
     xyz: *const f32,
     out: *mut bool,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle(map, "map")?;
         write(out, m.in_bbx(point(xyz, "xyz")?), "out")
     })
 }
@@ -931,79 +974,62 @@ pub unsafe extern "C" fn ob_map_enable_change_detection(
     map: *mut ob_map,
     enable: bool,
 ) -> ob_status {
-    guard(|| {
-        arg_mut(map, "map")?.0.enable_change_detection(enable);
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        handle_mut(map, "map")?.enable_change_detection(enable);
         Ok(())
     })
 }
 
-/// The changed keys in Morton order: writes the first `min(capacity, total)` to `out` (may be
-/// NULL when `capacity` is 0) and the total to `*n`. Call with `capacity` 0 to learn the count.
+/// A snapshot of the changed keys, in Morton order, in `*out` (free it with
+/// `ob_changed_keys_free`; it does not change with the map).
 ///
 /// # Safety
-/// `map` NULL or live; `out` NULL or valid for `capacity` writes; `n` NULL or writable.
+/// `map` NULL or live; `out` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_changed_keys(
     map: *const ob_map,
-    out: *mut ob_changed_key,
-    capacity: usize,
+    out: *mut *mut ob_changed_keys,
+) -> ob_status {
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let keys = handle(map, "map")?.changed_keys().into_iter();
+        let keys = keys.map(|(key, is_new)| ob_changed_key { key, is_new });
+        new_handle(keys.collect(), out)
+    })
+}
+
+/// A view of the snapshot's keys: `*data` (NULL when `*n` is 0) and `*n`, valid until
+/// `ob_changed_keys_free`.
+///
+/// # Safety
+/// `keys` NULL or live; `data` and `n` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_changed_keys_view(
+    keys: *const ob_changed_keys,
+    data: *mut *const ob_changed_key,
     n: *mut usize,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        if n.is_null() {
-            return Err(Failure::null("n is NULL"));
-        }
-        if out.is_null() && capacity > 0 {
-            return Err(Failure::null("out is NULL with capacity > 0"));
-        }
-        let keys = m.changed_keys();
-        for (i, &(key, is_new)) in keys.iter().take(capacity).enumerate() {
-            out.add(i).write(ob_changed_key { key, is_new });
-        }
-        n.write(keys.len());
-        Ok(())
-    })
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { view(handle(keys, "keys")?, data, n) })
+}
+
+/// Frees a snapshot of changed keys; NULL does nothing.
+///
+/// # Safety
+/// `keys` must be NULL or a snapshot from `ob_map_changed_keys` that was not freed yet.
+#[no_mangle]
+pub unsafe extern "C" fn ob_changed_keys_free(keys: *mut ob_changed_keys) {
+    // SAFETY: the handle is as the caller promises.
+    unsafe { super::free(keys) }
 }
 
 // --- leaves ------------------------------------------------------------------------------------
 
-/// Calls `callback(leaf, user)` for every leaf in OctoMap's order (depth first, children 0..7),
-/// down to `max_depth` (0 = 16), within the key box `bbx_min`..`bbx_max` (both NULL for none;
-/// OctoMap's `leaf_bbx_iterator`), until it returns false. `*completed` (may be NULL) tells
-/// whether every leaf was visited. `OB_INVALID_ARGUMENT` for a depth above 16.
-///
-/// # Safety
-/// `map` NULL or live and not changed by the callback; `bbx_min`/`bbx_max` NULL or readable;
-/// `callback` must not unwind; `completed` NULL or writable.
-#[no_mangle]
-pub unsafe extern "C" fn ob_map_for_each_leaf(
-    map: *const ob_map,
-    max_depth: c_uint,
-    bbx_min: *const OcTreeKey,
-    bbx_max: *const OcTreeKey,
-    callback: ob_leaf_callback,
-    user: *mut c_void,
-    completed: *mut bool,
-) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        let cb = callback.ok_or_else(|| Failure::null("callback is NULL"))?;
-        let bbx = key_box(bbx_min, bbx_max)?;
-        let mut all = true;
-        for leaf in m.leaves_bounded(depth_arg(max_depth)?, bbx) {
-            if !cb(&leaf, user) {
-                all = false;
-                break;
-            }
-        }
-        optional(completed, all);
-        Ok(())
-    })
-}
-
-/// A snapshot of the leaves that `ob_map_for_each_leaf` would visit, in `*out` (free it with
-/// `ob_leaves_free`; it does not change with the map).
+/// A snapshot of the leaves in OctoMap's order (depth first, children 0..7), down to `max_depth`
+/// (0 = 16), within the key box `bbx_min`..`bbx_max` (both NULL for none; OctoMap's
+/// `leaf_bbx_iterator`), in `*out` (free it with `ob_leaves_free`; it does not change with the
+/// map). `OB_INVALID_ARGUMENT` for a depth above 16.
 ///
 /// # Safety
 /// `map` NULL or live; `bbx_min`/`bbx_max` NULL or readable; `out` NULL or writable.
@@ -1015,15 +1041,10 @@ pub unsafe extern "C" fn ob_map_leaves(
     bbx_max: *const OcTreeKey,
     out: *mut *mut ob_leaves,
 ) -> ob_status {
-    guard(|| {
-        let m = &arg(map, "map")?.0;
-        let bbx = key_box(bbx_min, bbx_max)?;
-        if out.is_null() {
-            return Err(Failure::null("out is NULL"));
-        }
-        let v: Vec<Leaf> = m.leaves_bounded(depth_arg(max_depth)?, bbx).collect();
-        out.write(Box::into_raw(Box::new(ob_leaves(v))));
-        Ok(())
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let (m, bbx) = (handle(map, "map")?, key_box(bbx_min, bbx_max)?);
+        new_handle(m.leaves_bounded(depth_arg(max_depth)?, bbx).collect(), out)
     })
 }
 
@@ -1038,19 +1059,8 @@ pub unsafe extern "C" fn ob_leaves_view(
     data: *mut *const Leaf,
     n: *mut usize,
 ) -> ob_status {
-    guard(|| {
-        let l = &arg(leaves, "leaves")?.0;
-        if data.is_null() || n.is_null() {
-            return Err(Failure::null("data or n is NULL"));
-        }
-        data.write(if l.is_empty() {
-            std::ptr::null()
-        } else {
-            l.as_ptr()
-        });
-        n.write(l.len());
-        Ok(())
-    })
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { view(handle(leaves, "leaves")?, data, n) })
 }
 
 /// Frees a leaf snapshot; NULL does nothing.
@@ -1059,7 +1069,8 @@ pub unsafe extern "C" fn ob_leaves_view(
 /// `leaves` must be NULL or a snapshot from `ob_map_leaves` that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_leaves_free(leaves: *mut ob_leaves) {
-    super::free(leaves)
+    // SAFETY: the handle is as the caller promises.
+    unsafe { super::free(leaves) }
 }
 
 // --- files -------------------------------------------------------------------------------------
@@ -1071,8 +1082,9 @@ pub unsafe extern "C" fn ob_leaves_free(leaves: *mut ob_leaves) {
 /// `map` NULL or live; `path` NULL or a NUL-terminated string.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_write_binary(map: *mut ob_map, path: *const c_char) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         Ok(m.write_binary_file(self::path(path)?)?)
     })
 }
@@ -1086,7 +1098,8 @@ pub unsafe extern "C" fn ob_map_write_binary_const(
     map: *const ob_map,
     path: *const c_char,
 ) -> ob_status {
-    guard(|| {
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
         Ok(arg(map, "map")?
             .0
             .write_binary_const_file(self::path(path)?)?)
@@ -1099,7 +1112,8 @@ pub unsafe extern "C" fn ob_map_write_binary_const(
 /// `map` NULL or live; `path` NULL or a NUL-terminated string.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_write(map: *const ob_map, path: *const c_char) -> ob_status {
-    guard(|| Ok(arg(map, "map")?.0.write_file(self::path(path)?)?))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { Ok(handle(map, "map")?.write_file(self::path(path)?)?) })
 }
 
 /// OctoMap's `readBinary(filename)`: replaces the map's nodes and resolution by the `.bt` file.
@@ -1110,8 +1124,9 @@ pub unsafe extern "C" fn ob_map_write(map: *const ob_map, path: *const c_char) -
 /// `map` NULL or live; `path` NULL or a NUL-terminated string.
 #[no_mangle]
 pub unsafe extern "C" fn ob_map_read_binary(map: *mut ob_map, path: *const c_char) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         Ok(m.read_binary_file(self::path(path)?)?)
     })
 }
@@ -1127,7 +1142,8 @@ pub unsafe extern "C" fn ob_map_read(
     options: *const ob_options,
     out: *mut *mut ob_map,
 ) -> ob_status {
-    guard(|| {
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
         if out.is_null() {
             return Err(Failure::null("out is NULL"));
         }
@@ -1145,14 +1161,15 @@ pub unsafe extern "C" fn ob_map_write_binary_buffer(
     map: *mut ob_map,
     out: *mut *mut ob_bytes,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         if out.is_null() {
             return Err(Failure::null("out is NULL"));
         }
         m.to_max_likelihood();
         m.prune();
-        bytes_out(m.binary_bytes(), out)
+        new_handle(m.binary_bytes(), out)
     })
 }
 
@@ -1165,7 +1182,8 @@ pub unsafe extern "C" fn ob_map_write_binary_const_buffer(
     map: *const ob_map,
     out: *mut *mut ob_bytes,
 ) -> ob_status {
-    guard(|| bytes_out(arg(map, "map")?.0.binary_bytes(), out))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { new_handle(handle(map, "map")?.binary_bytes(), out) })
 }
 
 /// As `ob_map_write`, into a new `ob_bytes` in `*out`.
@@ -1177,7 +1195,8 @@ pub unsafe extern "C" fn ob_map_write_buffer(
     map: *const ob_map,
     out: *mut *mut ob_bytes,
 ) -> ob_status {
-    guard(|| bytes_out(arg(map, "map")?.0.full_bytes(), out))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { new_handle(handle(map, "map")?.full_bytes(), out) })
 }
 
 /// As `ob_map_read_binary`, from the `n` bytes at `data` (NULL when `n` is 0).
@@ -1190,8 +1209,9 @@ pub unsafe extern "C" fn ob_map_read_binary_buffer(
     data: *const u8,
     n: usize,
 ) -> ob_status {
-    guard(|| {
-        let m = &mut arg_mut(map, "map")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let m = handle_mut(map, "map")?;
         Ok(m.read_binary(bytes(data, n)?)?)
     })
 }
@@ -1207,7 +1227,8 @@ pub unsafe extern "C" fn ob_map_read_buffer(
     options: *const ob_options,
     out: *mut *mut ob_map,
 ) -> ob_status {
-    guard(|| {
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
         if out.is_null() {
             return Err(Failure::null("out is NULL"));
         }
@@ -1226,19 +1247,8 @@ pub unsafe extern "C" fn ob_bytes_view(
     data: *mut *const u8,
     n: *mut usize,
 ) -> ob_status {
-    guard(|| {
-        let b = &arg(bytes, "bytes")?.0;
-        if data.is_null() || n.is_null() {
-            return Err(Failure::null("data or n is NULL"));
-        }
-        data.write(if b.is_empty() {
-            std::ptr::null()
-        } else {
-            b.as_ptr()
-        });
-        n.write(b.len());
-        Ok(())
-    })
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { view(handle(bytes, "bytes")?, data, n) })
 }
 
 /// Frees bytes from this library; NULL does nothing.
@@ -1247,5 +1257,6 @@ pub unsafe extern "C" fn ob_bytes_view(
 /// `bytes` must be NULL or bytes from this library that were not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_bytes_free(bytes: *mut ob_bytes) {
-    super::free(bytes)
+    // SAFETY: the handle is as the caller promises.
+    unsafe { super::free(bytes) }
 }

@@ -6,16 +6,23 @@
 //!   `OB_OK`;
 //! * a NULL handle or buffer gives `OB_NULL_ARGUMENT`, never a crash; `*_free(NULL)` does nothing;
 //! * a failure stores a message that `ob_last_error_message` returns on the same thread;
-//! * the body runs inside a panic boundary: a panic becomes `OB_PANIC` and never unwinds into C.
+//! * the body runs inside a panic boundary: a panic becomes `OB_PANIC` and never unwinds into C;
+//! * a handle passed to a call that returned `OB_PANIC` is poisoned: every later call on it
+//!   returns `OB_PANIC` again, and only `*_free` works (see `Poison`);
+//! * data of variable length comes back as a view (a pointer and a count) into a handle, valid
+//!   while the handle lives and is not changed.
 //!
 //! One handle is used by one thread at a time; different handles may be used from many threads
 //! at once.
 
 #![allow(non_camel_case_types)]
+#![deny(unsafe_op_in_unsafe_fn, clippy::undocumented_unsafe_blocks)]
 
 mod batch;
 mod map;
 mod ray;
+#[cfg(test)]
+mod tests;
 mod updater;
 
 pub use batch::*;
@@ -26,6 +33,7 @@ pub use updater::*;
 use std::cell::RefCell;
 use std::ffi::{c_char, c_int, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::batch::{Method, Options};
 use crate::error::{Error, ErrorKind};
@@ -47,7 +55,8 @@ pub enum ob_status {
     OB_IO = 4,
     /// A file or buffer is not in the expected format.
     OB_FORMAT = 5,
-    /// A panic inside octobatch was caught at the boundary (a bug: please report it).
+    /// A panic inside octobatch was caught at the boundary (a bug: please report it). The
+    /// handles passed to the call are poisoned: every later call with them returns `OB_PANIC`.
     OB_PANIC = 6,
     /// Memory that the input asked for could not be allocated; the handle stays usable (a map
     /// that ran out while applying updates is cleared, see `ob_map_insert_point_cloud`).
@@ -99,6 +108,138 @@ pub(crate) type Result<T> = std::result::Result<T, Failure>;
 
 thread_local! {
     static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+    /// The poison flags of the handles that the running call has borrowed (see [`Poison`]).
+    static BORROWED: RefCell<Vec<*const Poison>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Whether a handle is poisoned: set when a call that borrowed the handle panicked, which may
+/// have left it half changed. A poisoned handle fails every later call with `OB_PANIC` (rather
+/// than answering from a state that no rule describes); freeing it works as always.
+#[derive(Debug, Default)]
+pub(crate) struct Poison(AtomicBool);
+
+/// A C handle type: a tuple struct of the value it owns and its [`Poison`] flag.
+pub(crate) trait Handle: Sized {
+    /// What the handle owns.
+    type Value;
+    /// A new handle owning `value`, not poisoned.
+    fn wrap(value: Self::Value) -> Self;
+    /// The value and the flag.
+    fn parts(&self) -> (&Self::Value, &Poison);
+    /// The value, to change it.
+    fn value_mut(&mut self) -> &mut Self::Value;
+}
+
+/// Implements [`Handle`] for tuple structs `name(pub(crate) Value, Poison)`.
+macro_rules! handles {
+    ($($name:ident($value:ty)),* $(,)?) => {$(
+        impl $crate::ffi::Handle for $name {
+            type Value = $value;
+            fn wrap(value: $value) -> Self {
+                Self(value, Default::default())
+            }
+            fn parts(&self) -> (&$value, &$crate::ffi::Poison) {
+                (&self.0, &self.1)
+            }
+            fn value_mut(&mut self) -> &mut $value {
+                &mut self.0
+            }
+        }
+    )*};
+}
+pub(crate) use handles;
+
+#[cfg(test)]
+thread_local! {
+    /// The test-only hook: the handle borrows left on this thread before one panics (0: none).
+    static PANIC_AT: std::cell::Cell<u32> = const { std::cell::Cell::new(0) };
+}
+
+/// Makes the `nth` handle borrowed from now on, on this thread, panic as a bug would, after it
+/// was noted for poisoning (tests only).
+#[cfg(test)]
+pub(crate) fn panic_at_borrow(nth: u32) {
+    PANIC_AT.with(|p| p.set(nth));
+}
+
+/// Admits a handle named `what` to the running call: `OB_PANIC` when it is poisoned; otherwise
+/// its flag is noted, so that a panic in this call poisons it.
+fn admit(poison: &Poison, what: &str) -> Result<()> {
+    if poison.0.load(Ordering::Relaxed) {
+        return Err(Failure {
+            status: ob_status::OB_PANIC,
+            message: format!("{what} is poisoned: an earlier call on it panicked; free it"),
+        });
+    }
+    BORROWED.with(|b| b.borrow_mut().push(poison));
+    #[cfg(test)]
+    if PANIC_AT.with(|p| p.replace(p.get().saturating_sub(1)) == 1) {
+        panic!("forced by the test hook");
+    }
+    Ok(())
+}
+
+/// Borrows the handle at `ptr` for a call that only reads it: `OB_NULL_ARGUMENT` naming `what`
+/// for NULL, `OB_PANIC` when it is poisoned.
+///
+/// # Safety
+/// `ptr` must be NULL or a live handle that nothing changes during `'a`.
+pub(crate) unsafe fn handle<'a, H: Handle + 'a>(ptr: *const H, what: &str) -> Result<&'a H::Value> {
+    // SAFETY: as the caller promises.
+    let h = unsafe { ptr.as_ref() }.ok_or_else(|| Failure::null(format!("{what} is NULL")))?;
+    let (value, poison) = h.parts();
+    admit(poison, what)?;
+    Ok(value)
+}
+
+/// [`handle`] for a call that changes the handle.
+///
+/// # Safety
+/// `ptr` must be NULL or a live handle that nothing else uses during `'a`.
+pub(crate) unsafe fn handle_mut<'a, H: Handle + 'a>(
+    ptr: *mut H,
+    what: &str,
+) -> Result<&'a mut H::Value> {
+    // SAFETY: as the caller promises.
+    let h = unsafe { ptr.as_mut() }.ok_or_else(|| Failure::null(format!("{what} is NULL")))?;
+    admit(h.parts().1, what)?;
+    Ok(h.value_mut())
+}
+
+/// Boxes a new handle owning `value` into `*out` (free it with the type's `*_free`).
+///
+/// # Safety
+/// `out` must be NULL or valid for writing a pointer.
+pub(crate) unsafe fn new_handle<H: Handle>(value: H::Value, out: *mut *mut H) -> Result<()> {
+    if out.is_null() {
+        // (Checked before boxing: the value is dropped here, not leaked.)
+        return Err(Failure::null("out is NULL"));
+    }
+    // SAFETY: `out` is non-null and, as the caller promises, writable.
+    unsafe { out.write(Box::into_raw(Box::new(H::wrap(value)))) };
+    Ok(())
+}
+
+/// Writes a view of `items` to `*data` (NULL when empty) and `*n`, both or neither.
+///
+/// # Safety
+/// `data` and `n` must be NULL or valid for writes.
+pub(crate) unsafe fn view<T>(items: &[T], data: *mut *const T, n: *mut usize) -> Result<()> {
+    if data.is_null() || n.is_null() {
+        let what = if data.is_null() { "data" } else { "n" };
+        return Err(Failure::null(format!("{what} is NULL")));
+    }
+    let start = if items.is_empty() {
+        std::ptr::null()
+    } else {
+        items.as_ptr()
+    };
+    // SAFETY: both are non-null, and the caller promises that they are writable.
+    unsafe {
+        data.write(start);
+        n.write(items.len());
+    }
+    Ok(())
 }
 
 fn set_last_error(message: &str) {
@@ -109,10 +250,14 @@ fn set_last_error(message: &str) {
 /// Runs `body` inside the panic boundary and turns its result into a status code (running out
 /// of memory deep inside, see [`crate::memory`], into `OB_OUT_OF_MEMORY`).
 pub(crate) fn guard(body: impl FnOnce() -> Result<()>) -> ob_status {
+    BORROWED.with(|b| b.borrow_mut().clear());
     // The body's own result, or running out of memory inside it.
     let caught = catch_unwind(AssertUnwindSafe(|| {
         crate::memory::catch(|| Ok(body())).unwrap_or_else(|oom| Err(oom.into()))
     }));
+    if caught.is_err() {
+        poison_borrowed();
+    }
     match caught {
         Ok(Ok(())) => ob_status::OB_OK,
         Ok(Err(e)) => {
@@ -129,6 +274,17 @@ pub(crate) fn guard(body: impl FnOnce() -> Result<()>) -> ob_status {
             ob_status::OB_PANIC
         }
     }
+}
+
+/// Poisons the handles that the running call borrowed (it panicked).
+fn poison_borrowed() {
+    BORROWED.with(|b| {
+        for &poison in b.borrow().iter() {
+            // SAFETY: the call borrowed these handles, and the C caller keeps them alive for the
+            // whole call, so they still exist while the call returns.
+            unsafe { (*poison).0.store(true, Ordering::Relaxed) };
+        }
+    });
 }
 
 /// The options at `o` (NULL: the defaults), their method code checked.
@@ -193,17 +349,8 @@ pub(crate) unsafe fn free<T>(handle: *mut T) {
 /// # Safety
 /// `ptr` must be NULL or valid for reads of a `T` for the lifetime `'a`.
 pub(crate) unsafe fn arg<'a, T>(ptr: *const T, what: &str) -> Result<&'a T> {
-    ptr.as_ref()
-        .ok_or_else(|| Failure::null(format!("{what} is NULL")))
-}
-
-/// Borrows `*ptr` mutably, or fails with `OB_NULL_ARGUMENT` naming `what`.
-///
-/// # Safety
-/// `ptr` must be NULL or valid for reads and writes of a `T` for `'a`, and not aliased.
-pub(crate) unsafe fn arg_mut<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T> {
-    ptr.as_mut()
-        .ok_or_else(|| Failure::null(format!("{what} is NULL")))
+    // SAFETY: as the caller promises.
+    unsafe { ptr.as_ref() }.ok_or_else(|| Failure::null(format!("{what} is NULL")))
 }
 
 /// Reads three floats, or fails with `OB_NULL_ARGUMENT` naming `what`.
@@ -211,10 +358,22 @@ pub(crate) unsafe fn arg_mut<'a, T>(ptr: *mut T, what: &str) -> Result<&'a mut T
 /// # Safety
 /// `ptr` must be NULL or valid for reads of three `float`s.
 pub(crate) unsafe fn point(ptr: *const f32, what: &str) -> Result<[f32; 3]> {
-    if ptr.is_null() {
+    // SAFETY: as the caller promises; `f32` has the alignment of `[f32; 3]`.
+    unsafe { arg(ptr.cast::<[f32; 3]>(), what) }.copied()
+}
+
+/// Writes `values` to the array at `out`, or fails with `OB_NULL_ARGUMENT` naming `what`.
+///
+/// # Safety
+/// `out` must be NULL or valid for writes of `values.len()` items.
+pub(crate) unsafe fn write_array<T: Copy>(out: *mut T, values: &[T], what: &str) -> Result<()> {
+    if out.is_null() {
         return Err(Failure::null(format!("{what} is NULL")));
     }
-    Ok([*ptr, *ptr.add(1), *ptr.add(2)])
+    // SAFETY: `out` is non-null and, as the caller promises, writable for `values.len()`
+    // items; `values` is a distinct Rust slice, so the two do not overlap.
+    unsafe { std::ptr::copy_nonoverlapping(values.as_ptr(), out, values.len()) };
+    Ok(())
 }
 
 /// The `n` items at `p` as a slice, or an error naming the argument `what`: `OB_NULL_ARGUMENT`
@@ -250,7 +409,8 @@ pub(crate) unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&
 /// # Safety
 /// `xyz` must be NULL or valid for reads of `3 * n` floats.
 pub(crate) unsafe fn points<'a>(xyz: *const f32, n: usize) -> Result<&'a [[f32; 3]]> {
-    slice(xyz.cast::<[f32; 3]>(), n, "xyz")
+    // SAFETY: as the caller promises; `slice` checks the alignment.
+    unsafe { slice(xyz.cast::<[f32; 3]>(), n, "xyz") }
 }
 
 /// Writes `value` to `out`, or fails with `OB_NULL_ARGUMENT` naming `what`.
@@ -261,7 +421,8 @@ pub(crate) unsafe fn write<T>(out: *mut T, value: T, what: &str) -> Result<()> {
     if out.is_null() {
         return Err(Failure::null(format!("{what} is NULL")));
     }
-    out.write(value);
+    // SAFETY: `out` is non-null and, as the caller promises, writable.
+    unsafe { out.write(value) };
     Ok(())
 }
 

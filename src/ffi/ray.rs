@@ -1,10 +1,12 @@
 //! `ob_key_ray`: the cells of one ray, as OctoMap's `KeyRay`.
 
-use super::{arg, guard, ob_status, Failure};
+use super::{guard, handle, handles, new_handle, ob_status, view, Poison};
 use crate::key::OcTreeKey;
 
 /// The keys of one cast ray (see `ob_updater_compute_ray_keys`). One thread at a time.
-pub struct ob_key_ray(pub(crate) Vec<OcTreeKey>);
+pub struct ob_key_ray(pub(crate) Vec<OcTreeKey>, Poison);
+
+handles!(ob_key_ray(Vec<OcTreeKey>));
 
 /// Creates an empty key ray in `*out`; free it with `ob_key_ray_free`.
 ///
@@ -12,13 +14,8 @@ pub struct ob_key_ray(pub(crate) Vec<OcTreeKey>);
 /// `out` must be NULL or valid for writing a pointer.
 #[no_mangle]
 pub unsafe extern "C" fn ob_key_ray_new(out: *mut *mut ob_key_ray) -> ob_status {
-    guard(|| {
-        if out.is_null() {
-            return Err(Failure::null("out is NULL"));
-        }
-        out.write(Box::into_raw(Box::new(ob_key_ray(Vec::new()))));
-        Ok(())
-    })
+    // SAFETY: `out` is as the caller promises.
+    guard(|| unsafe { new_handle(Vec::new(), out) })
 }
 
 /// Frees a key ray; NULL does nothing.
@@ -27,19 +24,21 @@ pub unsafe extern "C" fn ob_key_ray_new(out: *mut *mut ob_key_ray) -> ob_status 
 /// `ray` must be NULL or a key ray from `ob_key_ray_new` that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_key_ray_free(ray: *mut ob_key_ray) {
-    super::free(ray)
+    // SAFETY: `ray` is as the caller promises.
+    unsafe { super::free(ray) }
 }
 
-/// Writes a view of the ray's keys to `*keys` and their count to `*n` (`*keys` may be NULL when
-/// `*n` is 0). The view lives until the ray is freed or cast again.
+/// Writes a view of the ray's keys to `*data` and their count to `*n` (`*data` is NULL when `*n`
+/// is 0). The view lives until the ray is freed or cast again.
 ///
 /// # Safety
-/// `ray` must be NULL or a live key ray; `keys` and `n` NULL or valid for writes.
+/// `ray` must be NULL or a live key ray; `data` and `n` NULL or valid for writes.
 #[no_mangle]
-pub unsafe extern "C" fn ob_key_ray_keys(
+pub unsafe extern "C" fn ob_key_ray_view(
     ray: *const ob_key_ray,
-    keys: *mut *const OcTreeKey,
+    data: *mut *const OcTreeKey,
     n: *mut usize,
 ) -> ob_status {
-    guard(|| super::batch::view(&arg(ray, "ray")?.0, keys, n))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { view(handle(ray, "ray")?, data, n) })
 }

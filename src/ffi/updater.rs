@@ -1,9 +1,12 @@
 //! `ob_updater`: batches scans into `ob_batch`es, and the key math of its resolution.
 
+use std::cell::OnceCell;
 use std::ffi::c_double;
 
-use super::Failure;
-use super::{arg, arg_mut, guard, ob_batch, ob_key_ray, ob_status, point, write};
+use super::{
+    guard, handle, handle_mut, handles, new_handle, ob_batch, ob_key_ray, ob_status, point, view,
+    write, write_array, Poison,
+};
 use crate::batch::{BoundingBox, Options, UpdateParams, Updater};
 use crate::error::Error;
 use crate::key::OcTreeKey;
@@ -64,7 +67,59 @@ pub struct ob_pose {
 /// After `fork()`, an updater made before it works in the child too (the child has none of its
 /// threads, so the calling thread does all the work there, with the same results) and is freed
 /// there as anywhere. `ob_updater_free` returns after the updater's threads have exited.
-pub struct ob_updater(Updater);
+pub struct ob_updater(State, Poison);
+
+handles!(ob_updater(State));
+
+/// One thread's share of a batch's ray distribution (see `ob_updater_distribution`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ob_thread_share {
+    /// Smallest azimuth of the share's box in spherical coordinates (radians).
+    pub azimuth_min: f32,
+    /// Largest azimuth of the box.
+    pub azimuth_max: f32,
+    /// Smallest polar angle of the box (radians).
+    pub polar_min: f32,
+    /// Largest polar angle of the box.
+    pub polar_max: f32,
+    /// Rays in the share.
+    pub rays: usize,
+    /// Estimated workload: cells to traverse.
+    pub workload: u64,
+}
+
+/// What an `ob_updater` owns: the updater and, made when first asked for, the C form of its last
+/// batch's distribution.
+pub(crate) struct State {
+    updater: Updater,
+    shares: OnceCell<Vec<ob_thread_share>>,
+}
+
+impl State {
+    /// The shares of the last batch's distribution, one per thread (none when it was not
+    /// distributed).
+    fn shares(&self) -> &[ob_thread_share] {
+        self.shares.get_or_init(|| {
+            let Some(d) = self.updater.distribution() else {
+                return Vec::new();
+            };
+            (0..d.threads())
+                .map(|t| {
+                    let b = d.boxes.get(t).copied().unwrap_or_default();
+                    ob_thread_share {
+                        azimuth_min: b.azimuth[0],
+                        azimuth_max: b.azimuth[1],
+                        polar_min: b.polar[0],
+                        polar_max: b.polar[1],
+                        rays: d.rays_of(t).len(),
+                        workload: d.workload_of(t),
+                    }
+                })
+                .collect()
+        })
+    }
+}
 
 /// The default options: all cores, `OB_METHOD_AUTO`, not strict. Thread-safe.
 #[no_mangle]
@@ -94,8 +149,8 @@ pub extern "C" fn ob_update_params_default() -> ob_update_params {
 /// # Safety
 /// `p` must be NULL or point to an `ob_update_params`.
 unsafe fn update_params(p: *const ob_update_params) -> UpdateParams {
-    let p = p
-        .as_ref()
+    // SAFETY: as the caller promises.
+    let p = unsafe { p.as_ref() }
         .copied()
         .unwrap_or_else(|| ob_update_params_default());
     UpdateParams {
@@ -122,13 +177,11 @@ pub unsafe extern "C" fn ob_updater_new(
     options: *const ob_options,
     out: *mut *mut ob_updater,
 ) -> ob_status {
-    guard(|| {
-        if out.is_null() {
-            return Err(Failure::null("out is NULL"));
-        }
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
         let updater = Updater::new(resolution, super::options(options)?)?;
-        out.write(Box::into_raw(Box::new(ob_updater(updater))));
-        Ok(())
+        let shares = OnceCell::new();
+        new_handle(State { updater, shares }, out)
     })
 }
 
@@ -138,7 +191,8 @@ pub unsafe extern "C" fn ob_updater_new(
 /// `updater` must be NULL or an updater from `ob_updater_new` that was not freed yet.
 #[no_mangle]
 pub unsafe extern "C" fn ob_updater_free(updater: *mut ob_updater) {
-    super::free(updater)
+    // SAFETY: `updater` is as the caller promises.
+    unsafe { super::free(updater) }
 }
 
 /// Writes the updater's resolution to `*out`.
@@ -150,7 +204,8 @@ pub unsafe extern "C" fn ob_updater_resolution(
     updater: *const ob_updater,
     out: *mut c_double,
 ) -> ob_status {
-    guard(|| write(out, arg(updater, "updater")?.0.resolution(), "out"))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write(out, updater_ref(updater)?.resolution(), "out") })
 }
 
 /// Batches one scan into `batch`, replacing its contents (and reusing its memory).
@@ -182,12 +237,15 @@ pub unsafe extern "C" fn ob_updater_compute_update(
     params: *const ob_update_params,
     batch: *mut ob_batch,
 ) -> ob_status {
-    guard(|| {
-        let u = &mut arg_mut(updater, "updater")?.0;
-        let b = &mut arg_mut(batch, "batch")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let state = handle_mut(updater, "updater")?;
+        let b = handle_mut(batch, "batch")?;
         let scan = super::scan(xyz, n, origin, frame)?;
-        let params = update_params(params);
-        Ok(u.compute_update_into(&scan, &params, b)?)
+        state.shares.take();
+        Ok(state
+            .updater
+            .compute_update_into(&scan, &update_params(params), b)?)
     })
 }
 
@@ -202,12 +260,10 @@ pub unsafe extern "C" fn ob_updater_coord_to_key(
     xyz: *const f32,
     out: *mut OcTreeKey,
 ) -> ob_status {
-    guard(|| {
-        let u = &arg(updater, "updater")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let u = updater_ref(updater)?;
         let p = point(xyz, "xyz")?;
-        if out.is_null() {
-            return Err(Failure::null("out is NULL"));
-        }
         let key = u
             .keys()
             .point_to_key_checked(p)
@@ -226,14 +282,10 @@ pub unsafe extern "C" fn ob_updater_key_to_coord(
     key: OcTreeKey,
     xyz_out: *mut f32,
 ) -> ob_status {
-    guard(|| {
-        let u = &arg(updater, "updater")?.0;
-        if xyz_out.is_null() {
-            return Err(Failure::null("xyz_out is NULL"));
-        }
-        let p = u.keys().key_to_point(key);
-        std::ptr::copy_nonoverlapping(p.as_ptr(), xyz_out, 3);
-        Ok(())
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let p = updater_ref(updater)?.keys().key_to_point(key);
+        write_array(xyz_out, &p, "xyz_out")
     })
 }
 
@@ -250,16 +302,15 @@ pub unsafe extern "C" fn ob_updater_compute_ray_keys(
     end: *const f32,
     ray: *mut ob_key_ray,
 ) -> ob_status {
-    guard(|| {
-        let u = &arg(updater, "updater")?.0;
-        let r = &mut arg_mut(ray, "ray")?.0;
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe {
+        let u = updater_ref(updater)?;
+        let r = handle_mut(ray, "ray")?;
         let (o, e) = (point(origin, "origin")?, point(end, "end")?);
         for (p, what) in [(o, "origin"), (e, "end")] {
             if u.keys().point_to_key_checked(p).is_none() {
-                return Err(Error::out_of_range(format!(
-                    "ray {what} {p:?} is outside the key range"
-                ))
-                .into());
+                let message = format!("ray {what} {p:?} is outside the key range");
+                return Err(Error::out_of_range(message).into());
             }
         }
         Ok(crate::ray::compute_ray_keys(u.keys(), o, e, r)?)
@@ -275,40 +326,32 @@ pub unsafe extern "C" fn ob_updater_threads(
     updater: *const ob_updater,
     out: *mut usize,
 ) -> ob_status {
-    guard(|| write(out, arg(updater, "updater")?.0.threads(), "out"))
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { write(out, updater_ref(updater)?.threads(), "out") })
 }
 
-/// Describes thread `thread`'s share of the last batch's ray distribution: its box in spherical
-/// coordinates (`box_out` = azimuth min, azimuth max, polar min, polar max; radians), its ray
-/// count and its estimated workload. `OB_OUT_OF_RANGE` when the last batch was not distributed
-/// (only `OB_METHOD_KD_MIDPOINT` and `OB_METHOD_KD_BALANCED` distribute; or no batch yet) or
-/// `thread` is not below the thread count.
+/// Writes a view of the last batch's ray distribution, one share per thread, to `*data` and
+/// the number of shares to `*n` (0 when the last batch was not distributed: only
+/// `OB_METHOD_KD_MIDPOINT` and `OB_METHOD_KD_BALANCED` distribute rays up front). The view
+/// lives until the updater is freed or batches again.
 ///
 /// # Safety
-/// `updater` NULL or live; `box_out` NULL or 4 writable floats; `rays` and `workload` NULL or
-/// writable.
+/// `updater` NULL or live; `data` and `n` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn ob_updater_distribution(
     updater: *const ob_updater,
-    thread: usize,
-    box_out: *mut f32,
-    rays: *mut usize,
-    workload: *mut u64,
+    data: *mut *const ob_thread_share,
+    n: *mut usize,
 ) -> ob_status {
-    guard(|| {
-        let u = &arg(updater, "updater")?.0;
-        if box_out.is_null() || rays.is_null() || workload.is_null() {
-            return Err(Failure::null("an output is NULL"));
-        }
-        let d = u
-            .distribution()
-            .filter(|d| thread < d.threads())
-            .ok_or_else(|| Error::out_of_range(format!("no distribution for thread {thread}")))?;
-        let b = d.boxes.get(thread).copied().unwrap_or_default();
-        let values = [b.azimuth[0], b.azimuth[1], b.polar[0], b.polar[1]];
-        std::ptr::copy_nonoverlapping(values.as_ptr(), box_out, 4);
-        rays.write(d.rays_of(thread).len());
-        workload.write(d.workload_of(thread));
-        Ok(())
-    })
+    // SAFETY: the pointers are as the caller promises.
+    guard(|| unsafe { view(handle(updater, "updater")?.shares(), data, n) })
+}
+
+/// The updater behind `updater`, for reading.
+///
+/// # Safety
+/// As [`handle`].
+unsafe fn updater_ref<'a>(updater: *const ob_updater) -> super::Result<&'a Updater> {
+    // SAFETY: as the caller promises.
+    unsafe { handle(updater, "updater") }.map(|s| &s.updater)
 }
