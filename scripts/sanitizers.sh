@@ -12,7 +12,7 @@
 #      -Zsanitizer=address (optimised, without LTO), as the C++ ASan build of scripts/test.sh
 #      does for the C++ side.
 #   3. Miri: the unit tests of the modules with `unsafe` (team, grid, merge, store, the parallel
-#      apply's map tests) and the C ABI test (tests/ffi.rs), on small inputs (`cfg!(miri)`),
+#      apply's map tests, the C ABI's poisoning) and the C ABI test (tests/ffi.rs), on small inputs (`cfg!(miri)`),
 #      compiled with AVX2 enabled so that the AVX2 code of packet.rs and grid.rs is interpreted
 #      too, under Stacked Borrows (Miri's default, the stricter model) with its leak check.
 # Each step first checks that its tools are there (nightly, the miri and rust-src components,
@@ -151,7 +151,7 @@ miri() {
   cargo "+$nightly" miri setup
   local cargo=(env RUSTFLAGS="-Ctarget-feature=+avx2,+popcnt"
     cargo "+$nightly" miri test "${library[@]}" --target-dir "$target_dir/miri")
-  "${cargo[@]}" --lib -- batch::team batch::grid batch::merge map::store map::tests
+  "${cargo[@]}" --lib -- batch::team batch::grid batch::merge map::store map::tests ffi::tests
   "${cargo[@]}" --test ffi -- batches_through bad_arguments a_map
 }
 
