@@ -129,6 +129,9 @@ endif()
 octobatch_test(test_map_queries test_map_queries.cpp)
 octobatch_test(test_map_changes test_map_changes.cpp)
 octobatch_test(test_map_rays test_map_rays.cpp)
+# The whole tree and single nodes: begin_tree, calcNumNodes, memoryFullGrid, operator==, copies,
+# deleteNode.
+octobatch_test(test_map_tree test_map_tree.cpp)
 octobatch_test(test_map_files test_map_files.cpp)
 # applyBatch and the drop-ins into OctoMap's OcTree, ColorOcTree, OcTreeStamped and a derived class.
 octobatch_test(test_apply_batch test_apply_batch.cpp)

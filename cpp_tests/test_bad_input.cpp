@@ -973,6 +973,67 @@ std::size_t thread_count() {
 }
 
 // ob_updater_free and ob_map_free return only after every thread of the handle has exited.
+// The map's whole-tree and node calls: NULL arguments, depths above 16, points out of range,
+// and views as the other views.
+void test_map_tree_calls() {
+  ob_map* m = nullptr;
+  EXPECT_OK(ob_map_new(0.1, nullptr, &m));
+  const ob_key key = {{40000, 30000, 32768}};
+  EXPECT_OK(ob_map_update_node_occupied(m, key, true, false, nullptr));
+
+  ob_map* copy = nullptr;
+  EXPECT_FAIL(ob_map_clone(nullptr, &copy), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_clone(m, nullptr), OB_NULL_ARGUMENT);
+  CHECK(copy == nullptr);
+  EXPECT_OK(ob_map_clone(m, &copy));
+  bool equal = false;
+  EXPECT_FAIL(ob_map_equal(nullptr, m, &equal), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_equal(m, nullptr, &equal), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_equal(m, copy, nullptr), OB_NULL_ARGUMENT);
+  CHECK(!equal);
+  EXPECT_OK(ob_map_equal(m, copy, &equal));
+  CHECK(equal);
+
+  std::size_t count = kCountSentinel;
+  EXPECT_FAIL(ob_map_calc_num_nodes(nullptr, &count), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_calc_num_nodes(m, nullptr), OB_NULL_ARGUMENT);
+  CHECK(count == kCountSentinel);
+  EXPECT_OK(ob_map_calc_num_nodes(m, &count));
+  CHECK(count == 17);
+  std::uint64_t bytes = kCountSentinel;
+  EXPECT_FAIL(ob_map_memory_full_grid(nullptr, &bytes), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_memory_full_grid(m, nullptr), OB_NULL_ARGUMENT);
+  CHECK(bytes == kCountSentinel);
+
+  ob_tree_nodes* nodes = nullptr;
+  EXPECT_FAIL(ob_map_tree_nodes(nullptr, 0, &nodes), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_tree_nodes(m, 0, nullptr), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_tree_nodes(m, 17, &nodes), OB_INVALID_ARGUMENT);
+  CHECK(nodes == nullptr);
+  EXPECT_OK(ob_map_tree_nodes(m, 0, &nodes));
+  CHECK(check_view(ob_tree_nodes_view, static_cast<const ob_tree_nodes*>(nodes)) == 17);
+  ob_tree_nodes_free(nodes);
+  ob_tree_nodes_free(nullptr);
+
+  bool r = true;
+  const float far[3] = {1e6f, 0, 0}, nan[3] = {kNaN, 0, 0};
+  EXPECT_FAIL(ob_map_delete_node(nullptr, key, 0, &r), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_delete_node(copy, key, 17, &r), OB_INVALID_ARGUMENT);
+  EXPECT_FAIL(ob_map_delete_node_point(copy, nullptr, 0, &r), OB_NULL_ARGUMENT);
+  EXPECT_FAIL(ob_map_delete_node_point(nullptr, far, 0, &r), OB_NULL_ARGUMENT);
+  CHECK(r);
+  EXPECT_OK(ob_map_delete_node_point(copy, far, 0, &r));
+  CHECK(!r);
+  r = true;
+  EXPECT_OK(ob_map_delete_node_point(copy, nan, 0, &r));
+  CHECK(!r);
+  EXPECT_OK(ob_map_delete_node(copy, key, 0, nullptr));  // the result may be dropped
+  EXPECT_OK(ob_map_equal(m, copy, &equal));
+  CHECK(!equal);
+  ob_map_free(copy);
+  ob_map_free(m);
+}
+
 void test_free_joins() {
   const std::vector<float> scan = good_scan();
   for (std::uint32_t threads : {2u, 3u, 8u}) {
@@ -1013,6 +1074,7 @@ void test_free_joins() {
 int main() {
   test_status_str();
   test_free_joins();
+  test_map_tree_calls();
   test_huge_counts();
   test_last_error_thread_local();
   test_updater_new();

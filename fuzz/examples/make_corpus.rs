@@ -374,12 +374,39 @@ fn sequences(c: &mut Corpus, scan: &[Point3]) {
     abi.extend_from_slice(&[69, 0xff, 1, 1, 0, 0, 1, 255, 255, 70, 0xff]); // ob_map_leaves
     abi.extend_from_slice(&[68, 0xff]); // the changed keys' view, their end
     let mut seeds = vec![("map-updater-batch".to_string(), abi)];
+    // The tree as a whole and node deletion: a scan inserted, copied and compared, node
+    // snapshots at two depths, deletes of a key, of points (one not finite) and of the eight
+    // octants of the copy, until only its root is left.
+    let mut tree = vec![25, 0xff, 0, 0, 4, 0]; // ob_map_new(0.1, 1 thread, auto)
+    tree.extend_from_slice(&abi_insert(&scan[2500..])); // ob_map_insert_point_cloud
+    tree.extend_from_slice(&[84, 0x07]); // ob_map_clone into slot 1
+    tree.extend_from_slice(&[85, 0x0f]); // ob_map_equal of the two: true
+    tree.extend_from_slice(&[86, 0xff, 0]); // ob_map_tree_nodes, every depth
+    tree.extend_from_slice(&[90, 0x03, 5, 1, 0x88, 0x88]); // delete_node: depth 8, the origin
+    tree.extend_from_slice(&[89, 0xff]); // calc_num_nodes (below the size now), memory_full_grid
+    tree.extend_from_slice(&[85, 0x0f]); // ob_map_equal: false
+    tree.extend_from_slice(&[86, 0xff, 4, 87, 0x07]); // ob_map_tree_nodes to depth 12, its view
+    tree.extend_from_slice(&[91, 0x07, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0]); // the origin's cell
+    tree.extend_from_slice(&[91 | 0x80, 0x07, 0, 192, 0, 0, 0, 0, 0, 0]); // a NaN point: nothing
+    tree.extend_from_slice(&[90, 0x01, 2, 0, 0, 0, 0, 0, 0, 0]); // an octant, out NULL
+    tree.extend_from_slice(&[90 | 0x80, 0x03, 6, 1, 0, 0]); // depth 17: OB_INVALID_ARGUMENT
+    tree.extend_from_slice(&[86 | 0x80, 0xff, 7]); // depth u32::MAX: OB_INVALID_ARGUMENT
+    for octant in 0..8u8 {
+        // ob_map_delete_node of the copy's octants (depth 1): the last one gives true.
+        let k = |axis: u8| if octant & (1 << axis) != 0 { 0x80 } else { 0 };
+        tree.extend_from_slice(&[90 | 0x80, 0x03, 2, 0, 0, k(0), 0, k(1), 0, k(2)]);
+    }
+    tree.extend_from_slice(&[90 | 0x80, 0x03, 0, 1, 0, 0]); // the root alone: nothing
+    tree.extend_from_slice(&[86 | 0x80, 0xff, 0, 89 | 0x80, 0xff]); // the root, its counts
+    tree.extend_from_slice(&[84 | 0x80, 0x03, 85, 0x0f, 59 | 0x80, 0xff]); // copied, compared
+    tree.extend_from_slice(&[88, 0xff, 87, 0x07]); // a snapshot freed, the view of none
+    seeds.push(("tree-delete".to_string(), tree));
     // Every operation with valid pointers, on handles that hold something: two threads and the
     // k-d method (a distribution), a scan batched, applied and inserted with change detection
     // on, then the rest in order (each with the arguments that zeros decode to), the frees
     // last; in two halves (the two codes of ob_map_new and ob_updater_new one in each), for the
     // calls an execution makes at most.
-    let frees = [3u8, 16, 23, 27, 71, 83];
+    let frees = [3u8, 16, 23, 27, 71, 83, 88];
     let setup = [1u8, 2, 15, 22, 25, 26, 66, 5, 47, 43];
     let rest: Vec<u8> = (0..OPS)
         .filter(|op| !frees.contains(op) && !setup.contains(op))

@@ -8,7 +8,7 @@ use std::ptr::{null, null_mut, NonNull};
 
 use octobatch::batch::{BatchStats, ThreadStats, MAX_THREADS};
 use octobatch::ffi::*;
-use octobatch::map::{NodeInfo, Occupancy, Probabilities};
+use octobatch::map::{Leaf, NodeInfo, Occupancy, Probabilities, TreeNode};
 use octobatch::OcTreeKey;
 
 use crate::input::Input;
@@ -18,7 +18,7 @@ pub const MAX_CALLS: usize = 64;
 
 /// The number of operations: an op byte picks operation `(byte & 127) % OPS` on slot
 /// `byte >> 7`.
-pub const OPS: u8 = 84;
+pub const OPS: u8 = 92;
 
 /// Resolutions handed to `ob_updater_new` and `ob_map_new` (valid and invalid ones).
 const RESOLUTIONS: [f64; 12] = [
@@ -94,6 +94,7 @@ struct Handles {
     leaves: [*mut ob_leaves; 2],
     changed: [*mut ob_changed_keys; 2],
     bytes: [*mut ob_bytes; 2],
+    tree_nodes: [*mut ob_tree_nodes; 2],
 }
 
 impl Drop for Handles {
@@ -107,6 +108,7 @@ impl Drop for Handles {
             self.leaves.iter().for_each(|&h| ob_leaves_free(h));
             self.changed.iter().for_each(|&h| ob_changed_keys_free(h));
             self.bytes.iter().for_each(|&h| ob_bytes_free(h));
+            self.tree_nodes.iter().for_each(|&h| ob_tree_nodes_free(h));
         }
     }
 }
@@ -311,8 +313,11 @@ fn c_path(p: PathBuf) -> CString {
 /// may panic, so no handle is ever poisoned); getters and views fail exactly when an argument
 /// is NULL, with `OB_NULL_ARGUMENT`; views are NULL exactly when empty and readable for their
 /// length, and agree with the counts that other calls give (batch statistics, thread statistics
-/// and distributions, changed keys, leaves). Every handle, snapshots included, is freed at the
-/// end.
+/// and distributions, changed keys, leaves, nodes). Copies are equal to their maps and every
+/// map to itself (unless it holds a NaN log-odds, as in OctoMap), node snapshots follow
+/// OctoMap's depth-first order and agree with the node and leaf counts and the leaf snapshots,
+/// and deletes keep the walked node count at most the kept one, with OctoMap's return value.
+/// Every handle, snapshots included, is freed at the end.
 pub fn c_abi(data: &[u8]) {
     run(data, &mut |_, _| {});
 }
@@ -337,6 +342,7 @@ fn run(data: &[u8], trace: &mut dyn FnMut(u8, usize)) {
         leaves: [null_mut(); 2],
         changed: [null_mut(); 2],
         bytes: [null_mut(); 2],
+        tree_nodes: [null_mut(); 2],
     };
     let dir = scratch();
     let file = dir.join("tree");
@@ -427,6 +433,297 @@ fn check_threads(threads: &[ThreadStats], stats: &BatchStats) {
     let cells: u64 = threads.iter().map(|t| t.traversed_cells).sum();
     assert_eq!(rays, stats.rays, "the threads' rays");
     assert_eq!(cells, stats.traversed_cells, "the threads' traversed cells");
+}
+
+/// A `bool` output through which a failed call must write nothing: `raw`, set to 7 (which no
+/// `bool` is), as a `*mut bool`, or NULL. Read it back with [`written_bool`].
+fn bool_out(valid: bool, raw: &mut u8) -> *mut bool {
+    *raw = 7;
+    opt(valid, raw).cast()
+}
+
+/// The `bool` that a call wrote through [`bool_out`], `None` when it wrote nothing.
+fn written_bool(raw: u8, what: &str) -> Option<bool> {
+    match raw {
+        7 => None,
+        0 | 1 => Some(raw == 1),
+        b => panic!("{what} wrote {b} as a bool"),
+    }
+}
+
+/// A map count (`ob_map_size`, `ob_map_calc_num_nodes`, ...).
+type CountFn = unsafe extern "C" fn(*const ob_map, *mut usize) -> ob_status;
+
+/// A count of a live map.
+///
+/// # Safety
+/// `map` must be a live map.
+unsafe fn count(map: *const ob_map, f: CountFn, what: &str) -> usize {
+    let mut n = SENTINEL_USIZE;
+    assert!(check(f(map, &mut n), what));
+    n
+}
+
+/// The resolution of a live map.
+///
+/// # Safety
+/// `map` must be a live map.
+unsafe fn resolution(map: *const ob_map) -> f64 {
+    let mut r = SENTINEL_F64;
+    assert!(check(ob_map_resolution(map, &mut r), "ob_map_resolution"));
+    r
+}
+
+/// What `ob_map_equal` compares of a live map, and what follows from it: the resolution's bits,
+/// the kept and the walked node counts, the leaves and the dense grid's bytes.
+///
+/// # Safety
+/// `map` must be a live map.
+unsafe fn tree_summary(map: *const ob_map) -> (u64, usize, usize, usize, u64) {
+    let mut grid = 0u64;
+    assert!(check(
+        ob_map_memory_full_grid(map, &mut grid),
+        "ob_map_memory_full_grid"
+    ));
+    (
+        resolution(map).to_bits(),
+        count(map, ob_map_size, "ob_map_size"),
+        count(map, ob_map_calc_num_nodes, "ob_map_calc_num_nodes"),
+        count(map, ob_map_num_leaf_nodes, "ob_map_num_leaf_nodes"),
+        grid,
+    )
+}
+
+/// What a copy of a live map takes besides the tree: the parameters, the threads, the bounding
+/// box and change detection, as text (NaN compares equal there).
+///
+/// # Safety
+/// `map` must be a live map.
+unsafe fn params_summary(map: *const ob_map) -> String {
+    let mut o = Occupancy {
+        prob_hit_log: 0.0,
+        prob_miss_log: 0.0,
+        occupancy_thres_log: 0.0,
+        clamping_thres_min_log: 0.0,
+        clamping_thres_max_log: 0.0,
+    };
+    let mut p = Probabilities::default();
+    let mut bbx = ob_bbx::default();
+    let (mut threads, mut changes, mut detect) = (0usize, 0usize, false);
+    assert!(check(ob_map_get_occupancy(map, &mut o), "get_occupancy"));
+    assert!(check(
+        ob_map_get_probabilities(map, &mut p),
+        "probabilities"
+    ));
+    assert!(check(ob_map_get_bbx(map, &mut bbx), "ob_map_get_bbx"));
+    assert!(check(ob_map_threads(map, &mut threads), "ob_map_threads"));
+    assert!(check(
+        ob_map_num_changes_detected(map, &mut changes),
+        "changes"
+    ));
+    assert!(check(
+        ob_map_change_detection_enabled(map, &mut detect),
+        "cd"
+    ));
+    format!("{o:?} {p:?} {bbx:?} threads {threads}, change detection {detect} ({changes})")
+}
+
+/// `ob_map_equal(a, b)` of live maps.
+///
+/// # Safety
+/// `a` and `b` must be live maps.
+unsafe fn equal(a: *const ob_map, b: *const ob_map) -> bool {
+    let mut raw = 0u8;
+    let ok = check(ob_map_equal(a, b, bool_out(true, &mut raw)), "ob_map_equal");
+    assert!(ok);
+    written_bool(raw, "ob_map_equal").expect("ob_map_equal wrote its result")
+}
+
+/// Whether a live map holds a NaN log-odds: then, as OctoMap's `operator==` compares log-odds
+/// with `==`, `ob_map_equal` finds it unequal to every map, itself and its copies included.
+///
+/// # Safety
+/// `map` must be a live map.
+unsafe fn holds_nan(map: *const ob_map) -> bool {
+    let (handle, nodes) = tree_nodes(map, 0);
+    let nan = nodes.iter().any(|n| n.log_odds.is_nan());
+    ob_tree_nodes_free(handle);
+    nan
+}
+
+/// A snapshot of a live map's nodes down to `max_depth` (valid), its handle and its nodes (valid
+/// until the handle is freed).
+///
+/// # Safety
+/// `map` must be a live map.
+unsafe fn tree_nodes<'a>(
+    map: *const ob_map,
+    max_depth: u32,
+) -> (*mut ob_tree_nodes, &'a [TreeNode]) {
+    let mut nodes = null_mut();
+    assert!(check(
+        ob_map_tree_nodes(map, max_depth, &mut nodes),
+        "ob_map_tree_nodes"
+    ));
+    let (mut data, mut n) = (null(), 0usize);
+    assert!(check(ob_tree_nodes_view(nodes, &mut data, &mut n), "view"));
+    (nodes, view_of(data, n, "ob_tree_nodes_view"))
+}
+
+/// Checks the order of a node snapshot (OctoMap's `tree_iterator`, depth first): the root first
+/// and only there at depth 0, every node at most one level below the one before it and at most
+/// at `max_depth` (1 to 16), and a node an inner one (not `is_leaf`) exactly when a child follows
+/// it (so that nodes at `max_depth` are leaves).
+fn check_tree_order(nodes: &[TreeNode], max_depth: u32, what: &str) {
+    for (i, n) in nodes.iter().enumerate() {
+        assert!(
+            n.depth <= max_depth,
+            "{what}: node {i} at depth {} (max {max_depth})",
+            n.depth
+        );
+        assert_eq!(
+            n.depth == 0,
+            i == 0,
+            "{what}: node {i} at depth {}",
+            n.depth
+        );
+        let next = nodes.get(i + 1).map(|m| m.depth);
+        assert!(
+            next.is_none_or(|d| d <= n.depth + 1),
+            "{what}: node {} at depth {next:?} after depth {}",
+            i + 1,
+            n.depth
+        );
+        assert_eq!(
+            n.is_leaf,
+            next != Some(n.depth + 1),
+            "{what}: node {i} (depth {}) is_leaf {} with the next at depth {next:?}",
+            n.depth,
+            n.is_leaf
+        );
+    }
+}
+
+/// Checks a fresh snapshot of a live map's nodes down to `depth` (valid, 0 = 16): its order
+/// ([`check_tree_order`]), the node sizes of the map's resolution, the map's walked node count
+/// (all of it at the full depth, with the leaves its leaf count), the full snapshot's nodes down
+/// to `depth`, and as its leaves the leaves of `ob_map_leaves` at the same depth.
+///
+/// # Safety
+/// `map` must be a live map.
+unsafe fn check_tree_nodes(map: *const ob_map, nodes: &[TreeNode], depth: u32) {
+    let max = if depth == 0 { 16 } else { depth };
+    check_tree_order(nodes, max, "ob_map_tree_nodes");
+    let r = resolution(map);
+    for n in nodes {
+        assert_eq!(
+            n.size,
+            r * f64::from(1u32 << (16 - n.depth)),
+            "the size of a node at depth {}",
+            n.depth
+        );
+    }
+    let walked = count(map, ob_map_calc_num_nodes, "ob_map_calc_num_nodes");
+    assert_eq!(nodes.is_empty(), walked == 0, "an empty snapshot");
+    assert!(
+        nodes.len() <= walked,
+        "more nodes than ob_map_calc_num_nodes"
+    );
+    let node = |n: &TreeNode| (n.key, n.depth, n.log_odds.to_bits());
+    if max == 16 {
+        assert_eq!(
+            nodes.len(),
+            walked,
+            "ob_map_tree_nodes against calc_num_nodes"
+        );
+        let leaves = count(map, ob_map_num_leaf_nodes, "ob_map_num_leaf_nodes");
+        let snapshot = nodes.iter().filter(|n| n.is_leaf).count();
+        assert_eq!(
+            snapshot, leaves,
+            "leaves of ob_map_tree_nodes against num_leaf_nodes"
+        );
+    } else {
+        let (all, full) = tree_nodes(map, 0);
+        assert!(
+            full.iter()
+                .filter(|n| n.depth <= max)
+                .map(node)
+                .eq(nodes.iter().map(node)),
+            "ob_map_tree_nodes at depth {max} against the full snapshot"
+        );
+        ob_tree_nodes_free(all);
+    }
+    let mut leaves = null_mut();
+    assert!(check(
+        ob_map_leaves(map, depth, null(), null(), &mut leaves),
+        "ob_map_leaves"
+    ));
+    let (mut data, mut n) = (null(), 0usize);
+    assert!(check(ob_leaves_view(leaves, &mut data, &mut n), "view"));
+    let leaf = |l: &Leaf| (l.key, l.depth, l.log_odds.to_bits(), l.size, l.center);
+    let same = view_of(data, n, "ob_leaves_view").iter().map(leaf).eq(nodes
+        .iter()
+        .filter(|n| n.is_leaf)
+        .map(|n| (n.key, n.depth, n.log_odds.to_bits(), n.size, n.center)));
+    ob_leaves_free(leaves);
+    assert!(
+        same,
+        "the leaves of ob_map_tree_nodes against ob_map_leaves at depth {max}"
+    );
+}
+
+/// Checks a live map after a successful `ob_map_delete_node` of `key` at `depth` (valid, 0 = 16;
+/// `key` `None` for a point outside the key range, which deletes nothing) that wrote `deleted`
+/// (`None`: `out` was NULL), with `before` the map's kept and walked node counts before it: the
+/// kept count not below the walked one, the root never deleted, OctoMap's return value (true
+/// when the map was empty or the root lost its last child), and no node left at `depth` on the
+/// key's path.
+///
+/// # Safety
+/// `map` must be a live map.
+unsafe fn check_deleted(
+    map: *const ob_map,
+    key: Option<OcTreeKey>,
+    depth: u32,
+    before: (usize, usize),
+    deleted: Option<bool>,
+) {
+    let size = count(map, ob_map_size, "ob_map_size");
+    let walked = count(map, ob_map_calc_num_nodes, "ob_map_calc_num_nodes");
+    assert!(
+        walked <= size,
+        "{walked} nodes walked, {size} kept after a delete"
+    );
+    assert_eq!(walked == 0, before.1 == 0, "a delete emptied the map");
+    let Some(key) = key else {
+        assert_eq!((size, walked), before, "a point out of range deleted nodes");
+        assert_ne!(deleted, Some(true), "a point out of range gave true");
+        return;
+    };
+    if let Some(deleted) = deleted {
+        let emptied = before.1 == 0 || (before.1 > 1 && walked == 1);
+        assert_eq!(
+            deleted, emptied,
+            "ob_map_delete_node's value ({before:?} -> {walked})"
+        );
+    }
+    let d = if depth == 0 { 16 } else { depth };
+    let (mut found, mut node) = (
+        false,
+        NodeInfo {
+            log_odds: 0.0,
+            depth: 0,
+        },
+    );
+    assert!(check(
+        ob_map_search(map, key, d, &mut found, &mut node),
+        "ob_map_search"
+    ));
+    assert!(
+        !found || node.depth < d,
+        "a node at depth {} of {key:?} after deleting it at depth {d}",
+        node.depth
+    );
 }
 
 unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CString; 3]) {
@@ -1325,9 +1622,179 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
                 assert!(bytes.starts_with(b"# Octomap OcTree"), "a tree file");
             }
         }
-        _ => {
+        83 => {
             ob_bytes_free(h.bytes[s]);
             h.bytes[s] = null_mut();
+        }
+        // --- map: the tree as a whole, nodes ---------------------------------------------
+        84 => {
+            // A copy into this slot (the original freed) or (v(2)) the other one: equal to the
+            // original, with its counts, parameters, bounding box and change detection.
+            let mut out = null_mut();
+            let ok = getter(
+                ob_map_clone(map, opt(v(1), &mut out)),
+                map.is_null() || !v(1),
+                "ob_map_clone",
+            );
+            if ok {
+                assert!(!out.is_null(), "ob_map_clone: a NULL map");
+                let same = !holds_nan(map);
+                assert_eq!(equal(map, out), same, "a copy unequal");
+                assert_eq!(equal(out, map), same, "a copy unequal");
+                assert_eq!(equal(out, out), same, "a copy unequal to itself");
+                assert_eq!(tree_summary(out), tree_summary(map), "a copy's tree");
+                assert_eq!(params_summary(out), params_summary(map), "a copy's options");
+            }
+            let target = if v(2) { 1 - s } else { s };
+            keep(ok, &mut h.maps[target], out, ob_map_free);
+        }
+        85 => {
+            // A map against itself or (v(2)) the other slot's: every map equal to itself,
+            // symmetric, equal maps with the same counts.
+            let b = if v(1) {
+                h.maps[if v(2) { 1 - s } else { s }]
+            } else {
+                null_mut()
+            };
+            let mut raw = 0u8;
+            let ok = getter(
+                ob_map_equal(map, b, bool_out(v(3), &mut raw)),
+                map.is_null() || b.is_null() || !v(3),
+                "ob_map_equal",
+            );
+            let eq = written_bool(raw, "ob_map_equal");
+            assert_eq!(eq.is_some(), ok, "ob_map_equal wrote its output and failed");
+            if let Some(eq) = eq {
+                assert_eq!(equal(map, map), !holds_nan(map), "a map against itself");
+                assert_eq!(equal(b, b), !holds_nan(b), "a map against itself");
+                assert!(!eq || !holds_nan(map), "equal maps with a NaN log-odds");
+                assert_eq!(equal(b, map), eq, "ob_map_equal not symmetric");
+                if eq {
+                    assert_eq!(tree_summary(map), tree_summary(b), "equal maps' counts");
+                }
+            }
+        }
+        86 => {
+            let depth = input.pick(&DEPTHS);
+            let mut out = null_mut();
+            let status = ob_map_tree_nodes(map, depth, opt(v(1), &mut out));
+            let ok = check(status, "ob_map_tree_nodes");
+            let expected = if map.is_null() {
+                ob_status::OB_NULL_ARGUMENT
+            } else if depth > 16 {
+                ob_status::OB_INVALID_ARGUMENT
+            } else if !v(1) {
+                ob_status::OB_NULL_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            assert_eq!(status, expected, "ob_map_tree_nodes at depth {depth}");
+            keep(ok, &mut h.tree_nodes[s], out, ob_tree_nodes_free);
+            if ok {
+                let (mut data, mut n) = (null(), 0usize);
+                assert!(check(ob_tree_nodes_view(out, &mut data, &mut n), "view"));
+                check_tree_nodes(map, view_of(data, n, "ob_tree_nodes_view"), depth);
+            }
+        }
+        87 => {
+            // The view of a node snapshot (of a map that may have changed since, or is gone):
+            // in OctoMap's order.
+            let nodes = if v(0) { h.tree_nodes[s] } else { null_mut() };
+            let (mut data, mut n) = (sentinel_ptr(), SENTINEL_USIZE);
+            let ok = getter(
+                ob_tree_nodes_view(nodes, opt(v(1), &mut data), opt(v(2), &mut n)),
+                nodes.is_null() || !v(1) || !v(2),
+                "ob_tree_nodes_view",
+            );
+            unchanged(
+                ok,
+                (data, n),
+                (sentinel_ptr(), SENTINEL_USIZE),
+                "ob_tree_nodes_view",
+            );
+            if ok {
+                let nodes = view_of(data, n, "ob_tree_nodes_view");
+                check_tree_order(nodes, 16, "ob_tree_nodes_view");
+            }
+        }
+        88 => {
+            ob_tree_nodes_free(h.tree_nodes[s]);
+            h.tree_nodes[s] = null_mut();
+        }
+        89 => {
+            // The walked node count (never above the kept one) and the dense grid's bytes (0
+            // for an empty map, else from the metric size).
+            let (mut walked, mut grid) = (SENTINEL_USIZE, SENTINEL_USIZE as u64);
+            let ok = getter(
+                ob_map_calc_num_nodes(map, opt(v(1), &mut walked)),
+                map.is_null() || !v(1),
+                "ob_map_calc_num_nodes",
+            );
+            unchanged(ok, walked, SENTINEL_USIZE, "ob_map_calc_num_nodes");
+            let ok = getter(
+                ob_map_memory_full_grid(map, opt(v(2), &mut grid)),
+                map.is_null() || !v(2),
+                "ob_map_memory_full_grid",
+            );
+            unchanged(ok, grid, SENTINEL_USIZE as u64, "ob_map_memory_full_grid");
+            if !map.is_null() {
+                let (_, size, walked, _, grid) = tree_summary(map);
+                assert!(walked <= size, "{walked} nodes walked, {size} kept");
+                if walked == 0 {
+                    assert_eq!(grid, 0, "the dense grid of an empty map");
+                } else {
+                    let (mut m, r) = ([SENTINEL_F64; 3], resolution(map));
+                    assert!(check(ob_map_metric_size(map, m.as_mut_ptr()), "metric"));
+                    let bytes = (m[0] / r) * (m[1] / r) * (m[2] / r) * 4.0;
+                    assert_eq!(grid, bytes as u64, "the dense grid of {m:?} at {r}");
+                }
+            }
+        }
+        _ => {
+            // 90: ob_map_delete_node of a key, 91: ob_map_delete_node_point (a point out of the
+            // key range deletes nothing); `out` NULL or not.
+            let depth = input.pick(&DEPTHS);
+            let before = (!map.is_null()).then(|| {
+                (
+                    count(map, ob_map_size, "ob_map_size"),
+                    count(map, ob_map_calc_num_nodes, "ob_map_calc_num_nodes"),
+                )
+            });
+            let mut raw = 0u8;
+            let out = bool_out(v(1), &mut raw);
+            let (status, null, k, what) = if op == 90 {
+                let k = key(input);
+                let status = ob_map_delete_node(map, k, depth, out);
+                (status, map.is_null(), Some(k), "ob_map_delete_node")
+            } else {
+                let p = point(input);
+                let mut k = OcTreeKey::new(1, 2, 3);
+                let in_range = !map.is_null()
+                    && check(ob_map_coord_to_key(map, p.as_ptr(), &mut k), "coord_to_key");
+                let xyz = opt_const(v(2), &p).cast();
+                let status = ob_map_delete_node_point(map, xyz, depth, out);
+                let null = map.is_null() || !v(2);
+                (
+                    status,
+                    null,
+                    in_range.then_some(k),
+                    "ob_map_delete_node_point",
+                )
+            };
+            let ok = check(status, what);
+            let expected = if null {
+                ob_status::OB_NULL_ARGUMENT
+            } else if depth > 16 {
+                ob_status::OB_INVALID_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            assert_eq!(status, expected, "{what} at depth {depth}");
+            let deleted = written_bool(raw, what);
+            assert_eq!(deleted.is_some(), ok && v(1), "{what}'s output");
+            if let (true, Some(before)) = (ok, before) {
+                check_deleted(map, k, depth, before, deleted);
+            }
         }
     }
 }

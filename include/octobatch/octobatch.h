@@ -84,6 +84,9 @@ typedef struct ob_leaves ob_leaves;
 /// there as anywhere. `ob_map_free` returns after the map's threads have exited.
 typedef struct ob_map ob_map;
 
+/// A snapshot of nodes, inner ones included (see `ob_map_tree_nodes`). One thread at a time.
+typedef struct ob_tree_nodes ob_tree_nodes;
+
 /// Batches scans for one resolution. One thread at a time; different updaters may run at once.
 ///
 /// After `fork()`, an updater made before it works in the child too (the child has none of its
@@ -260,6 +263,23 @@ typedef struct ob_leaf {
   /// Its centre (OctoMap's `getX`, `getY`, `getZ`).
   double center[3];
 } ob_leaf;
+
+/// One node of the tree, inner or leaf, as OctoMap's `tree_iterator` shows it. The layout of the
+/// C ABI's `ob_tree_node`.
+typedef struct ob_tree_node {
+  /// The key of the node (for depth 16 the cell's key; above, the key of its centre).
+  struct ob_key key;
+  /// Depth of the node, 0 (root) to 16.
+  uint32_t depth;
+  /// Its log-odds.
+  float log_odds;
+  /// OctoMap's `isLeaf()`: the node has no children, or lies at the iteration's maximum depth.
+  bool is_leaf;
+  /// Its edge length in metres (OctoMap's `getSize`).
+  double size;
+  /// Its centre (OctoMap's `getCoordinate`).
+  double center[3];
+} ob_tree_node;
 
 /// Per-scan settings; start from `ob_update_params_default()`.
 typedef struct ob_update_params {
@@ -922,6 +942,149 @@ void ob_key_ray_free(struct ob_key_ray *ray);
 /// # Safety
 /// `ray` must be NULL or a live key ray; `data` and `n` NULL or valid for writes.
 enum ob_status ob_key_ray_view(const struct ob_key_ray *ray, const struct ob_key **data, size_t *n);
+
+/// OctoMap's copy constructor: a new map in `*out` (free it with `ob_map_free`) with the tree,
+/// the parameters, the bounding box and change detection of `map`, and `map`'s options.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_clone(const struct ob_map *map, struct ob_map **out);
+
+/// OctoMap's `operator==`, to `*out`: the same resolution, node count and nodes (depth, key and
+/// log-odds in iteration order); the parameters are not compared. Log-odds compare as floats, as in
+/// OctoMap: a map holding a NaN is not equal even to itself.
+///
+/// # Safety
+/// `a` and `b` NULL or live (they may be the same map); `out` NULL or writable.
+enum ob_status ob_map_equal(const struct ob_map *a, const struct ob_map *b, bool *out);
+
+/// A snapshot of every node down to `max_depth` (0 = 16), inner nodes included, in OctoMap's
+/// order (`begin_tree(maxDepth)`: depth first, children 0..7), in `*out` (free it with
+/// `ob_tree_nodes_free`). `OB_INVALID_ARGUMENT` for a depth above 16.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_tree_nodes(const struct ob_map *map,
+                                 unsigned int max_depth,
+                                 struct ob_tree_nodes **out);
+
+/// A view of the snapshot's nodes: `*data` (NULL when `*n` is 0) and `*n`, valid until
+/// `ob_tree_nodes_free`.
+///
+/// # Safety
+/// `nodes` NULL or live; `data` and `n` NULL or writable.
+enum ob_status ob_tree_nodes_view(const struct ob_tree_nodes *nodes,
+                                  const struct ob_tree_node **data,
+                                  size_t *n);
+
+/// Frees a node snapshot; NULL does nothing.
+///
+/// # Safety
+/// `nodes` must be NULL or a snapshot from `ob_map_tree_nodes` that was not freed yet.
+void ob_tree_nodes_free(struct ob_tree_nodes *nodes);
+
+/// OctoMap's `calcNumNodes()`: the nodes counted by walking the tree, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_calc_num_nodes(const struct ob_map *map, size_t *out);
+
+/// OctoMap's `memoryFullGrid()`: the bytes of a dense grid over the map's metric size, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_memory_full_grid(const struct ob_map *map, uint64_t *out);
+
+/// OctoMap's `deleteNode(key, depth)` (`depth` 0 = 16): deletes the node with everything below
+/// it (pruned nodes on the way are expanded; a parent left without children goes too) and writes
+/// OctoMap's return value to `*out` (may be NULL): true when the map was empty or the root lost
+/// its last child. As in OctoMap, `ob_map_size` drops by one per deleted node, not counting the
+/// nodes below a deleted inner node (`ob_map_calc_num_nodes` counts what is left).
+/// `OB_INVALID_ARGUMENT` for a depth above 16.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_delete_node(struct ob_map *map,
+                                  struct ob_key key,
+                                  unsigned int depth,
+                                  bool *out);
+
+/// OctoMap's `deleteNode(point, depth)` on the point `xyz` (3 floats): as `ob_map_delete_node`;
+/// a point outside the key range (or not finite) deletes nothing and gives false.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats; `out` NULL or writable.
+enum ob_status ob_map_delete_node_point(struct ob_map *map,
+                                        const float *xyz,
+                                        unsigned int depth,
+                                        bool *out);
+
+/// OctoMap's `setResolution(r)`: the nodes stay, at the new cell size (their keys are kept, so
+/// their coordinates scale). `OB_INVALID_ARGUMENT`, the map unchanged, for a resolution that is
+/// not finite and positive (OctoMap takes any).
+///
+/// # Safety
+/// `map` NULL or live.
+enum ob_status ob_map_set_resolution(struct ob_map *map, double resolution);
+
+/// OctoMap's `swapContent(other)`: the two maps swap their nodes (and node counts); everything
+/// else (resolution, parameters, bounding box, change detection) stays with each map. `a` and `b`
+/// may be the same map.
+///
+/// # Safety
+/// `a` and `b` NULL or live.
+enum ob_status ob_map_swap_content(struct ob_map *a, struct ob_map *b);
+
+/// OctoMap's `computeRayKeys(origin, end, ray)` at the map's resolution, into `ray` (3 floats
+/// each end): as `ob_updater_compute_ray_keys`.
+///
+/// # Safety
+/// `map` and `ray` NULL or live; `origin` and `end` NULL or 3 readable floats.
+enum ob_status ob_map_compute_ray_keys(const struct ob_map *map,
+                                       const float *origin,
+                                       const float *end,
+                                       struct ob_key_ray *ray);
+
+/// OctoMap's `setNodeValue(key, log_odds_value, lazy_eval)`: the cell (created or expanded where
+/// needed) gets `log_odds_value` clamped to the clamping bounds; its log-odds afterwards goes to
+/// `*log_odds` (may be NULL).
+///
+/// # Safety
+/// `map` NULL or live; `log_odds` NULL or writable.
+enum ob_status ob_map_set_node_value(struct ob_map *map,
+                                     struct ob_key key,
+                                     float log_odds_value,
+                                     bool lazy_eval,
+                                     float *log_odds);
+
+/// OctoMap's `setNodeValue(point, log_odds_value, lazy_eval)` on the point `xyz` (3 floats):
+/// `OB_OUT_OF_RANGE` (and no change) when it is outside the key range or not finite.
+///
+/// # Safety
+/// `map` NULL or live; `xyz` NULL or 3 readable floats; `log_odds` NULL or writable.
+enum ob_status ob_map_set_node_value_point(struct ob_map *map,
+                                           const float *xyz,
+                                           float log_odds_value,
+                                           bool lazy_eval,
+                                           float *log_odds);
+
+/// OctoMap's `inBBX(key)`: whether `key` lies in the key box of the bounding box (its corners'
+/// keys as `ob_map_set_bbx_min`/`_max` computed them), to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_in_bbx_key(const struct ob_map *map, struct ob_key key, bool *out);
+
+/// One coordinate's key at the map's resolution: OctoMap's `coordToKeyChecked(coordinate, key)`
+/// when `checked` (`OB_OUT_OF_RANGE` outside the key range, or for NaN), else its unchecked
+/// `coordToKey(coordinate)` (out-of-range values wrap as they do in OctoMap on x86-64), to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_coord_to_key_axis(const struct ob_map *map,
+                                        double coordinate,
+                                        bool checked,
+                                        uint16_t *out);
 
 /// The default options: all cores, `OB_METHOD_AUTO`, not strict. Thread-safe.
 struct ob_options ob_options_default(void);

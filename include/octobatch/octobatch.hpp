@@ -451,53 +451,72 @@ class Node {
   bool found_ = false;
 };
 
-/// One leaf of a Map: key (OctoMap's iterator key), depth, size, centre and log-odds.
-struct Leaf : ob_leaf {
+/// The getters of a node seen by an iteration (OctoMap's iterator methods) over the C struct `C`
+/// (`ob_leaf` or `ob_tree_node`): key, depth, log-odds, size and centre.
+template <class C>
+struct IteratedNode : C {
   /// The node's key (for depth 16 the cell's key, above the key of its centre).
-  const Key& getKey() const { return key; }
+  const Key& getKey() const { return this->key; }
   /// Its depth, 0 (root) to 16.
-  unsigned getDepth() const { return depth; }
+  unsigned getDepth() const { return this->depth; }
   /// Its log-odds.
-  float getLogOdds() const { return log_odds; }
+  float getLogOdds() const { return this->log_odds; }
   /// Its log-odds (OcTreeNode::getValue).
-  float getValue() const { return log_odds; }
+  float getValue() const { return this->log_odds; }
   /// Its occupancy probability.
-  double getOccupancy() const { return 1. - (1. / (1. + std::exp(double(log_odds)))); }
+  double getOccupancy() const { return 1. - (1. / (1. + std::exp(double(this->log_odds)))); }
   /// Its edge length in metres.
-  double getSize() const { return size; }
+  double getSize() const { return this->size; }
   /// Its centre, x.
-  double getX() const { return center[0]; }
+  double getX() const { return this->center[0]; }
   /// Its centre, y.
-  double getY() const { return center[1]; }
+  double getY() const { return this->center[1]; }
   /// Its centre, z.
-  double getZ() const { return center[2]; }
+  double getZ() const { return this->center[2]; }
   /// Its centre as a point3d (needs <octobatch/octomap.hpp>).
   inline octomap::point3d getCoordinate() const;
 };
+
+/// One leaf of a Map: key (OctoMap's iterator key), depth, size, centre and log-odds.
+struct Leaf : IteratedNode<ob_leaf> {};
 static_assert(sizeof(Leaf) == sizeof(ob_leaf), "Leaf adds no members to ob_leaf");
 
-/// A snapshot of leaves in OctoMap's order (depth first, children 0..7), for range-for.
-class Leaves {
+/// One node of a Map, inner or leaf, as OctoMap's tree_iterator shows it.
+struct TreeNode : IteratedNode<ob_tree_node> {
+  /// OctoMap's isLeaf(): no children, or at the iteration's maximum depth.
+  bool isLeaf() const { return is_leaf; }
+};
+static_assert(sizeof(TreeNode) == sizeof(ob_tree_node), "TreeNode adds no members to ob_tree_node");
+
+/// A snapshot of `T`s (the C struct `C`) owned by the handle `H`, for range-for.
+template <class T, class C, class H, ob_status (*View)(const H*, const C**, size_t*), void (*Free)(H*)>
+class Snapshot {
  public:
-  /// No leaves.
-  Leaves() = default;
+  /// Nothing.
+  Snapshot() = default;
   /// Takes ownership of a snapshot handle.
-  explicit Leaves(ob_leaves* h) : h_(h) {
-    const ob_leaf* d = nullptr;
-    check(ob_leaves_view(h, &d, &n_));
-    data_ = static_cast<const Leaf*>(d);
+  explicit Snapshot(H* h) : h_(h) {
+    const C* d = nullptr;
+    check(View(h, &d, &n_));
+    data_ = static_cast<const T*>(d);
   }
-  const Leaf* begin() const { return data_; }                       ///< first leaf
-  const Leaf* end() const { return data_ + n_; }                    ///< one past the last
-  std::size_t size() const { return n_; }                           ///< number of leaves
-  bool empty() const { return n_ == 0; }                            ///< true without leaves
-  const Leaf& operator[](std::size_t i) const { return data_[i]; }  ///< leaf i, unchecked
+  const T* begin() const { return data_; }                       ///< first item
+  const T* end() const { return data_ + n_; }                    ///< one past the last
+  std::size_t size() const { return n_; }                        ///< number of items
+  bool empty() const { return n_ == 0; }                         ///< true when there are none
+  const T& operator[](std::size_t i) const { return data_[i]; }  ///< item i, unchecked
 
  private:
-  Handle<ob_leaves, ob_leaves_free> h_;
-  const Leaf* data_ = nullptr;
+  Handle<H, Free> h_;
+  const T* data_ = nullptr;
   std::size_t n_ = 0;
 };
+
+/// A snapshot of leaves in OctoMap's order (depth first, children 0..7), for range-for.
+typedef Snapshot<Leaf, ob_leaf, ob_leaves, ob_leaves_view, ob_leaves_free> Leaves;
+
+/// A snapshot of every node, inner ones included, in OctoMap's order (begin_tree), for range-for.
+typedef Snapshot<TreeNode, ob_tree_node, ob_tree_nodes, ob_tree_nodes_view, ob_tree_nodes_free> TreeNodes;
 
 /// Bytes owned by the library (a .bt or .ot file in memory).
 class Bytes {
@@ -533,6 +552,27 @@ class Map {
   }
   /// Takes ownership of a map handle.
   explicit Map(ob_map* handle) : h_(handle) {}
+  /// OctoMap's copy constructor: the tree, the parameters, the bounding box and change detection
+  /// (the copy makes its own threads).
+  Map(const Map& other) : h_(cloneOf(other)) {}
+  /// Takes `other`'s map; `other` is left without one.
+  Map(Map&& other) = default;
+  /// Replaces this map with a copy of `other`.
+  Map& operator=(const Map& other) {
+    if (this != &other) h_ = Handle<ob_map, ob_map_free>(cloneOf(other));
+    return *this;
+  }
+  /// Replaces this map with `other`'s; `other` is left without one.
+  Map& operator=(Map&& other) = default;
+  /// OctoMap's operator==: the same resolution, node count and nodes (depth, key, log-odds);
+  /// the parameters are not compared.
+  bool operator==(const Map& other) const {
+    bool equal = false;
+    check(ob_map_equal(h(), other.h(), &equal));
+    return equal;
+  }
+  /// The negation of operator==.
+  bool operator!=(const Map& other) const { return !(*this == other); }
 
   /// A map read from a .ot file (AbstractOcTree::read), with OctoMap's default parameters.
   static Map read(const std::string& filename, const Options& options = Options()) {
@@ -558,6 +598,11 @@ class Map {
 
   /// The cell size in metres.
   double getResolution() const { return get<double>(ob_map_resolution); }
+  /// OctoMap's setResolution: the nodes stay at the new cell size (keys kept, coordinates
+  /// scaled); throws for a resolution that is not finite and positive.
+  void setResolution(double r) { check(ob_map_set_resolution(h(), r)); }
+  /// OctoMap's swapContent: the maps swap their nodes; everything else stays with each.
+  void swapContent(Map& other) { check(ob_map_swap_content(h(), other.h())); }
   /// Worker threads of batching and applying.
   std::size_t threads() const { return get<std::size_t>(ob_map_threads); }
   /// OctoMap's getTreeDepth (16).
@@ -589,12 +634,18 @@ class Map {
   ob_probabilities probabilities() const { return get<ob_probabilities>(ob_map_get_probabilities); }
   /// OctoMap's isNodeOccupied.
   bool isNodeOccupied(const Node& n) const { return isOccupied(n.getLogOdds()); }
-  /// OctoMap's isNodeOccupied for a leaf.
-  bool isNodeOccupied(const Leaf& l) const { return isOccupied(l.log_odds); }
+  /// OctoMap's isNodeOccupied for a Leaf or TreeNode.
+  template <class C>
+  bool isNodeOccupied(const IteratedNode<C>& n) const {
+    return isOccupied(n.log_odds);
+  }
   /// OctoMap's isNodeAtThreshold.
   bool isNodeAtThreshold(const Node& n) const { return atThreshold(n.getLogOdds()); }
-  /// OctoMap's isNodeAtThreshold for a leaf.
-  bool isNodeAtThreshold(const Leaf& l) const { return atThreshold(l.log_odds); }
+  /// OctoMap's isNodeAtThreshold for a Leaf or TreeNode.
+  template <class C>
+  bool isNodeAtThreshold(const IteratedNode<C>& n) const {
+    return atThreshold(n.log_odds);
+  }
 
   // --- updates -----------------------------------------------------------------------------
   /// OctoMap's updateNode(key, log_odds_update, lazy_eval): the cell's log-odds afterwards.
@@ -626,6 +677,37 @@ class Map {
   inline float updateNode(const octomap::OcTreeKey& key, float log_odds_update, bool lazy_eval = false);
   /// updateNode on an octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
   inline float updateNode(const octomap::OcTreeKey& key, bool occupied, bool lazy_eval = false);
+  /// OctoMap's updateNode(x, y, z, log_odds_update, lazy_eval): false outside the key range.
+  bool updateNode(double x, double y, double z, float log_odds_update, bool lazy_eval = false) {
+    Key key;
+    return coordToKeyChecked(x, y, z, key) && (updateNode(key, log_odds_update, lazy_eval), true);
+  }
+  /// OctoMap's updateNode(x, y, z, occupied, lazy_eval): false outside the key range.
+  bool updateNode(double x, double y, double z, bool occupied, bool lazy_eval = false) {
+    Key key;
+    return coordToKeyChecked(x, y, z, key) && (updateNode(key, occupied, lazy_eval), true);
+  }
+  /// OctoMap's setNodeValue(key, log_odds_value, lazy_eval): the cell gets the value, clamped to
+  /// the clamping bounds; returns its log-odds afterwards.
+  float setNodeValue(const Key& key, float log_odds_value, bool lazy_eval = false) {
+    float v = 0;
+    check(ob_map_set_node_value(h(), key, log_odds_value, lazy_eval, &v));
+    return v;
+  }
+  /// OctoMap's setNodeValue(point, log_odds_value, lazy_eval) on 3 floats: false (and no change)
+  /// outside the key range.
+  bool setNodeValue(const float* xyz, float log_odds_value, bool lazy_eval = false) {
+    return inRange(ob_map_set_node_value_point(h(), xyz, log_odds_value, lazy_eval, nullptr));
+  }
+  /// OctoMap's setNodeValue(x, y, z, log_odds_value, lazy_eval): false outside the key range.
+  bool setNodeValue(double x, double y, double z, float log_odds_value, bool lazy_eval = false) {
+    Key key;
+    return coordToKeyChecked(x, y, z, key) && (setNodeValue(key, log_odds_value, lazy_eval), true);
+  }
+  /// setNodeValue on a point3d (needs <octobatch/octomap.hpp>).
+  inline bool setNodeValue(const octomap::point3d& p, float log_odds_value, bool lazy_eval = false);
+  /// setNodeValue on an octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
+  inline float setNodeValue(const octomap::OcTreeKey& key, float log_odds_value, bool lazy_eval = false);
 
   /// OctoMap's insertPointCloud on `n` points at `xyz` seen from `origin` (3 floats); `frame`
   /// (may be nullptr) is the frame pose of points and origin.
@@ -738,6 +820,10 @@ class Map {
 
   std::size_t size() const { return get<std::size_t>(ob_map_size); }                      ///< nodes
   std::size_t getNumLeafNodes() const { return get<std::size_t>(ob_map_num_leaf_nodes); }  ///< leaves
+  /// OctoMap's calcNumNodes(): the nodes counted by walking the tree.
+  std::size_t calcNumNodes() const { return get<std::size_t>(ob_map_calc_num_nodes); }
+  /// OctoMap's memoryFullGrid(): bytes of a dense float grid over the metric size.
+  unsigned long long memoryFullGrid() const { return get<std::uint64_t>(ob_map_memory_full_grid); }
   /// Bytes the map holds (node store and the map).
   std::size_t memoryUsage() const { return get<std::size_t>(ob_map_memory_usage); }
   double volume() const { return get<double>(ob_map_volume); }  ///< OctoMap's volume()
@@ -748,12 +834,104 @@ class Map {
   /// OctoMap's getMetricSize.
   void getMetricSize(double& x, double& y, double& z) const { get3(ob_map_metric_size, x, y, z); }
 
+  /// OctoMap's computeRayKeys at the map's resolution: false (and `ray` unchanged) when an end
+  /// is outside the key range.
+  bool computeRayKeys(const float* origin, const float* end, KeyRay& ray) const {
+    return inRange(ob_map_compute_ray_keys(h(), origin, end, ray.handle()));
+  }
+  /// OctoMap's computeRayKeys on point3d (needs <octobatch/octomap.hpp>).
+  inline bool computeRayKeys(const octomap::point3d& origin, const octomap::point3d& end, KeyRay& ray) const;
   /// OctoMap's coordToKeyChecked on 3 floats: false outside the key range.
   bool coordToKeyChecked(const float* xyz, Key& key) const { return inRange(ob_map_coord_to_key(h(), xyz, &key)); }
   /// OctoMap's coordToKeyChecked on a point3d (needs <octobatch/octomap.hpp>).
   inline bool coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey& key) const;
+  /// OctoMap's coordToKeyChecked(x, y, z, key), on doubles: false outside the key range.
+  bool coordToKeyChecked(double x, double y, double z, Key& key) const {
+    Key k;
+    if (!coordToKeyChecked(x, k.k[0]) || !coordToKeyChecked(y, k.k[1]) || !coordToKeyChecked(z, k.k[2])) return false;
+    key = k;
+    return true;
+  }
+  /// OctoMap's coordToKeyChecked(x, y, z, depth, key): the key adjusted to `depth`.
+  bool coordToKeyChecked(double x, double y, double z, unsigned depth, Key& key) const {
+    if (!coordToKeyChecked(x, y, z, key)) return false;
+    key = adjustKeyAtDepth(key, depth);
+    return true;
+  }
+  /// OctoMap's coordToKeyChecked(coordinate, key) for one axis: false outside the key range.
+  bool coordToKeyChecked(double coordinate, std::uint16_t& key) const {
+    return inRange(ob_map_coord_to_key_axis(h(), coordinate, true, &key));
+  }
+  /// OctoMap's coordToKeyChecked(coordinate, depth, key) for one axis.
+  bool coordToKeyChecked(double coordinate, unsigned depth, std::uint16_t& key) const {
+    if (!coordToKeyChecked(coordinate, key)) return false;
+    key = adjustKeyAtDepth(key, depth);
+    return true;
+  }
+  /// OctoMap's coordToKey(coordinate) for one axis, unchecked: out-of-range values wrap as in
+  /// OctoMap on x86-64.
+  std::uint16_t coordToKey(double coordinate) const {
+    std::uint16_t key = 0;
+    check(ob_map_coord_to_key_axis(h(), coordinate, false, &key));
+    return key;
+  }
+  /// OctoMap's coordToKey(coordinate, depth) for one axis, unchecked.
+  std::uint16_t coordToKey(double coordinate, unsigned depth) const {
+    return adjustKeyAtDepth(coordToKey(coordinate), depth);
+  }
+  /// OctoMap's coordToKey(x, y, z), unchecked.
+  Key coordToKey(double x, double y, double z) const {
+    Key k = {{coordToKey(x), coordToKey(y), coordToKey(z)}};
+    return k;
+  }
+  /// OctoMap's coordToKey(x, y, z, depth), unchecked.
+  Key coordToKey(double x, double y, double z, unsigned depth) const {
+    return adjustKeyAtDepth(coordToKey(x, y, z), depth);
+  }
+  inline octomap::OcTreeKey coordToKey(const octomap::point3d& p) const;  ///< (needs <octobatch/octomap.hpp>)
+  /// (needs <octobatch/octomap.hpp>)
+  inline octomap::OcTreeKey coordToKey(const octomap::point3d& p, unsigned depth) const;
+  /// (needs <octobatch/octomap.hpp>)
+  inline bool coordToKeyChecked(const octomap::point3d& p, unsigned depth, octomap::OcTreeKey& key) const;
+  /// (needs <octobatch/octomap.hpp>)
+  inline bool coordToKeyChecked(double x, double y, double z, octomap::OcTreeKey& key) const;
+  /// (needs <octobatch/octomap.hpp>)
+  inline bool coordToKeyChecked(double x, double y, double z, unsigned depth, octomap::OcTreeKey& key) const;
+  /// (needs <octobatch/octomap.hpp>)
+  static inline octomap::OcTreeKey adjustKeyAtDepth(const octomap::OcTreeKey& key, unsigned depth);
+  /// OctoMap's adjustKeyAtDepth(key, depth) for one axis: the key of the node's centre at
+  /// `depth` (with OctoMap's unsigned arithmetic; depth 0 gives key 0).
+  static std::uint16_t adjustKeyAtDepth(std::uint16_t key, unsigned depth) {
+    if (depth > OB_TREE_DEPTH) throw Error(OB_INVALID_ARGUMENT, "depth above 16");
+    const unsigned diff = OB_TREE_DEPTH - depth, max = OB_TREE_MAX_VAL;
+    if (diff == 0) return key;
+    return static_cast<std::uint16_t>((((key - max) >> diff) << diff) + (1u << (diff - 1)) + max);
+  }
+  /// OctoMap's adjustKeyAtDepth(key, depth).
+  static Key adjustKeyAtDepth(const Key& key, unsigned depth) {
+    Key k = {{adjustKeyAtDepth(key.k[0], depth), adjustKeyAtDepth(key.k[1], depth), adjustKeyAtDepth(key.k[2], depth)}};
+    return k;
+  }
   /// OctoMap's keyToCoord(key, depth) per axis, as doubles.
   void keyToCoord(const Key& key, unsigned depth, double* xyz) const { check(ob_map_key_to_coord(h(), key, depth, xyz)); }
+  /// OctoMap's keyToCoord(key) for one axis: the cell's centre coordinate.
+  double keyToCoord(std::uint16_t key) const { return keyToCoord(key, OB_TREE_DEPTH); }
+  /// OctoMap's keyToCoord(key, depth) for one axis.
+  double keyToCoord(std::uint16_t key, unsigned depth) const {
+    const Key k = {{key, key, key}};
+    double xyz[3];
+    keyToCoord(k, depth, xyz);
+    return xyz[0];
+  }
+  /// OctoMap's getNodeSize(depth): the edge length of a node at `depth` (0 to 16).
+  double getNodeSize(unsigned depth) const {
+    if (depth > OB_TREE_DEPTH) throw Error(OB_INVALID_ARGUMENT, "depth above 16");
+    return getResolution() * double(1u << (OB_TREE_DEPTH - depth));
+  }
+  /// OctoMap's keyToCoord(key): the cell's centre as a point3d (needs <octobatch/octomap.hpp>).
+  inline octomap::point3d keyToCoord(const octomap::OcTreeKey& key) const;
+  /// OctoMap's keyToCoord(key, depth) as a point3d (depth 0: the root's centre, 0 0 0).
+  inline octomap::point3d keyToCoord(const octomap::OcTreeKey& key, unsigned depth) const;
 
   // --- bounding box ------------------------------------------------------------------------
   void setBBXMin(const float* xyz) { check(ob_map_set_bbx_min(h(), xyz)); }  ///< OctoMap's setBBXMin
@@ -783,6 +961,16 @@ class Map {
     check(ob_map_in_bbx(h(), xyz, &in));
     return in;
   }
+  /// OctoMap's inBBX(key): against the corners' keys.
+  bool inBBX(const Key& key) const {
+    bool in = false;
+    check(ob_map_in_bbx_key(h(), key, &in));
+    return in;
+  }
+  inline bool inBBX(const octomap::point3d& p) const;          ///< (needs <octobatch/octomap.hpp>)
+  inline bool inBBX(const octomap::OcTreeKey& key) const;      ///< (needs <octobatch/octomap.hpp>)
+  inline octomap::point3d getBBXBounds() const;                ///< OctoMap's: half the box's size
+  inline octomap::point3d getBBXCenter() const;                ///< OctoMap's: the box's centre
 
   // --- change detection --------------------------------------------------------------------
   void enableChangeDetection(bool enable) { check(ob_map_enable_change_detection(h(), enable)); }  ///< OctoMap's
@@ -799,6 +987,38 @@ class Map {
     check(ob_changed_keys_view(keys, &data, &n));
     return std::vector<ChangedKey>(data, data + n);
   }
+
+  // --- nodes -------------------------------------------------------------------------------
+  /// A snapshot of every node down to maxDepth (0: 16), inner ones included, in OctoMap's order
+  /// (begin_tree(maxDepth)), for range-for.
+  TreeNodes treeNodes(unsigned maxDepth = 0) const {
+    ob_tree_nodes* n = nullptr;
+    check(ob_map_tree_nodes(h(), maxDepth, &n));
+    return TreeNodes(n);
+  }
+  /// OctoMap's deleteNode(key, depth) (depth 0: 16): the node and everything below it go, and
+  /// a parent left without children too. OctoMap's return value: true when the map was empty
+  /// or the root lost its last child. size() drops by one per deleted node, as in OctoMap.
+  bool deleteNode(const Key& key, unsigned depth = 0) {
+    bool r = false;
+    check(ob_map_delete_node(h(), key, depth, &r));
+    return r;
+  }
+  /// OctoMap's deleteNode(point, depth) on 3 floats: false outside the key range.
+  bool deleteNode(const float* xyz, unsigned depth = 0) {
+    bool r = false;
+    check(ob_map_delete_node_point(h(), xyz, depth, &r));
+    return r;
+  }
+  /// OctoMap's deleteNode(x, y, z, depth).
+  bool deleteNode(double x, double y, double z, unsigned depth = 0) {
+    const float p[3] = {float(x), float(y), float(z)};
+    return deleteNode(p, depth);
+  }
+  /// deleteNode on a point3d (needs <octobatch/octomap.hpp>).
+  inline bool deleteNode(const octomap::point3d& p, unsigned depth = 0);
+  /// deleteNode on an octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
+  inline bool deleteNode(const octomap::OcTreeKey& key, unsigned depth = 0);
 
   // --- leaves ------------------------------------------------------------------------------
   /// A snapshot of the leaves (begin_leafs(maxDepth)), for range-for.
@@ -928,6 +1148,12 @@ class Map {
     typedef decltype(f(std::declval<const Leaf&>())) R;
     for (const Leaf& l : leaves)
       if (!call(f, l, std::is_same<R, bool>())) return;
+  }
+
+  static ob_map* cloneOf(const Map& other) {
+    ob_map* m = nullptr;
+    check(ob_map_clone(other.h(), &m));
+    return m;
   }
 
   Handle<ob_map, ob_map_free> h_;

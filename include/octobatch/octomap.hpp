@@ -418,8 +418,9 @@ inline bool Updater::computeRayKeys(const octomap::point3d& origin, const octoma
 // (This section is maintained with src/map and src/ffi/map.rs.)
 // ============================================================================================
 
-inline octomap::point3d Leaf::getCoordinate() const {
-  return octomap::point3d(float(center[0]), float(center[1]), float(center[2]));
+template <class C>
+inline octomap::point3d IteratedNode<C>::getCoordinate() const {
+  return octomap::point3d(float(this->center[0]), float(this->center[1]), float(this->center[2]));
 }
 
 inline bool Map::updateNode(const octomap::point3d& p, float log_odds_update, bool lazy_eval) {
@@ -500,6 +501,62 @@ inline octomap::point3d Map::getBBXMax() const {
   return octomap::point3d(b[0], b[1], b[2]);
 }
 
+inline bool Map::computeRayKeys(const octomap::point3d& origin, const octomap::point3d& end, KeyRay& ray) const {
+  return computeRayKeys(detail::Xyz(origin).v, detail::Xyz(end).v, ray);
+}
+namespace detail {
+inline octomap::OcTreeKey toOcTreeKey(const Key& k) { return octomap::OcTreeKey(k.k[0], k.k[1], k.k[2]); }
+inline Key fromOcTreeKey(const octomap::OcTreeKey& k) { return Key{{k[0], k[1], k[2]}}; }
+}  // namespace detail
+
+inline octomap::OcTreeKey Map::coordToKey(const octomap::point3d& p) const {
+  return detail::toOcTreeKey(coordToKey(double(p.x()), double(p.y()), double(p.z())));
+}
+inline octomap::OcTreeKey Map::coordToKey(const octomap::point3d& p, unsigned depth) const {
+  return detail::toOcTreeKey(coordToKey(double(p.x()), double(p.y()), double(p.z()), depth));
+}
+inline bool Map::coordToKeyChecked(const octomap::point3d& p, unsigned depth, octomap::OcTreeKey& key) const {
+  return coordToKeyChecked(double(p.x()), double(p.y()), double(p.z()), depth, key);
+}
+inline bool Map::coordToKeyChecked(double x, double y, double z, octomap::OcTreeKey& key) const {
+  Key k;
+  if (!coordToKeyChecked(x, y, z, k)) return false;
+  key = detail::toOcTreeKey(k);
+  return true;
+}
+inline bool Map::coordToKeyChecked(double x, double y, double z, unsigned depth, octomap::OcTreeKey& key) const {
+  Key k;
+  if (!coordToKeyChecked(x, y, z, depth, k)) return false;
+  key = detail::toOcTreeKey(k);
+  return true;
+}
+inline octomap::OcTreeKey Map::adjustKeyAtDepth(const octomap::OcTreeKey& key, unsigned depth) {
+  return detail::toOcTreeKey(adjustKeyAtDepth(detail::fromOcTreeKey(key), depth));
+}
+inline bool Map::setNodeValue(const octomap::point3d& p, float log_odds_value, bool lazy_eval) {
+  return setNodeValue(detail::Xyz(p).v, log_odds_value, lazy_eval);
+}
+inline float Map::setNodeValue(const octomap::OcTreeKey& key, float log_odds_value, bool lazy_eval) {
+  return setNodeValue(Key{{key[0], key[1], key[2]}}, log_odds_value, lazy_eval);
+}
+inline bool Map::inBBX(const octomap::point3d& p) const { return inBBX(detail::Xyz(p).v); }
+inline bool Map::inBBX(const octomap::OcTreeKey& key) const { return inBBX(Key{{key[0], key[1], key[2]}}); }
+inline octomap::point3d Map::getBBXBounds() const {
+  octomap::point3d bounds = getBBXMax() - getBBXMin();
+  bounds /= 2.;
+  return bounds;
+}
+inline octomap::point3d Map::getBBXCenter() const { return getBBXMin() + getBBXBounds(); }
+inline bool Map::deleteNode(const octomap::point3d& p, unsigned depth) { return deleteNode(detail::Xyz(p).v, depth); }
+inline bool Map::deleteNode(const octomap::OcTreeKey& key, unsigned depth) {
+  return deleteNode(Key{{key[0], key[1], key[2]}}, depth);
+}
+inline octomap::point3d Map::keyToCoord(const octomap::OcTreeKey& key, unsigned depth) const {
+  double c[3];
+  keyToCoord(Key{{key[0], key[1], key[2]}}, depth, c);
+  return octomap::point3d(float(c[0]), float(c[1]), float(c[2]));
+}
+inline octomap::point3d Map::keyToCoord(const octomap::OcTreeKey& key) const { return keyToCoord(key, OB_TREE_DEPTH); }
 inline Leaves Map::leavesBBX(const octomap::point3d& min, const octomap::point3d& max, unsigned maxDepth) const {
   Key a, b;
   if (!coordToKeyChecked(detail::Xyz(min).v, a) || !coordToKeyChecked(detail::Xyz(max).v, b)) return Leaves();

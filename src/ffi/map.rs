@@ -117,7 +117,7 @@ unsafe fn bytes<'a>(data: *const u8, n: usize) -> Result<&'a [u8]> {
 ///
 /// # Safety
 /// `out` must be NULL or valid for writing a `T`.
-unsafe fn optional<T>(out: *mut T, value: T) {
+pub(super) unsafe fn optional<T>(out: *mut T, value: T) {
     if !out.is_null() {
         // SAFETY: non-null, and writable as the caller promises.
         unsafe { out.write(value) };
@@ -158,7 +158,8 @@ unsafe fn from_map<T>(map: *const ob_map, out: *mut T, get: impl FnOnce(&Map) ->
     guard(|| unsafe { write(out, get(handle(map, "map")?), "out") })
 }
 
-fn depth_arg(depth: c_uint) -> Result<u32> {
+/// `depth` as a tree depth: `OB_INVALID_ARGUMENT` above 16.
+pub(super) fn depth_arg(depth: c_uint) -> Result<u32> {
     if depth > 16 {
         return Err(Error::invalid(format!("depth {depth} is above 16")).into());
     }

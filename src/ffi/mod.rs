@@ -1,5 +1,6 @@
 //! The C ABI: status codes, the per-thread last error, the panic boundary, and one module per C
-//! type (`ob_updater`, `ob_batch`, `ob_key_ray`, `ob_map` with `ob_leaves` and `ob_bytes`).
+//! type (`ob_updater`, `ob_batch`, `ob_key_ray`, `ob_map` with `ob_leaves`, `ob_changed_keys` and
+//! `ob_bytes`; the map's whole-tree and node calls with `ob_tree_nodes` in `tree`).
 //!
 //! Conventions, for every exported function:
 //! * the handle comes first and outputs last; outputs are written only when the call returns
@@ -23,11 +24,13 @@ mod map;
 mod ray;
 #[cfg(test)]
 mod tests;
+mod tree;
 mod updater;
 
 pub use batch::*;
 pub use map::*;
 pub use ray::*;
+pub use tree::*;
 pub use updater::*;
 
 use std::cell::RefCell;

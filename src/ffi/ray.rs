@@ -1,7 +1,8 @@
 //! `ob_key_ray`: the cells of one ray, as OctoMap's `KeyRay`.
 
 use super::{guard, handle, handles, new_handle, ob_status, view, Poison};
-use crate::key::OcTreeKey;
+use crate::error::Error;
+use crate::key::{KeyMath, OcTreeKey, Point3};
 
 /// The keys of one cast ray (see `ob_updater_compute_ray_keys`). One thread at a time.
 pub struct ob_key_ray(pub(crate) Vec<OcTreeKey>, Poison);
@@ -41,4 +42,22 @@ pub unsafe extern "C" fn ob_key_ray_view(
 ) -> ob_status {
     // SAFETY: the pointers are as the caller promises.
     guard(|| unsafe { view(handle(ray, "ray")?, data, n) })
+}
+
+/// Casts the ray `origin` -> `end` into `ray` with `keys`, as OctoMap's `computeRayKeys` (the body
+/// of `ob_updater_compute_ray_keys` and `ob_map_compute_ray_keys`): `OB_OUT_OF_RANGE`, with `ray`
+/// unchanged, when an end is outside the key range.
+pub(super) fn cast_into(
+    keys: &KeyMath,
+    origin: Point3,
+    end: Point3,
+    ray: &mut Vec<OcTreeKey>,
+) -> super::Result<()> {
+    for (p, what) in [(origin, "origin"), (end, "end")] {
+        if keys.point_to_key_checked(p).is_none() {
+            let message = format!("ray {what} {p:?} is outside the key range");
+            return Err(Error::out_of_range(message).into());
+        }
+    }
+    Ok(crate::ray::compute_ray_keys(keys, origin, end, ray)?)
 }

@@ -304,16 +304,9 @@ pub unsafe extern "C" fn ob_updater_compute_ray_keys(
 ) -> ob_status {
     // SAFETY: the pointers are as the caller promises.
     guard(|| unsafe {
-        let u = updater_ref(updater)?;
-        let r = handle_mut(ray, "ray")?;
+        let (u, r) = (updater_ref(updater)?, handle_mut(ray, "ray")?);
         let (o, e) = (point(origin, "origin")?, point(end, "end")?);
-        for (p, what) in [(o, "origin"), (e, "end")] {
-            if u.keys().point_to_key_checked(p).is_none() {
-                let message = format!("ray {what} {p:?} is outside the key range");
-                return Err(Error::out_of_range(message).into());
-            }
-        }
-        Ok(crate::ray::compute_ray_keys(u.keys(), o, e, r)?)
+        super::ray::cast_into(u.keys(), o, e, r)
     })
 }
 

@@ -1,4 +1,8 @@
-//! Leaf iteration in OctoMap's order: depth first, children 0..7 (x bit + 2 y bit + 4 z bit).
+//! Node and leaf iteration in OctoMap's order: depth first, children 0..7 (x bit + 2 y bit + 4 z
+//! bit).
+//!
+//! [`TreeNodes`] follows `tree_iterator`: every node, inner ones included, down to a maximum
+//! depth, where nodes count as leaves.
 //!
 //! [`Leaves`] follows `leaf_iterator` and `leaf_bbx_iterator`: a node is a leaf when it has no
 //! children or lies at the maximum depth; with a key box, a child is entered when its key range,
@@ -44,6 +48,39 @@ pub(crate) fn coord_at_depth(key: u16, depth: u32, resolution: f64) -> f64 {
         ((offset as f64 / (1u32 << (TREE_DEPTH - depth)) as f64).floor() + 0.5)
             * node_size(resolution, depth)
     }
+}
+
+/// The iterator key of child `i` of the node of iterator key `key` (OctoMap's `computeChildKey`
+/// with the centre offset `off` of the child's depth).
+#[inline]
+fn child_key(mut key: [u16; 3], i: usize, off: u16) -> [u16; 3] {
+    for (axis, k) in key.iter_mut().enumerate() {
+        *k = if i & (1 << axis) != 0 {
+            *k + off
+        } else {
+            *k - off - u16::from(off == 0)
+        };
+    }
+    key
+}
+
+/// One node of the tree, inner or leaf, as OctoMap's `tree_iterator` shows it. The layout of the
+/// C ABI's `ob_tree_node`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TreeNode {
+    /// The key of the node (for depth 16 the cell's key; above, the key of its centre).
+    pub key: OcTreeKey,
+    /// Depth of the node, 0 (root) to 16.
+    pub depth: u32,
+    /// Its log-odds.
+    pub log_odds: f32,
+    /// OctoMap's `isLeaf()`: the node has no children, or lies at the iteration's maximum depth.
+    pub is_leaf: bool,
+    /// Its edge length in metres (OctoMap's `getSize`).
+    pub size: f64,
+    /// Its centre (OctoMap's `getCoordinate`).
+    pub center: [f64; 3],
 }
 
 #[derive(Clone, Copy)]
@@ -113,14 +150,7 @@ impl Iterator for Leaves<'_> {
                 if blk.child[i] == EMPTY {
                     continue;
                 }
-                let mut key = e.key;
-                for (axis, k) in key.iter_mut().enumerate() {
-                    *k = if i & (1 << axis) != 0 {
-                        *k + off
-                    } else {
-                        *k - off - u16::from(off == 0)
-                    };
-                }
+                let key = child_key(e.key, i, off);
                 if let Some((min, max)) = &self.bbx {
                     let o = off as i32;
                     let overlaps = (0..3).all(|a| {
@@ -142,7 +172,69 @@ impl Iterator for Leaves<'_> {
     }
 }
 
+/// An iterator over every node of a [`Map`], in OctoMap's order (`tree_iterator`).
+pub struct TreeNodes<'a> {
+    map: &'a Map,
+    max_depth: u32,
+    stack: Vec<Entry>,
+}
+
+impl Iterator for TreeNodes<'_> {
+    type Item = TreeNode;
+
+    fn next(&mut self) -> Option<TreeNode> {
+        let e = self.stack.pop()?;
+        let is_leaf = e.child == LEAF || e.depth >= self.max_depth;
+        if !is_leaf {
+            let blk = &self.map.arena.blocks[e.child as usize];
+            let off = (TREE_MAX_VAL >> (e.depth + 1)) as u16;
+            for i in (0..8).rev().filter(|&i| blk.child[i] != EMPTY) {
+                self.stack.push(Entry {
+                    value: blk.value[i],
+                    child: blk.child[i],
+                    depth: e.depth + 1,
+                    key: child_key(e.key, i, off),
+                });
+            }
+        }
+        let r = self.map.resolution();
+        Some(TreeNode {
+            key: OcTreeKey { k: e.key },
+            depth: e.depth,
+            log_odds: e.value,
+            is_leaf,
+            size: node_size(r, e.depth),
+            center: e.key.map(|k| coord_at_depth(k, e.depth, r)),
+        })
+    }
+}
+
 impl Map {
+    /// Every node down to `max_depth` (0: 16), inner nodes included, in OctoMap's order
+    /// (`begin_tree(maxDepth)`); nodes at `max_depth` count as leaves.
+    pub fn tree_nodes(&self, max_depth: u32) -> TreeNodes<'_> {
+        let (value, child) = self.arena.root();
+        let mut stack = Vec::with_capacity(8 * TREE_DEPTH as usize + 1);
+        if child != EMPTY {
+            let key = [TREE_MAX_VAL as u16; 3];
+            stack.push(Entry {
+                value,
+                child,
+                depth: 0,
+                key,
+            });
+        }
+        let max_depth = match max_depth {
+            0 => TREE_DEPTH,
+            d => d.min(TREE_DEPTH),
+        };
+        TreeNodes {
+            map: self,
+            max_depth,
+            stack,
+        }
+    }
+
     /// All leaves, in OctoMap's order (`begin_leafs()`).
     pub fn leaves(&self) -> Leaves<'_> {
         Leaves::new(self, 0, None)

@@ -25,6 +25,7 @@
 //! A `Map` is used by one thread at a time; it batches and applies on one team of threads, its
 //! [`Updater`]'s.
 
+mod edit;
 mod iter;
 mod ops;
 mod parallel;
@@ -33,7 +34,7 @@ mod rays;
 pub(crate) mod store;
 mod update;
 
-pub use iter::{Leaf, Leaves};
+pub use iter::{Leaf, Leaves, TreeNode, TreeNodes};
 pub use query::{NodeInfo, RayHit};
 
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
@@ -154,6 +155,17 @@ struct Bbx {
     enabled: bool,
 }
 
+/// The key math of a map of `resolution`: as [`KeyMath::new`], and also failing where
+/// `1 / resolution` overflows (OctoMap's `resolution_factor`).
+fn key_math(resolution: f64) -> Result<KeyMath> {
+    let keys = KeyMath::new(resolution)?;
+    if !(1.0 / resolution).is_finite() {
+        let message = format!("resolution {resolution} is too small");
+        return Err(Error::invalid(message));
+    }
+    Ok(keys)
+}
+
 /// An occupancy octree with the semantics and files of `octomap::OcTree`.
 ///
 /// One `Map` is used by one thread at a time; different maps may be used from many threads.
@@ -213,12 +225,7 @@ impl Map {
     /// Fails when the resolution is not finite and positive or `threads` exceeds
     /// [`MAX_THREADS`](crate::batch::MAX_THREADS).
     pub fn new(resolution: f64, options: Options) -> Result<Self> {
-        let keys = KeyMath::new(resolution)?;
-        if !(1.0 / resolution).is_finite() {
-            return Err(Error::invalid(format!(
-                "resolution {resolution} is too small"
-            )));
-        }
+        let keys = key_math(resolution)?;
         let threads = options.resolved_threads()?;
         let probs = Probabilities::default();
         Ok(Self {
@@ -260,11 +267,13 @@ impl Map {
         self.threads
     }
 
-    /// Changes the resolution (OctoMap's `setResolution`); the nodes stay as they are.
-    pub(crate) fn set_resolution(&mut self, resolution: f64) -> Result<()> {
+    /// OctoMap's `setResolution(r)`: the nodes stay, at the new cell size (their keys are kept,
+    /// so their coordinates scale, and so does the bounding box's). Fails, the map unchanged,
+    /// unless `resolution` is finite, positive and not too small, as for [`Map::new`].
+    pub fn set_resolution(&mut self, resolution: f64) -> Result<()> {
         if resolution != self.resolution() {
-            self.keys = KeyMath::new(resolution)?;
-            self.updater = None;
+            self.keys = key_math(resolution)?;
+            self.updater = None; // made for the old resolution
         }
         Ok(())
     }
@@ -414,12 +423,56 @@ impl Map {
     /// When memory for new nodes runs out, it unwinds with a payload that the C ABI reports as
     /// `OB_OUT_OF_MEMORY`, after clearing the map.
     pub fn update_node(&mut self, key: OcTreeKey, log_odds_update: f32, lazy_eval: bool) -> f32 {
+        self.walk_one(lazy_eval, |w| w.update(key, key.morton(), log_odds_update))
+    }
+
+    /// OctoMap's `setNodeValue(key, log_odds_value, lazy_eval)`: the cell (created, or expanded
+    /// out of a pruned node, where needed) gets `log_odds_value` clamped to the clamping bounds,
+    /// whatever it held; the nodes above are pruned or set to their largest child unless
+    /// `lazy_eval`; change detection as `update_node`. Returns the cell's log-odds afterwards.
+    ///
+    /// # Panics
+    /// As [`Map::update_node`].
+    pub fn set_node_value(&mut self, key: OcTreeKey, log_odds_value: f32, lazy_eval: bool) -> f32 {
+        // OctoMap's std::min(std::max(v, min), max), NaN passing through as there.
+        let (min, max) = (
+            self.occ.clamping_thres_min_log,
+            self.occ.clamping_thres_max_log,
+        );
+        let v = if log_odds_value < min {
+            min
+        } else {
+            log_odds_value
+        };
+        let v = if max < v { max } else { v };
+        self.walk_one(lazy_eval, |w| w.set(key, key.morton(), v))
+    }
+
+    /// OctoMap's `setNodeValue(point, log_odds_value, lazy_eval)`: `None` (and no change) when
+    /// the point is outside the key range.
+    pub fn set_node_value_point(
+        &mut self,
+        p: Point3,
+        log_odds_value: f32,
+        lazy_eval: bool,
+    ) -> Option<f32> {
+        let key = self.keys.point_to_key_checked(p)?;
+        Some(self.set_node_value(key, log_odds_value, lazy_eval))
+    }
+
+    /// Runs `change` on a walker from the root (one key, eagerly finalized unless `lazy_eval`)
+    /// and books its node count and change-detection records.
+    fn walk_one(
+        &mut self,
+        lazy_eval: bool,
+        change: impl FnOnce(&mut update::Walker<'_, Arena>) -> f32,
+    ) -> f32 {
         self.clear_on_unwind(|map| {
             let mode = if lazy_eval { Mode::Lazy } else { Mode::Eager };
             let bounds = map.bounds();
             let detect = map.change_detection.then_some(&map.changes);
             let mut w = update::Walker::new(&mut map.arena, (0, 0), 0, false, bounds, mode, detect);
-            let v = w.update(key, key.morton(), log_odds_update);
+            let v = change(&mut w);
             w.finish();
             let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
             map.size = (map.size as i64 + delta) as usize;

@@ -35,41 +35,121 @@ fn single_updates_follow_octomap() {
 
 /// Every node of the tree, depth first: depth, iterator key, log-odds bits, leaf flag.
 fn dump(m: &Map) -> Vec<(u32, [u16; 3], u32, bool)> {
-    fn rec(
-        m: &Map,
-        v: f32,
-        c: u32,
-        depth: u32,
-        key: [u16; 3],
-        out: &mut Vec<(u32, [u16; 3], u32, bool)>,
-    ) {
-        out.push((depth, key, v.to_bits(), c == store::LEAF));
-        if c >= store::LEAF {
-            return;
-        }
-        let b = m.arena.blocks[c as usize];
-        let off = (32768u32 >> (depth + 1)) as u16;
-        for i in 0..8 {
-            if b.child[i] == store::EMPTY {
-                continue;
-            }
-            let mut k = key;
-            for (a, x) in k.iter_mut().enumerate() {
-                *x = if i & (1 << a) != 0 {
-                    *x + off
-                } else {
-                    *x - off - u16::from(off == 0)
-                };
-            }
-            rec(m, b.value[i], b.child[i], depth + 1, k, out);
-        }
+    let nodes = m.tree_nodes(0);
+    nodes
+        .map(|n| (n.depth, n.key.k, n.log_odds.to_bits(), n.is_leaf))
+        .collect()
+}
+
+#[test]
+fn tree_nodes_follow_octomaps_tree_iterator() {
+    let mut m = map(1);
+    let (a, b) = (
+        OcTreeKey::new(32768, 32768, 32768),
+        OcTreeKey::new(32769, 32768, 32768),
+    );
+    m.update_node_occupied(a, true, false);
+    m.update_node_occupied(b, false, false);
+    let nodes: Vec<TreeNode> = m.tree_nodes(0).collect();
+    // Root, 15 inner nodes down to the common parent, then its two leaves in child order.
+    assert_eq!(nodes.len(), 18);
+    assert_eq!(nodes.len(), m.size());
+    assert_eq!(m.calc_num_nodes(), m.size());
+    assert_eq!((nodes[0].depth, nodes[0].key.k), (0, [32768; 3]));
+    assert!(nodes[..16].iter().all(|n| !n.is_leaf));
+    assert_eq!((nodes[16].key, nodes[17].key), (a, b));
+    assert!(nodes[16].is_leaf && nodes[17].is_leaf);
+    assert_eq!(
+        nodes[15].log_odds, nodes[16].log_odds,
+        "inner nodes hold the larger child"
+    );
+    // At depth 3, the node there is a leaf of the iteration.
+    let top: Vec<TreeNode> = m.tree_nodes(3).collect();
+    assert_eq!(top.len(), 4);
+    assert!(top[3].is_leaf && top[3].depth == 3);
+}
+
+#[test]
+fn copies_are_equal_until_one_changes() {
+    let mut m = map(1);
+    m.set_prob_hit(0.8).unwrap();
+    m.update_node_occupied(OcTreeKey::new(40000, 30000, 32768), true, false);
+    let mut c = m.clone();
+    assert!(c == m);
+    assert_eq!(c.prob_hit(), m.prob_hit());
+    c.update_node_occupied(OcTreeKey::new(40000, 30000, 32768), true, false);
+    assert!(c != m);
+    let mut other = Map::new(0.2, Options::default()).unwrap();
+    assert!(other != map(1));
+    other.clear();
+    assert!(map(1) == map(2), "empty maps of one resolution are equal");
+}
+
+#[test]
+fn delete_node_cascades_as_octomaps_code() {
+    let mut m = map(1);
+    let k = OcTreeKey::new(40000, 30000, 32768);
+    let v = m.update_node_occupied(k, true, false);
+    assert_eq!(m.size(), 17);
+    // The only cell: every ancestor loses its last child, and the root is left without any.
+    assert!(m.delete_node(k, 0));
+    assert_eq!(
+        (m.size(), m.calc_num_nodes(), m.num_leaf_nodes()),
+        (1, 1, 1)
+    );
+    assert_eq!(
+        m.search(k, 0).unwrap().log_odds,
+        v,
+        "the root keeps its log-odds"
+    );
+    assert!(
+        !m.delete_node(k, 0),
+        "nothing below a root without children"
+    );
+    // Updating again expands the root, as OctoMap's updateNodeRecurs does.
+    m.update_node_occupied(k, false, false);
+    assert_eq!(m.size(), m.calc_num_nodes());
+    assert_eq!(m.calc_num_nodes(), 1 + 16 * 8);
+
+    // A cell whose ancestors up to depth 9 have no other child: they go too, and the node at
+    // depth 8, which keeps a child, takes that child's log-odds.
+    let mut m = map(1);
+    let far = OcTreeKey::new(40100, 30000, 32768);
+    m.update_node_occupied(k, true, false);
+    let kept = m.update_node_occupied(far, false, false);
+    let size = m.size();
+    assert!(!m.delete_node(k, 0));
+    assert_eq!((m.size(), m.calc_num_nodes()), (size - 8, size - 8));
+    assert_eq!(m.search(k, 8).unwrap().log_odds, kept);
+    assert!(
+        m.search(k, 9).is_none(),
+        "nothing below depth 8 on the way to k"
+    );
+
+    // An inner node with children: it goes with everything below, but size() drops by one.
+    let mut m = map(1);
+    let cells = [
+        k,
+        OcTreeKey::new(40001, 30000, 32768),
+        OcTreeKey::new(40003, 30003, 32768),
+    ];
+    for c in cells {
+        m.update_node_occupied(c, true, false);
     }
-    let mut out = Vec::new();
-    let (v, c) = m.arena.root();
-    if c != store::EMPTY {
-        rec(m, v, c, 0, [32768; 3], &mut out);
-    }
-    out
+    assert_eq!(m.size(), m.calc_num_nodes());
+    let near = OcTreeKey::new(40004, 30000, 32768); // in the same node at depth 13
+    let kept = m.update_node_occupied(near, false, false);
+    let size = m.size();
+    assert!(!m.delete_node(k, 14), "the parent keeps a child");
+    assert_eq!(m.size(), size - 1);
+    assert_eq!(
+        m.calc_num_nodes(),
+        size - 6,
+        "two nodes at depth 15 and three cells below it"
+    );
+    assert!(cells.iter().all(|&c| m.search(c, 0).is_none()));
+    assert_eq!(m.search(k, 13).unwrap().log_odds, kept);
+    assert_eq!(dump(&m).len(), m.calc_num_nodes());
 }
 
 /// A random batch in a cube of `side` cells at `lo`: disjoint free and occupied keys, sorted.

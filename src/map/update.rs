@@ -96,6 +96,15 @@ pub(crate) fn finalize<S: Store>(store: &mut S, block: u32, slot: usize) -> i64 
     }
 }
 
+/// What a walk does to its leaf.
+#[derive(Clone, Copy)]
+enum Change {
+    /// `updateNode`: adds the log-odds, clamped; returns early when the leaf is at the bound.
+    Add(f32),
+    /// `setNodeValue`: sets the (clamped) log-odds.
+    Set(f32),
+}
+
 #[derive(Clone, Copy, Default)]
 struct Level {
     block: u32,
@@ -158,8 +167,18 @@ impl<'a, S: Store> Walker<'a, S> {
     /// `updateNode(key, update)`; `morton` is `key.morton()`. Returns the log-odds of the leaf
     /// that holds the key afterwards.
     pub fn update(&mut self, key: OcTreeKey, morton: u64, update: f32) -> f32 {
+        self.change(key, morton, Change::Add(update))
+    }
+
+    /// `setNodeValue(key, value)` with `value` clamped already; `morton` is `key.morton()`.
+    pub fn set(&mut self, key: OcTreeKey, morton: u64, value: f32) -> f32 {
+        self.change(key, morton, Change::Set(value))
+    }
+
+    #[inline(always)]
+    fn change(&mut self, key: OcTreeKey, morton: u64, change: Change) -> f32 {
         self.start(morton);
-        let v = self.walk(key, morton, update);
+        let v = self.walk(key, morton, change);
         if self.mode == Mode::Eager {
             self.finish();
         }
@@ -215,8 +234,8 @@ impl<'a, S: Store> Walker<'a, S> {
         }
     }
 
-    #[inline]
-    fn walk(&mut self, key: OcTreeKey, morton: u64, update: f32) -> f32 {
+    #[inline(always)]
+    fn walk(&mut self, key: OcTreeKey, morton: u64, change: Change) -> f32 {
         // Search: follow existing nodes from the deepest kept level.
         let mut lvl = self.len - 1;
         let mut node = self.path[lvl];
@@ -241,7 +260,7 @@ impl<'a, S: Store> Walker<'a, S> {
         }
         self.len = lvl + 1;
         let mut created = self.fresh && lvl == 0;
-        if found && !created {
+        if let (Change::Add(update), true, false) = (change, found, created) {
             let v = self.store.block(node.block).value[node.slot as usize];
             if self.bounds.at_bound(update, v) {
                 return v;
@@ -299,15 +318,22 @@ impl<'a, S: Store> Walker<'a, S> {
         }
         self.len = lvl + 1;
 
-        // The leaf: OctoMap's updateNodeLogOdds, then change detection.
+        // The leaf: OctoMap's updateNodeLogOdds (or setLogOdds), then change detection.
         let blk = self.store.block_mut(node.block);
         let before = blk.value[node.slot as usize];
-        let mut v = before + update;
-        if v < self.bounds.min {
-            v = self.bounds.min;
-        } else if v > self.bounds.max {
-            v = self.bounds.max;
-        }
+        let v = match change {
+            Change::Add(update) => {
+                let v = before + update;
+                if v < self.bounds.min {
+                    self.bounds.min
+                } else if v > self.bounds.max {
+                    self.bounds.max
+                } else {
+                    v
+                }
+            }
+            Change::Set(value) => value,
+        };
         blk.value[node.slot as usize] = v;
         if self.detect.is_some()
             && (created || (before >= self.bounds.occupied) != (v >= self.bounds.occupied))
