@@ -2,8 +2,8 @@
 // begin_tree(maxDepth) (key, depth, log-odds, isLeaf, size, centre), calcNumNodes,
 // memoryFullGrid, operator== and the copy constructor, swapContent, setResolution,
 // computeRayKeys, setNodeValue, updateNode(x, y, z), every coordToKey/coordToKeyChecked/
-// adjustKeyAtDepth/keyToCoord overload, getNodeSize, inBBX/getBBXBounds/getBBXCenter, and
-// deleteNode (pruned nodes expanded on the way, the parent's
+// adjustKeyAtDepth/keyToCoord overload, getNodeSize, inBBX/getBBXBounds/getBBXCenter, computeRay,
+// getRayIntersection, getNormals, getUnknownLeafCenters, and deleteNode (pruned nodes expanded on the way, the parent's
 // new log-odds, misses, points out of range) on OctoMap's sphere scan, geb079.bt and random
 // updates.
 //
@@ -68,7 +68,7 @@ bool same(const NodeRecord& a, const NodeRecord& b) {
          sameBits(a.y, b.y) && sameBits(a.z, b.z);
 }
 
-long g_nodes = 0;
+long g_nodes = 0, g_geometry = 0, g_normals = 0;  // nodes; ray cells, normals, unknown centres; normals
 
 /// The full-tree iteration of both at `maxDepth`, node by node.
 void compareNodes(const std::string& what, const octomap::OcTree& t, const octobatch::Map& m, unsigned maxDepth) {
@@ -358,6 +358,68 @@ void compareConversions(const std::string& what, const octomap::OcTree& t, const
   CHECK_MSG(occupied == expected, what, ": isNodeOccupied/isNodeAtThreshold over treeNodes");
 }
 
+bool samePoint(const point3d& a, const point3d& b) {
+  return sameBits(a.x(), b.x()) && sameBits(a.y(), b.y()) && sameBits(a.z(), b.z());
+}
+
+/// computeRay, getRayIntersection, getNormals and getUnknownLeafCenters, bit for bit.
+void compareGeometry(const std::string& what, const octomap::OcTree& t, const octobatch::Map& m) {
+  Random r{29};
+  const std::vector<NodeRecord> nodes = octomapNodes(t, 0);
+  auto somewhere = [&](float spread) {
+    return point3d(float(int(r.below(2000)) - 1000) * spread, float(int(r.below(2000)) - 1000) * spread,
+                   float(int(r.below(400)) - 200) * spread);
+  };
+  maptest::QuietStderr quiet;  // getNormals warns of points out of range
+  for (int i = 0; i < 300; ++i) {
+    const point3d a = somewhere(0.01f), b = somewhere(0.01f);
+    std::vector<point3d> er, ar;
+    octomap::OcTree& tt = const_cast<octomap::OcTree&>(t);  // computeRay is not const in OctoMap
+    const bool e = tt.computeRay(a, b, er), got = m.computeRay(a, b, ar);
+    bool same = e == got && er.size() == ar.size();
+    for (size_t j = 0; same && j < er.size(); ++j) same = samePoint(er[j], ar[j]);
+    CHECK_MSG(same, what, ": computeRay ", a, " -> ", b);
+    g_geometry += long(er.size());
+
+    const point3d center = t.keyToCoord(t.coordToKey(somewhere(0.002f)));
+    point3d direction = (center - a);
+    if (r.below(4) == 0) direction.x() = 0;  // a face parallel to the ray
+    point3d ei(7, 7, 7), ai(7, 7, 7);
+    const double delta = r.below(2) ? 0.0 : 1e-3;
+    const bool eh = t.getRayIntersection(a, direction, center, ei, delta);
+    const bool ah = m.getRayIntersection(a, direction, center, ai, delta);
+    CHECK_MSG(eh == ah && samePoint(ei, ai), what, ": getRayIntersection ", a, " along ", direction, " at ", center,
+              ": ", ai, ", OctoMap ", ei);
+
+    point3d q = somewhere(0.01f);
+    if (!nodes.empty() && r.below(2)) {
+      const NodeRecord& n = nodes[r.below(std::uint32_t(nodes.size()))];
+      q = t.keyToCoord(octomap::OcTreeKey(n.k[0], n.k[1], n.k[2]));
+    }
+    if (i % 50 == 0) q = point3d(1e6f, 0, 0);
+    for (bool unknown : {true, false}) {
+      std::vector<point3d> en, an;
+      const bool en_ok = t.getNormals(q, en, unknown), an_ok = m.getNormals(q, an, unknown);
+      bool sameN = en_ok == an_ok && en.size() == an.size();
+      for (size_t j = 0; sameN && j < en.size(); ++j) sameN = samePoint(en[j], an[j]);
+      g_geometry += long(en.size());
+      g_normals += long(en.size());
+      CHECK_MSG(sameN, what, ": getNormals(", q, ", ", unknown, "): ", an.size(), " normals, OctoMap ", en.size());
+    }
+  }
+  for (unsigned depth : {0u, 16u, 15u, 13u}) {
+    const point3d lo = somewhere(0.004f), hi = lo + point3d(1.2f, 0.9f, 0.5f);
+    octomap::point3d_list e, a;
+    t.getUnknownLeafCenters(e, lo, hi, depth);
+    m.getUnknownLeafCenters(a, lo, hi, depth);
+    bool same = e.size() == a.size();
+    for (auto i = e.begin(), j = a.begin(); same && i != e.end(); ++i, ++j) same = samePoint(*i, *j);
+    g_geometry += long(e.size());
+    CHECK_MSG(same, what, ": getUnknownLeafCenters(", lo, ", ", hi, ", ", depth, "): ", a.size(), " centres, OctoMap ",
+              e.size());
+  }
+}
+
 /// Every check on one pair of equal trees.
 void checkAll(const std::string& what, octomap::OcTree& t, octobatch::Map& m, int deletes) {
   maptest::compareMap(what, t, m);
@@ -368,6 +430,7 @@ void checkAll(const std::string& what, octomap::OcTree& t, octobatch::Map& m, in
   compareContentCalls(what, t, m);
   compareSetNodeValue(what, t, m);
   compareConversions(what, t, m);
+  compareGeometry(what, t, m);
   compareDeletes(what, t, m, deletes, 11);
 }
 
@@ -456,6 +519,7 @@ int main() {
     m.readBinary(test::dataPath("geb079.bt"));
     checkAll("geb079.bt", t, m, test::light() ? 32 : 128);
   }
-  std::printf("test_map_tree: %ld nodes compared, %ld failures, %.1f s\n", g_nodes, test::failureCount(), w.seconds());
+  std::printf("test_map_tree: %ld nodes and %ld points of the geometry calls (%ld normals) compared, %ld failures, %.1f s\n",
+              g_nodes, g_geometry, g_normals, test::failureCount(), w.seconds());
   return test::result();
 }

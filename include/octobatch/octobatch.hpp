@@ -21,6 +21,7 @@
 #include <exception>
 #include <istream>
 #include <iterator>
+#include <list>
 #include <memory>
 #include <ostream>
 #include <stdexcept>
@@ -841,6 +842,24 @@ class Map {
   }
   /// OctoMap's computeRayKeys on point3d (needs <octobatch/octomap.hpp>).
   inline bool computeRayKeys(const octomap::point3d& origin, const octomap::point3d& end, KeyRay& ray) const;
+  /// OctoMap's computeRay: the centres of the ray's cells; false (and `ray` empty) when an end is
+  /// outside the key range (needs <octobatch/octomap.hpp>).
+  inline bool computeRay(const octomap::point3d& origin, const octomap::point3d& end,
+                         std::vector<octomap::point3d>& ray) const;
+  /// OctoMap's getRayIntersection: where the ray from `origin` along `direction` enters the cell
+  /// centred at `center`, moved by `delta` along the ray (needs <octobatch/octomap.hpp>).
+  inline bool getRayIntersection(const octomap::point3d& origin, const octomap::point3d& direction,
+                                 const octomap::point3d& center, octomap::point3d& intersection,
+                                 double delta = 0.0) const;
+  /// OctoMap's getNormals: the surface normals at the cell of `point` from its neighbours'
+  /// occupancy (marching cubes, `unknownStatus` for unknown cells); false outside the key range
+  /// (needs <octobatch/octomap.hpp>).
+  inline bool getNormals(const octomap::point3d& point, std::vector<octomap::point3d>& normals,
+                         bool unknownStatus = true) const;
+  /// OctoMap's getUnknownLeafCenters: the centres of the unknown cells at `depth` (0: 16) in the
+  /// box pmin..pmax, appended to `node_centers` (needs <octobatch/octomap.hpp>).
+  inline void getUnknownLeafCenters(std::list<octomap::point3d>& node_centers, octomap::point3d pmin,
+                                    octomap::point3d pmax, unsigned depth = 0) const;
   /// OctoMap's coordToKeyChecked on 3 floats: false outside the key range.
   bool coordToKeyChecked(const float* xyz, Key& key) const { return inRange(ob_map_coord_to_key(h(), xyz, &key)); }
   /// OctoMap's coordToKeyChecked on a point3d (needs <octobatch/octomap.hpp>).

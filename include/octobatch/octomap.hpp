@@ -23,13 +23,17 @@
 #include <octobatch/octobatch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
+#include <list>
 #include <memory>
 #include <sstream>
 #include <streambuf>
 #include <string>
 #include <typeinfo>
+#include <vector>
 
 namespace octobatch {
 
@@ -533,6 +537,120 @@ inline bool Map::coordToKeyChecked(double x, double y, double z, unsigned depth,
 inline octomap::OcTreeKey Map::adjustKeyAtDepth(const octomap::OcTreeKey& key, unsigned depth) {
   return detail::toOcTreeKey(adjustKeyAtDepth(detail::fromOcTreeKey(key), depth));
 }
+inline bool Map::computeRay(const octomap::point3d& origin, const octomap::point3d& end,
+                            std::vector<octomap::point3d>& ray) const {
+  ray.clear();
+  KeyRay keys;
+  if (!computeRayKeys(origin, end, keys)) return false;
+  for (const Key& k : keys.keys()) ray.push_back(keyToCoord(detail::toOcTreeKey(k)));
+  return true;
+}
+
+namespace detail {
+/// One face pair of getRayIntersection: the ray's parameter where it meets the planes through
+/// `lo` and `hi` (the cell's faces across `axis`), kept in `best` where the meeting point lies in
+/// the face (within 1e-6, as OctoMap checks).
+inline void faceHits(const octomap::point3d& origin, const octomap::point3d& direction, int axis,
+                     const octomap::point3d& lo, const octomap::point3d& hi, const octomap::point3d bound[3][2],
+                     double& best, bool& found) {
+  octomap::point3d normal(0, 0, 0);
+  normal(axis) = 1;
+  const double along = normal.dot(direction);
+  if (along == 0.0) return;
+  for (const octomap::point3d* plane : {&lo, &hi}) {
+    const double d = (*plane - origin).dot(normal) / along;
+    const octomap::point3d at = direction * float(d) + origin;
+    bool inside = true;
+    for (int other = 0; other < 3; ++other) {
+      if (other == axis) continue;
+      if (at(other) < (bound[other][0](other) - 1e-6) || at(other) > (bound[other][1](other) + 1e-6)) inside = false;
+    }
+    if (inside) {
+      best = std::min(best, d);
+      found = true;
+    }
+  }
+}
+}  // namespace detail
+
+inline bool Map::getRayIntersection(const octomap::point3d& origin, const octomap::point3d& direction,
+                                    const octomap::point3d& center, octomap::point3d& intersection,
+                                    double delta) const {
+  // The cell's six face centres: bound[axis][0] below the centre, bound[axis][1] above.
+  const float half = float(getResolution() / 2.0);
+  octomap::point3d bound[3][2];
+  for (int axis = 0; axis < 3; ++axis) {
+    bound[axis][0] = bound[axis][1] = center;
+    bound[axis][0](axis) = center(axis) - half;
+    bound[axis][1](axis) = center(axis) + half;
+  }
+  double best = std::numeric_limits<double>::max();
+  bool found = false;
+  for (int axis = 0; axis < 3; ++axis)
+    detail::faceHits(origin, direction, axis, bound[axis][0], bound[axis][1], bound, best, found);
+  if (found) intersection = direction * float(best + delta) + origin;
+  return found;
+}
+
+inline bool Map::getNormals(const octomap::point3d& point, std::vector<octomap::point3d>& normals,
+                            bool unknownStatus) const {
+  normals.clear();
+  octomap::OcTreeKey start;
+  if (!coordToKeyChecked(point, start)) return false;
+  // The cube corners around the cell, in OctoMap's order (its x table reads {0, 0 -1, -1}, that
+  // is {0, -1, -1, 0}, for the last two rows).
+  static const int dx[4][4] = {{1, 1, 0, 0}, {1, 1, 0, 0}, {0, -1, -1, 0}, {0, -1, -1, 0}};
+  static const int dy[4][4] = {{1, 0, 0, 1}, {0, -1, -1, 0}, {0, -1, -1, 0}, {1, 0, 0, 1}};
+  static const int dz[2][2] = {{0, 1}, {-1, 0}};
+  for (int m = 0; m < 2; ++m) {
+    for (int l = 0; l < 4; ++l) {
+      int cube = 0;
+      for (int j = 0; j < 2; ++j) {
+        for (int i = 0; i < 4; ++i) {
+          const octomap::OcTreeKey k(octomap::key_type(start[0] + dx[l][i]), octomap::key_type(start[1] + dy[l][i]),
+                                     octomap::key_type(start[2] + dz[m][j]));
+          const Node n = search(k);
+          if (n ? isNodeOccupied(n) : unknownStatus) cube |= 1 << (4 * j + i);
+        }
+      }
+      if (octomap::edgeTable[cube] == 0) return true;  // OctoMap stops at the first plain cube
+      for (int t = 0; octomap::triTable[cube][t] != -1; t += 3) {
+        const octomap::point3d p1 = octomap::vertexList[octomap::triTable[cube][t]];
+        const octomap::point3d v1 = octomap::vertexList[octomap::triTable[cube][t + 1]] - p1;
+        const octomap::point3d v2 = octomap::vertexList[octomap::triTable[cube][t + 2]] - p1;
+        normals.push_back(v1.cross(v2).normalize());
+      }
+    }
+  }
+  return true;
+}
+
+inline void Map::getUnknownLeafCenters(std::list<octomap::point3d>& node_centers, octomap::point3d pmin,
+                                       octomap::point3d pmax, unsigned depth) const {
+  if (depth == 0) depth = OB_TREE_DEPTH;
+  if (depth > OB_TREE_DEPTH) throw Error(OB_INVALID_ARGUMENT, "depth above 16");
+  const octomap::point3d lo = keyToCoord(coordToKey(pmin, depth), depth);
+  const octomap::point3d hi = keyToCoord(coordToKey(pmax, depth), depth);
+  const float step = float(getResolution() * std::pow(2, OB_TREE_DEPTH - depth));
+  unsigned steps[3];
+  for (int i = 0; i < 3; ++i)  // (a box upside down has no cells; OctoMap's cast is undefined there)
+    steps[i] = static_cast<unsigned>(std::max(0.0f, std::floor((hi(i) - lo(i)) / step)));
+  // OctoMap's walk: each axis steps before it is visited, so the first cell is lo + step.
+  octomap::point3d p = lo;
+  for (unsigned x = 0; x < steps[0]; ++x) {
+    p.x() += step;
+    for (unsigned y = 0; y < steps[1]; ++y) {
+      p.y() += step;
+      for (unsigned z = 0; z < steps[2]; ++z) {
+        p.z() += step;
+        if (!search(p, depth)) node_centers.push_back(p);
+      }
+      p.z() = lo.z();
+    }
+    p.y() = lo.y();
+  }
+}
+
 inline bool Map::setNodeValue(const octomap::point3d& p, float log_odds_value, bool lazy_eval) {
   return setNodeValue(detail::Xyz(p).v, log_odds_value, lazy_eval);
 }
