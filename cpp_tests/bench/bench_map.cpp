@@ -8,7 +8,7 @@
 // Map's .ot bytes, every query's answer), and a difference stops the run with a message.
 //
 //   bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3] [--scans N]
-//             [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N]
+//             [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N] [--rays 0.1]
 //
 // --busy N runs N competing processes that spin for the whole run (0: one per core): the
 // "busy machine" mode, in which a robot's other work takes the cores.
@@ -153,7 +153,8 @@ int main(int argc, char** argv) {
                                             {"queries", "200000"},
                                             {"graph", "corridor.graph"},
                                             {"data", OCTOMAP_DATA_DIR},
-                                            {"busy", "off"}};
+                                            {"busy", "off"},
+                                            {"rays", "0.1"}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a.rfind("--", 0) == 0 && i + 1 < argc && opt.count(a.substr(2))) {
@@ -162,7 +163,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3]\n"
                    "  [--octomap-repeats N (default: --repeats)] [--scans N]\n"
-                   "  [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N (0: one per core)]\n");
+                   "  [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N (0: one per core)]\n"
+                   "  [--rays RES (insertPointCloudRays on scan.dat at RES, 0: off)]\n");
       return 2;
     }
   }
@@ -259,6 +261,33 @@ int main(int argc, char** argv) {
         verifyQueries("queries on this map", *tree, *last, q);
         printQueries("queries on this map", timeQueries(*tree, *last, q), nq);
       }
+    }
+    const double rays_res = std::atof(opt["rays"].c_str());
+    if (rays_res > 0) {
+      // OctoMap 1.9's insertPointCloudRays (ray after ray, key by key) on scan.dat, 1 thread.
+      const octomap::Pointcloud scan = text_scan::read(data + "/scan.dat.bz2");
+      const octomap::point3d origin(0, 0, 0);
+      std::vector<double> to, tm;
+      std::string expected;
+      for (unsigned r = 0; r < octomap_repeats; ++r) {
+        octomap::OcTree t(rays_res);
+        const double t0 = now();
+        t.insertPointCloudRays(scan, origin);
+        to.push_back(now() - t0);
+        expected = otBytes(t);
+      }
+      bool equal = true;
+      for (unsigned r = 0; r < repeats; ++r) {
+        octobatch::Map m(rays_res, octobatch::Options().threads(1));
+        const double t0 = now();
+        m.insertPointCloudRays(scan, origin);
+        tm.push_back(now() - t0);
+        equal = equal && m.writeToBuffer().str() == expected;
+      }
+      if (!equal) throw std::runtime_error("Map::insertPointCloudRays differs from OcTree's; its time is void");
+      std::printf("\nscan.dat %.2f m, %zu points: OcTree::insertPointCloudRays %.3f s, Map::insertPointCloudRays "
+                  "(1 thread) %.3f s: %.2fx OctoMap\n",
+                  rays_res, scan.size(), median(to), median(tm), median(to) / median(tm));
     }
     if (nq) {
       octomap::OcTree geb(0.1);

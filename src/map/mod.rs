@@ -423,7 +423,7 @@ impl Map {
     /// When memory for new nodes runs out, it unwinds with a payload that the C ABI reports as
     /// `OB_OUT_OF_MEMORY`, after clearing the map.
     pub fn update_node(&mut self, key: OcTreeKey, log_odds_update: f32, lazy_eval: bool) -> f32 {
-        self.walk_one(lazy_eval, |w| w.update(key, key.morton(), log_odds_update))
+        self.walk(Self::key_mode(lazy_eval), |w| w.update(key, key.morton(), log_odds_update))
     }
 
     /// OctoMap's `setNodeValue(key, log_odds_value, lazy_eval)`: the cell (created, or expanded
@@ -445,7 +445,7 @@ impl Map {
             log_odds_value
         };
         let v = if max < v { max } else { v };
-        self.walk_one(lazy_eval, |w| w.set(key, key.morton(), v))
+        self.walk(Self::key_mode(lazy_eval), |w| w.set(key, key.morton(), v))
     }
 
     /// OctoMap's `setNodeValue(point, log_odds_value, lazy_eval)`: `None` (and no change) when
@@ -460,27 +460,35 @@ impl Map {
         Some(self.set_node_value(key, log_odds_value, lazy_eval))
     }
 
-    /// Runs `change` on a walker from the root (one key, eagerly finalized unless `lazy_eval`)
-    /// and books its node count and change-detection records.
-    fn walk_one(
+    /// Runs `change` on a walker from the root in `mode` (OctoMap's own order of operations for
+    /// one key: [`Map::key_mode`]), then books its node count and change-detection records.
+    pub(crate) fn walk<R>(
         &mut self,
-        lazy_eval: bool,
-        change: impl FnOnce(&mut update::Walker<'_, Arena>) -> f32,
-    ) -> f32 {
+        mode: Mode,
+        change: impl FnOnce(&mut update::Walker<'_, Arena>) -> R,
+    ) -> R {
         self.clear_on_unwind(|map| {
-            let mode = if lazy_eval { Mode::Lazy } else { Mode::Eager };
             let bounds = map.bounds();
             let detect = map.change_detection.then_some(&map.changes);
             let mut w = update::Walker::new(&mut map.arena, (0, 0), 0, false, bounds, mode, detect);
-            let v = change(&mut w);
+            let r = change(&mut w);
             w.finish();
             let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
             map.size = (map.size as i64 + delta) as usize;
             for (k, created) in records {
                 update::record_change(&mut map.changes, k, created);
             }
-            v
+            r
         })
+    }
+
+    /// The mode of a single `updateNode`: lazy, or finalized up to the root at once.
+    fn key_mode(lazy_eval: bool) -> Mode {
+        if lazy_eval {
+            Mode::Lazy
+        } else {
+            Mode::Eager
+        }
     }
 
     /// Runs the update `f` on the map. When it unwinds part-way (out of memory for new nodes,

@@ -1,6 +1,13 @@
 //! OctoMap's ray-by-ray inserts, `insertRay` and 1.9's `insertPointCloudRays`: each ray's free
 //! cells, then its end cell, through `updateNode` one key at a time, in the order OctoMap updates
 //! them (so the result, change detection included, is OctoMap's bit for bit).
+//!
+//! `insertPointCloudRays` walks all its keys with one [`Walker`](super::update::Walker) in the
+//! map's batch mode: consecutive keys of a ray share almost their whole path from the root, and
+//! a node is finalized (pruned, or set to its largest child) when the walk leaves it, instead of
+//! all 16 ancestors after every key. The tree is the same: an update's effect depends only on
+//! the state of its own cell, which pruning and expansion preserve (see `update.rs`); the walk
+//! that comes back to a finalized node finds the cell as the per-key order would have left it.
 
 use super::Map;
 use crate::key::{OcTreeKey, Point3};
@@ -31,10 +38,22 @@ impl Map {
         sensor_origin: Point3,
         lazy_eval: bool,
     ) {
+        let (miss, hit) = (self.occ.prob_miss_log, self.occ.prob_hit_log);
+        let mode = self.batch_mode(lazy_eval);
+        let keys = self.keys;
         let mut ray = Vec::new();
-        for &p in points {
-            self.insert_one_ray(sensor_origin, p, -1.0, lazy_eval, &mut ray);
-        }
+        self.walk(mode, |w| {
+            for &p in points {
+                if compute_ray_keys(&keys, sensor_origin, p, &mut ray).is_err() {
+                    continue; // an end outside the key range: OctoMap skips the point
+                }
+                for &key in ray.iter() {
+                    w.update(key, key.morton(), miss);
+                }
+                let end = keys.point_to_key(p); // in range: the ray's keys were computed
+                w.update(end, end.morton(), hit);
+            }
+        })
     }
 
     /// [`Map::insert_ray`] with `ray` as scratch space.
