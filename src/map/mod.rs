@@ -423,7 +423,9 @@ impl Map {
     /// When memory for new nodes runs out, it unwinds with a payload that the C ABI reports as
     /// `OB_OUT_OF_MEMORY`, after clearing the map.
     pub fn update_node(&mut self, key: OcTreeKey, log_odds_update: f32, lazy_eval: bool) -> f32 {
-        self.walk(Self::key_mode(lazy_eval), |w| w.update(key, key.morton(), log_odds_update))
+        self.walk(Self::key_mode(lazy_eval), |w| {
+            w.update(key, key.morton(), log_odds_update)
+        })
     }
 
     /// OctoMap's `setNodeValue(key, log_odds_value, lazy_eval)`: the cell (created, or expanded
