@@ -16,6 +16,7 @@
 
 #include <octomap/OcTree.h>
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -323,9 +324,13 @@ void compareConversions(const std::string& what, const octomap::OcTree& t, const
     const point3d p(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
     const bool e5 = t.coordToKeyChecked(p, depth, ekey), a5 = m.coordToKeyChecked(p, depth, akey);
     CHECK_MSG(e5 == a5 && (!e5 || ekey == akey), what, ": coordToKeyChecked(point, ", depth, ")");
-    CHECK_MSG(t.coordToKey(x) == m.coordToKey(x) && t.coordToKey(x, depth) == m.coordToKey(x, depth), what,
+    // OctoMap's coordToKey(c, depth) shifts a negative int left (undefined behaviour, which
+    // UBSan reports), so the depth forms are compared on coordinates >= 0.
+    const double ax = std::fabs(x);
+    const point3d ap(std::fabs(p.x()), std::fabs(p.y()), std::fabs(p.z()));
+    CHECK_MSG(t.coordToKey(x) == m.coordToKey(x) && t.coordToKey(ax, depth) == m.coordToKey(ax, depth), what,
               ": coordToKey(", x, ", ", depth, ")");
-    CHECK_MSG(t.coordToKey(p) == m.coordToKey(p) && t.coordToKey(p, depth) == m.coordToKey(p, depth), what,
+    CHECK_MSG(t.coordToKey(p) == m.coordToKey(p) && t.coordToKey(ap, depth) == m.coordToKey(ap, depth), what,
               ": coordToKey(point, ", depth, ")");
     const octomap::OcTreeKey raw(std::uint16_t(r.next()), std::uint16_t(r.next()), std::uint16_t(r.next()));
     CHECK_MSG(t.adjustKeyAtDepth(raw, depth) == octobatch::Map::adjustKeyAtDepth(raw, depth), what,
@@ -408,7 +413,10 @@ void compareGeometry(const std::string& what, const octomap::OcTree& t, const oc
     }
   }
   for (unsigned depth : {0u, 16u, 15u, 13u}) {
-    const point3d lo = somewhere(0.004f), hi = lo + point3d(1.2f, 0.9f, 0.5f);
+    // (Above depth 16 OctoMap's coordToKey(point, depth) needs coordinates >= 0, see above.)
+    point3d lo = somewhere(0.004f);
+    if (depth == 15 || depth == 13) lo = point3d(std::fabs(lo.x()), std::fabs(lo.y()), std::fabs(lo.z()));
+    const point3d hi = lo + point3d(1.2f, 0.9f, 0.5f);
     octomap::point3d_list e, a;
     t.getUnknownLeafCenters(e, lo, hi, depth);
     m.getUnknownLeafCenters(a, lo, hi, depth);
