@@ -114,14 +114,18 @@ if(OCTOBATCH_SANITIZE MATCHES "undefined")
 endif()
 octobatch_test(test_map_exact test_map_exact.cpp)
 
-# test_corridor: the corridor benchmark set, generated on first use into the build directory.
+# test_corridor: the corridor benchmark set, generated on first use into OCTOBATCH_CORRIDOR_GRAPH.
+# Another build's copy may be named there (scripts/test.sh hands the sanitizer build the Release
+# build's): OctoMap's casting of the 66 scans takes minutes when it is instrumented.
+set(OCTOBATCH_CORRIDOR_GRAPH "${CMAKE_BINARY_DIR}/corridor.graph" CACHE FILEPATH
+  "the corridor benchmark set of test_corridor and the benchmarks, generated there on first use")
 octobatch_test(test_corridor test_corridor.cpp)
-target_compile_definitions(test_corridor PRIVATE OCTOBATCH_CORRIDOR_GRAPH="${CMAKE_BINARY_DIR}/corridor.graph")
+target_compile_definitions(test_corridor PRIVATE OCTOBATCH_CORRIDOR_GRAPH="${OCTOBATCH_CORRIDOR_GRAPH}")
 set_tests_properties(test_corridor PROPERTIES TIMEOUT 900)
 # corridor_cli: the command-line tool's Rust generator writes test_corridor's set byte for byte.
 if(OCTOBATCH_BUILD_TOOLS AND NOT OCTOBATCH_SANITIZE)
   add_test(NAME corridor_cli
-    COMMAND "${CMAKE_COMMAND}" "-DOCTOBATCH=${OCTOBATCH_CLI}" "-DREFERENCE=${CMAKE_BINARY_DIR}/corridor.graph"
+    COMMAND "${CMAKE_COMMAND}" "-DOCTOBATCH=${OCTOBATCH_CLI}" "-DREFERENCE=${OCTOBATCH_CORRIDOR_GRAPH}"
             "-DDATA=${OCTOMAP_DATA_DIR}" "-DOUT=${CMAKE_CURRENT_BINARY_DIR}/corridor_cli.graph"
             -P "${CMAKE_CURRENT_SOURCE_DIR}/corridor_cli.cmake")
   set_tests_properties(corridor_cli PROPERTIES DEPENDS test_corridor TIMEOUT 600 SKIP_REGULAR_EXPRESSION "SKIPPED:")

@@ -158,7 +158,7 @@ void applySequence(const std::string& name, double res, const Build<TREE>& start
       octobatch::applyBatch(o, batch, lazy);
     });
     // (In the light mode of sanitizer builds, the trees are compared at the end only.)
-    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i), *p.ref, *p.ours);
+    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i), *p.ref, *p.ours, false);
     if (changes) {
       p.ref->resetChangeDetection();
       p.ours->resetChangeDetection();
@@ -199,7 +199,8 @@ void dropInSequence(const std::string& name, double res, const Build<TREE>& star
       }
     });
     // (In the light mode of sanitizer builds, the trees are compared at the end only.)
-    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i, framed ? " (framed)" : ""), *p.ref, *p.ours);
+    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i, framed ? " (framed)" : ""), *p.ref, *p.ours,
+                                                  false);
   }
   comparePair(what + " at the end", p, lazy);
 }
@@ -222,7 +223,7 @@ void raysSequence(const std::string& name, double res, const Build<TREE>& start,
       updater.insertPointCloudRays(o, scans[i].cloud, scans[i].origin, 5.0, lazy);
     });
     // (In the light mode of sanitizer builds, the trees are compared at the end only.)
-    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i), *p.ref, *p.ours);
+    if (!test::light()) test::compareAnyTrees(test::str(what, " scan ", i), *p.ref, *p.ours, false);
   }
   comparePair(what + " at the end", p, lazy);
 }

@@ -13,7 +13,9 @@
 //     the key range): exact maxrange distances and one ulp either side, voxel borders, box faces
 //     and corners, maxrange 0 and half a voxel, points outside the key range, NaN and infinite
 //     points (see edgeScenes for what discretize does with points outside the key range).
-// Each batch is compared for every variant in kVariants (methods and thread counts).
+// Each batch is compared for the default options and for half of the other variants in kVariants
+// (methods and thread counts), the other half at the next configuration: every variant meets every
+// scene. (tests/methods.rs compares the methods and thread counts with each other on all data.)
 //
 // OCTOBATCH_TEST_MAX_FAILURES=n prints up to n failure messages (default 25).
 #include "common.hpp"
@@ -89,7 +91,8 @@ class Runner {
     return *u;
   }
 
-  // Compares one scene under one configuration, in every variant.
+  // Compares one scene under one configuration, in the default variant and every other one of
+  // the rest, alternating from configuration to configuration.
   void run(const Scene& s, const Config& c, const octomap::Pointcloud& cloud, Totals& t) {
     const std::string what = configStr(s, c, cloud.size());
     // OctoMap.
@@ -126,6 +129,7 @@ class Runner {
                           sorted_occupied.codes.end(), std::back_inserter(both));
     CHECK_MSG(both.empty(), what, ": OctoMap has ", both.size(), " keys both free and occupied");
     for (size_t v = 0; v < kVariants.size(); ++v) {
+      if (v != 0 && (v + size_t(t.scenes_configs)) % 2 != 0) continue;
       const std::string vwhat = "[" + kVariants[v].name + "] " + what;
       octobatch::Updater& u = updater(v, c.res);
       u.useBBXLimit(c.bbx != nullptr);
@@ -501,10 +505,10 @@ int main() {
   }
 
   std::printf("compute_update: %zu scenes, %ld scene configurations (%ld empty; %ld points, %ld free + %ld occupied "
-              "OctoMap keys) x %zu variants = %ld batches compared, %ld failures; setup %.1f s, OctoMap %.1f s, "
+              "OctoMap keys), %ld batches of %zu variants compared, %ld failures; setup %.1f s, OctoMap %.1f s, "
               "octobatch %.1f s, total %.1f s\n",
-              scenes.size(), t.scenes_configs, t.empty, t.points, t.free_keys, t.occupied_keys, kVariants.size(),
-              t.comparisons, test::failureCount(), setup_seconds, t.octomap_seconds, t.octobatch_seconds,
+              scenes.size(), t.scenes_configs, t.empty, t.points, t.free_keys, t.occupied_keys, t.comparisons,
+              kVariants.size(), test::failureCount(), setup_seconds, t.octomap_seconds, t.octobatch_seconds,
               clock.seconds());
   return test::result();
 }

@@ -118,6 +118,8 @@ void run(const Sequence& s, const Config& c, Totals& t) {
           updaters[v]->insertPointCloud(*actual[v], *st.cloud, st.origin, c.maxrange, c.lazy, c.discretize);
       });
       t.octobatch_seconds += wb.seconds();
+      // (In the light mode of sanitizer builds, the trees are compared after the last scan only.)
+      if (test::light() && i + 1 < s.steps.size()) continue;
       test::compareTrees(vwhat, *expected, *actual[v]);
       ++t.tree_comparisons;
     }

@@ -133,7 +133,9 @@ void sphere() {
 
 void scanDat(const octomap::Pointcloud& full) {
   for (double res : {0.05, 0.1, 0.2, 0.6}) {
-    const octomap::Pointcloud cloud = test::subsample(full, res < 0.1 ? 16 : res < 0.2 ? 8 : res < 0.6 ? 2 : 1);
+    // (A quarter of the points in the light mode of sanitizer builds.)
+    const size_t step = (res < 0.1 ? 16 : res < 0.2 ? 8 : res < 0.6 ? 2 : 1) * (test::light() ? 4 : 1);
+    const octomap::Pointcloud cloud = test::subsample(full, step);
     Twin t(test::str("scan.dat ", res), res);
     // The same scan from a few origins, with a frame pose for the last.
     std::vector<octomap::Pointcloud> clouds = {cloud, test::shifted(cloud, point3d(0.3f, -0.2f, 0.1f))};
@@ -310,7 +312,7 @@ int main() {
     if (test::loadScanDat(scan) && test::loadGraph(g) && geb079.readBinary(test::dataPath("geb079.bt"))) {
       timed("scan.dat", [&] { scanDat(scan); });
       timed("spherical_scan.graph", [&] { graph(g); });
-      timed("corridor", [&] { corridor(geb079, test::subsample(scan, 8)); });
+      timed("corridor", [&] { corridor(geb079, test::subsample(scan, test::light() ? 32 : 8)); });
     } else {
       test::fail("loading the example data failed");
     }

@@ -56,9 +56,11 @@ std::vector<std::tuple<int, int, int, bool>> changedKeys(const TREE& tree) {
 
 /// Compares `actual` with `expected` (OctoMap's): size(), every node in iteration order (key,
 /// depth, log-odds bit for bit and the node's extras, inner nodes included), the .bt and .ot
-/// bytes, and the changed keys. Returns the number of differences found.
+/// bytes where `bytes` is set, and the changed keys. Returns the number of differences found.
+/// (Writing both files is a third of the time of a comparison; a tree's bytes follow from its
+/// nodes, so the sequences of scans compare them at their end, not after every scan.)
 template <class TREE>
-long compareAnyTrees(const std::string& what, const TREE& expected, const TREE& actual) {
+long compareAnyTrees(const std::string& what, const TREE& expected, const TREE& actual, bool bytes = true) {
   long bad = 0;
   auto report = [&](const std::string& m) {
     if (++bad <= 5) fail(str(what, ": ", m));
@@ -82,8 +84,8 @@ long compareAnyTrees(const std::string& what, const TREE& expected, const TREE& 
     }
   }
   if (!same && bad == 0) report(str("node sequences differ (after ", i, " nodes)"));
-  if (treeBytes(expected, true) != treeBytes(actual, true)) report(".bt bytes differ");
-  if (treeBytes(expected, false) != treeBytes(actual, false)) report(".ot bytes differ");
+  if (bytes && treeBytes(expected, true) != treeBytes(actual, true)) report(".bt bytes differ");
+  if (bytes && treeBytes(expected, false) != treeBytes(actual, false)) report(".ot bytes differ");
   if (expected.isChangeDetectionEnabled() != actual.isChangeDetectionEnabled()) report("change detection differs");
   else if (expected.isChangeDetectionEnabled() && changedKeys(expected) != changedKeys(actual))
     report(str("changed keys differ: ", actual.numChangesDetected(), ", OctoMap ", expected.numChangesDetected()));

@@ -114,10 +114,12 @@ scalar_tests() {
 stage "scalar path (OCTOBATCH_SCALAR=1)" scalar_tests
 # At -O1 with line tables (as AddressSanitizer's documentation suggests): the C++ tests compile
 # in half the time of RelWithDebInfo's -O2 -g and run about 15% slower.
+# The corridor set is stage 4's (generating it with instrumented OctoMap takes minutes).
 sanitize_flags="-O1 -g1 -DNDEBUG"
 stage "cmake ASan + UBSan build + ctest" cmake_build_and_test "$build_root/sanitize" \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$sanitize_flags" \
-  -DCMAKE_C_FLAGS_RELWITHDEBINFO="$sanitize_flags" -DOCTOBATCH_SANITIZE=address,undefined -DOCTOBATCH_BUILD_TOOLS=OFF
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="$sanitize_flags" -DOCTOBATCH_SANITIZE=address,undefined -DOCTOBATCH_BUILD_TOOLS=OFF \
+  -DOCTOBATCH_CORRIDOR_GRAPH="$build_root/release/corridor.graph"
 # The Debian packages of the library and tool that stage 4 built in the `ci` profile, so that
 # nothing is compiled again (scripts/deb.sh alone packages the release profile).
 stage "Debian packages: build, lintian, install, use" env OCTOBATCH_CARGO_PROFILE=ci bash scripts/deb.sh

@@ -1,13 +1,19 @@
-//! The committed C header equals what the pinned cbindgen generates from the sources now.
+//! The library's committed C header equals what the pinned cbindgen generates from its sources
+//! now.
 //!
-//! Run with `OCTOBATCH_BLESS=1` to rewrite the header instead of comparing.
+//! Run with `OCTOBATCH_BLESS=1` to rewrite the header instead of comparing. (A test of the
+//! library that lives in this package, so that the library's own test builds, instrumented ones
+//! included, do not compile cbindgen and its dependencies.)
 
+use std::ffi::CStr;
 use std::path::Path;
 
 #[test]
 fn header_is_current() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let config = cbindgen::Config::from_file(root.join("cbindgen.toml")).expect("cbindgen.toml");
+    // SAFETY: ob_version_string returns a pointer to a static NUL-terminated string.
+    let version = unsafe { CStr::from_ptr(octobatch::ffi::ob_version_string()) };
     assert!(
         config
             .after_includes
@@ -15,9 +21,9 @@ fn header_is_current() {
             .unwrap_or("")
             .contains(&format!(
                 "#define OCTOBATCH_VERSION_STRING \"{}\"",
-                env!("CARGO_PKG_VERSION")
+                version.to_str().unwrap()
             )),
-        "the version macros in cbindgen.toml must match Cargo.toml's version"
+        "the version macros in cbindgen.toml must match the library's version (Cargo.toml)"
     );
     let bindings = cbindgen::Builder::new()
         .with_config(config)
@@ -34,6 +40,6 @@ fn header_is_current() {
     let committed = std::fs::read_to_string(&path).unwrap_or_default();
     assert!(
         committed == generated,
-        "include/octobatch/octobatch.h is stale: run `OCTOBATCH_BLESS=1 cargo test --test header`"
+        "include/octobatch/octobatch.h is stale: run `OCTOBATCH_BLESS=1 cargo test -p octobatch-tools --test header`"
     );
 }
