@@ -63,6 +63,8 @@ class ReadBuffer : public std::streambuf {
 
 /// OcTreeKey from an octobatch Key.
 inline octomap::OcTreeKey toOcTreeKey(const Key& k) { return octomap::OcTreeKey(k.k[0], k.k[1], k.k[2]); }
+/// octobatch Key from an OcTreeKey.
+inline Key fromOcTreeKey(const octomap::OcTreeKey& k) { return Key{{k[0], k[1], k[2]}}; }
 
 inline Span<octomap::OcTreeKey> Batch::free() const {
   Span<Key> k = freeKeys();
@@ -436,11 +438,11 @@ inline bool Map::updateNode(const octomap::point3d& p, bool occupied, bool lazy_
 }
 
 inline float Map::updateNode(const octomap::OcTreeKey& key, float log_odds_update, bool lazy_eval) {
-  return updateNode(Key{{key[0], key[1], key[2]}}, log_odds_update, lazy_eval);
+  return updateNode(fromOcTreeKey(key), log_odds_update, lazy_eval);
 }
 
 inline float Map::updateNode(const octomap::OcTreeKey& key, bool occupied, bool lazy_eval) {
-  return updateNode(Key{{key[0], key[1], key[2]}}, occupied, lazy_eval);
+  return updateNode(fromOcTreeKey(key), occupied, lazy_eval);
 }
 
 inline bool Map::insertRay(const octomap::point3d& origin, const octomap::point3d& end, double maxrange,
@@ -472,7 +474,7 @@ inline void Map::insertPointCloud(const octomap::Pointcloud& scan, const octomap
 inline Node Map::search(const octomap::point3d& p, unsigned depth) const { return search(detail::Xyz(p).v, depth); }
 
 inline Node Map::search(const octomap::OcTreeKey& key, unsigned depth) const {
-  return search(Key{{key[0], key[1], key[2]}}, depth);
+  return search(fromOcTreeKey(key), depth);
 }
 
 inline bool Map::castRay(const octomap::point3d& origin, const octomap::point3d& direction, octomap::point3d& end,
@@ -508,16 +510,11 @@ inline octomap::point3d Map::getBBXMax() const {
 inline bool Map::computeRayKeys(const octomap::point3d& origin, const octomap::point3d& end, KeyRay& ray) const {
   return computeRayKeys(detail::Xyz(origin).v, detail::Xyz(end).v, ray);
 }
-namespace detail {
-inline octomap::OcTreeKey toOcTreeKey(const Key& k) { return octomap::OcTreeKey(k.k[0], k.k[1], k.k[2]); }
-inline Key fromOcTreeKey(const octomap::OcTreeKey& k) { return Key{{k[0], k[1], k[2]}}; }
-}  // namespace detail
-
 inline octomap::OcTreeKey Map::coordToKey(const octomap::point3d& p) const {
-  return detail::toOcTreeKey(coordToKey(double(p.x()), double(p.y()), double(p.z())));
+  return toOcTreeKey(coordToKey(double(p.x()), double(p.y()), double(p.z())));
 }
 inline octomap::OcTreeKey Map::coordToKey(const octomap::point3d& p, unsigned depth) const {
-  return detail::toOcTreeKey(coordToKey(double(p.x()), double(p.y()), double(p.z()), depth));
+  return toOcTreeKey(coordToKey(double(p.x()), double(p.y()), double(p.z()), depth));
 }
 inline bool Map::coordToKeyChecked(const octomap::point3d& p, unsigned depth, octomap::OcTreeKey& key) const {
   return coordToKeyChecked(double(p.x()), double(p.y()), double(p.z()), depth, key);
@@ -525,24 +522,24 @@ inline bool Map::coordToKeyChecked(const octomap::point3d& p, unsigned depth, oc
 inline bool Map::coordToKeyChecked(double x, double y, double z, octomap::OcTreeKey& key) const {
   Key k;
   if (!coordToKeyChecked(x, y, z, k)) return false;
-  key = detail::toOcTreeKey(k);
+  key = toOcTreeKey(k);
   return true;
 }
 inline bool Map::coordToKeyChecked(double x, double y, double z, unsigned depth, octomap::OcTreeKey& key) const {
   Key k;
   if (!coordToKeyChecked(x, y, z, depth, k)) return false;
-  key = detail::toOcTreeKey(k);
+  key = toOcTreeKey(k);
   return true;
 }
 inline octomap::OcTreeKey Map::adjustKeyAtDepth(const octomap::OcTreeKey& key, unsigned depth) {
-  return detail::toOcTreeKey(adjustKeyAtDepth(detail::fromOcTreeKey(key), depth));
+  return toOcTreeKey(adjustKeyAtDepth(fromOcTreeKey(key), depth));
 }
 inline bool Map::computeRay(const octomap::point3d& origin, const octomap::point3d& end,
                             std::vector<octomap::point3d>& ray) const {
   ray.clear();
   KeyRay keys;
   if (!computeRayKeys(origin, end, keys)) return false;
-  for (const Key& k : keys.keys()) ray.push_back(keyToCoord(detail::toOcTreeKey(k)));
+  for (const Key& k : keys.keys()) ray.push_back(keyToCoord(toOcTreeKey(k)));
   return true;
 }
 
@@ -655,10 +652,10 @@ inline bool Map::setNodeValue(const octomap::point3d& p, float log_odds_value, b
   return setNodeValue(detail::Xyz(p).v, log_odds_value, lazy_eval);
 }
 inline float Map::setNodeValue(const octomap::OcTreeKey& key, float log_odds_value, bool lazy_eval) {
-  return setNodeValue(Key{{key[0], key[1], key[2]}}, log_odds_value, lazy_eval);
+  return setNodeValue(fromOcTreeKey(key), log_odds_value, lazy_eval);
 }
 inline bool Map::inBBX(const octomap::point3d& p) const { return inBBX(detail::Xyz(p).v); }
-inline bool Map::inBBX(const octomap::OcTreeKey& key) const { return inBBX(Key{{key[0], key[1], key[2]}}); }
+inline bool Map::inBBX(const octomap::OcTreeKey& key) const { return inBBX(fromOcTreeKey(key)); }
 inline octomap::point3d Map::getBBXBounds() const {
   octomap::point3d bounds = getBBXMax() - getBBXMin();
   bounds /= 2.;
@@ -667,11 +664,11 @@ inline octomap::point3d Map::getBBXBounds() const {
 inline octomap::point3d Map::getBBXCenter() const { return getBBXMin() + getBBXBounds(); }
 inline bool Map::deleteNode(const octomap::point3d& p, unsigned depth) { return deleteNode(detail::Xyz(p).v, depth); }
 inline bool Map::deleteNode(const octomap::OcTreeKey& key, unsigned depth) {
-  return deleteNode(Key{{key[0], key[1], key[2]}}, depth);
+  return deleteNode(fromOcTreeKey(key), depth);
 }
 inline octomap::point3d Map::keyToCoord(const octomap::OcTreeKey& key, unsigned depth) const {
   double c[3];
-  keyToCoord(Key{{key[0], key[1], key[2]}}, depth, c);
+  keyToCoord(fromOcTreeKey(key), depth, c);
   return octomap::point3d(float(c[0]), float(c[1]), float(c[2]));
 }
 inline octomap::point3d Map::keyToCoord(const octomap::OcTreeKey& key) const { return keyToCoord(key, OB_TREE_DEPTH); }
