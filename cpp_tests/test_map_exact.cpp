@@ -6,9 +6,10 @@
 // Scenes: OctoMap's InsertScan unit scenario (a 360 x 360 ray sphere at 0.05 m), scan.dat and
 // spherical_scan.graph (consecutive scans into one map), the corridor (synthetic scans cast in
 // geb079.bt) at 0.05, 0.1, 0.2 and 0.6 m, scans into geb079.bt itself (pruned regions expand);
-// with lazy_eval then updateInnerOccupancy, discretize, maxrange, frame poses, single updateNode
-// calls with custom log-odds, custom probabilities and clamping, the bounding-box limit, and
-// prune / expand / toMaxLikelihood / clear. Each on 1 thread, all cores and 3 threads.
+// with lazy_eval then updateInnerOccupancy, discretize, maxrange, frame poses, the ScanNode
+// overload, single updateNode calls with custom log-odds, custom probabilities and clamping, the
+// bounding-box limit, and prune / expand / toMaxLikelihood / clear. Each on 1 thread, all cores
+// and 3 threads.
 #include "map_common.hpp"
 
 #include <octomap/OcTree.h>
@@ -160,6 +161,10 @@ void graph(const octomap::ScanGraph& g) {
       const octomap::ScanNode& n = **it;
       t.both([&](octomap::OcTree& tr) { tr.insertPointCloud(*n.scan, point3d(0, 0, 0), n.pose, -1, lazy, i % 2 == 1); },
              [&](octobatch::Map& m) { m.insertPointCloud(*n.scan, point3d(0, 0, 0), n.pose, -1, lazy, i % 2 == 1); });
+      if (!lazy) t.compare(test::str("after node ", i + 1, " (frame overload)"));
+      // The ScanNode overload: the sensor origin in the frame, as OctoMap computes it.
+      t.both([&](octomap::OcTree& tr) { tr.insertPointCloud(n, 6.0, lazy, i % 2 == 0); },
+             [&](octobatch::Map& m) { m.insertPointCloud(n, 6.0, lazy, i % 2 == 0); });
       if (!lazy || i + 1 == g.size()) t.compare(test::str("after node ", i + 1));
     }
     if (lazy) {

@@ -66,6 +66,12 @@ void octomapToMap(octomap::OcTree& source, const std::string& what) {
   octobatch::Map m(0.5);
   m.readBinary(bt);
   maptest::compareMap(what + ": .bt (writeBinaryConst) read from a file", expected, m);
+  {
+    // OctoMap's OcTree(filename) against Map(filename): the file's resolution, not 0.1.
+    maptest::QuietStderr quiet;
+    octomap::OcTree named(bt);
+    maptest::compareMap(what + ": Map(filename) of the .bt", named, octobatch::Map(bt));
+  }
   std::ifstream in(bt.c_str(), std::ios_base::binary);
   octobatch::Map ms(0.5);
   ms.readBinary(in);
@@ -332,6 +338,7 @@ void statuses() {
   // The C++ layer throws octobatch::Error with the status.
   CHECK(statusOf([] { octobatch::Map bad(-1.0); }) == OB_INVALID_ARGUMENT);
   CHECK(statusOf([] { octobatch::Map::read("/nonexistent/file.ot"); }) == OB_IO);
+  CHECK(statusOf([] { octobatch::Map named("/nonexistent/file.bt"); }) == OB_IO);
 }
 
 }  // namespace

@@ -41,6 +41,7 @@ namespace octomap {
 typedef octomath::Vector3 point3d;
 typedef octomath::Pose6D pose6d;
 class Pointcloud;
+class ScanNode;
 class OcTreeKey;
 class OcTree;
 template <class NODE>
@@ -551,6 +552,12 @@ class Map {
     check(ob_map_new(resolution, &options.c(), &m));
     h_ = Handle<ob_map, ob_map_free>(m);
   }
+  /// OctoMap's OcTree(filename): the nodes and resolution of the .bt file `filename`, with
+  /// OctoMap's default parameters. Throws where OctoMap would print an error and leave an empty
+  /// tree (a missing or invalid file).
+  explicit Map(const std::string& filename, const Options& options = Options()) : Map(0.1, options) {
+    readBinary(filename);
+  }
   /// Takes ownership of a map handle.
   explicit Map(ob_map* handle) : h_(handle) {}
   /// OctoMap's copy constructor: the tree, the parameters, the bounding box and change detection
@@ -723,6 +730,10 @@ class Map {
   inline void insertPointCloud(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
                                const octomap::pose6d& frame_origin, double maxrange = -1.0,
                                bool lazy_eval = false, bool discretize = false);
+  /// OctoMap's insertPointCloud(const ScanNode&, maxrange, lazy_eval, discretize): the node's
+  /// scan in the frame of its pose, seen from the pose's position.
+  inline void insertPointCloud(const octomap::ScanNode& scan, double maxrange = -1.0, bool lazy_eval = false,
+                               bool discretize = false);
   /// OctoMap's insertRay(origin, end, maxrange, lazy_eval) on 3 floats each: the ray's cells
   /// free, then end's cell occupied (a ray longer than maxrange > 0 is cut and has no end cell).
   /// False, and no change, when an end lies outside the key range.

@@ -18,6 +18,7 @@
 #include <octomap/OcTreeStamped.h>
 #include <octomap/OccupancyOcTreeBase.h>
 #include <octomap/Pointcloud.h>
+#include <octomap/ScanGraph.h>
 #include <octomap/math/Pose6D.h>
 
 #include <octobatch/octobatch.hpp>
@@ -469,6 +470,13 @@ inline void Map::insertPointCloud(const octomap::Pointcloud& scan, const octomap
   const ob_pose pose{{t.x(), t.y(), t.z()}, {q.u(), q.x(), q.y(), q.z()}};
   insertPointCloud(detail::cloudData(scan), scan.size(), detail::Xyz(sensor_origin).v, &pose, maxrange, lazy_eval,
                    discretize);
+}
+
+inline void Map::insertPointCloud(const octomap::ScanNode& scan, double maxrange, bool lazy_eval, bool discretize) {
+  // OctoMap's own arithmetic for the sensor origin in the frame, so that it is OctoMap's to the bit.
+  const octomap::pose6d& frame_origin = scan.pose;
+  const octomap::point3d sensor_origin = frame_origin.inv().transform(scan.pose.trans());
+  insertPointCloud(*scan.scan, sensor_origin, frame_origin, maxrange, lazy_eval, discretize);
 }
 
 inline Node Map::search(const octomap::point3d& p, unsigned depth) const { return search(detail::Xyz(p).v, depth); }
