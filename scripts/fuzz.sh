@@ -23,6 +23,11 @@ seconds=${FUZZ_SECONDS:-60}
 jobs=${FUZZ_JOBS:-$(nproc)}
 targets=${FUZZ_TARGETS:-"bt ot graph pcd text compute_update map_ops c_abi"}
 start=$SECONDS
+# The c_abi target writes its files into a directory under TMPDIR: here one of this run's own,
+# removed at the end.
+fuzz_tmp=$(mktemp -d)
+trap 'rm -rf "$fuzz_tmp"' EXIT
+export TMPDIR=$fuzz_tmp
 
 echo "=== fuzz: seed corpora"
 bash scripts/fuzz-corpus.sh

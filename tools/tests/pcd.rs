@@ -21,6 +21,7 @@ fn header(columns: [&str; 4], w: u32, h: u32, vp: &str, data: &str) -> String {
     )
 }
 
+/// `name` in this process's scratch directory (the one test that writes files removes it).
 fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("octobatch-pcd-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -254,6 +255,8 @@ fn files_are_told_apart_by_name_and_content() {
     assert!(e.message().contains("broken.pcd"), "{}", e.message());
     let e = read_cloud(scratch("missing.pcd")).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::Io);
+    // Passed: the scratch directory goes.
+    std::fs::remove_dir_all(pcd.parent().unwrap()).unwrap();
 }
 
 #[test]
