@@ -84,6 +84,23 @@ fn preemptions() -> u64 {
     0
 }
 
+/// The CPU time of the calling thread so far, in nanoseconds (`None` where it cannot be read).
+fn thread_cpu_ns() -> Option<u64> {
+    // Not under Miri, which cannot call clock_gettime for thread clocks.
+    #[cfg(all(unix, not(miri)))]
+    {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is valid for writes of a `timespec`.
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
+            return Some(t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64);
+        }
+    }
+    None
+}
+
 /// A job for every member: called once with each member's index.
 type Job<'a> = &'a (dyn Fn(usize) + Sync);
 
@@ -176,6 +193,10 @@ struct TeamState {
     epoch: Instant,
     /// Until when (nanoseconds after `epoch`) no member spins, since one was preempted.
     busy_until: AtomicU64,
+    /// The wall time of the members' shares so far, and the CPU time the members got in them
+    /// (nanoseconds, under the auto policy): on a busy machine they get less than they ran.
+    share_wall: AtomicU64,
+    share_cpu: AtomicU64,
     /// Set while the caller sleeps on `finished` for the workers' shares.
     caller_asleep: AtomicBool,
     /// What a worker that finishes its share signals, when the caller sleeps.
@@ -248,6 +269,8 @@ impl Team {
             adapt: policy == WaitPolicy::Auto,
             epoch: Instant::now(),
             busy_until: AtomicU64::new(0),
+            share_wall: AtomicU64::new(0),
+            share_cpu: AtomicU64::new(0),
             caller_asleep: AtomicBool::new(false),
             finished: Condvar::new(),
             running: AtomicBool::new(false),
@@ -279,6 +302,17 @@ impl Team {
     /// The number of members.
     pub fn threads(&self) -> usize {
         self.members
+    }
+
+    /// The wall time of the members' shares so far and the CPU time they got in them, in
+    /// nanoseconds (under the `auto` wait policy; always zero under the others). Where the
+    /// members get their cores the two grow alike; on a busy machine the CPU time lags.
+    pub fn share_times(&self) -> (u64, u64) {
+        let s = &self.shared;
+        (
+            s.share_wall.load(Ordering::Relaxed),
+            s.share_cpu.load(Ordering::Relaxed),
+        )
     }
 
     /// Whether this process is a `fork()`ed child of the one that made the team.
@@ -330,7 +364,7 @@ impl Team {
             let _guard = lock(&shared.lock);
             shared.wake.notify_all();
         }
-        let mut mine = catch_unwind(AssertUnwindSafe(|| job(0)));
+        let mut mine = shared.timed(|| catch_unwind(AssertUnwindSafe(|| job(0))));
         let now = preemptions();
         if now != self.preempted.swap(now, Ordering::Relaxed) {
             shared.note_busy();
@@ -342,7 +376,7 @@ impl Team {
             .swap(generation << SLOT_BITS | threads, Ordering::SeqCst)
             & SLOT_MASK;
         for share in first_untaken..threads {
-            let result = catch_unwind(AssertUnwindSafe(|| job(share as usize)));
+            let result = shared.timed(|| catch_unwind(AssertUnwindSafe(|| job(share as usize))));
             if mine.is_ok() {
                 mine = result;
             }
@@ -443,10 +477,30 @@ impl TeamState {
     /// Whether a waiting member spins now: where the team may spin at all, and (under the auto
     /// policy) no member was preempted within [`BUSY_HOLD`].
     fn may_spin(&self) -> bool {
-        self.spin
-            && !(self.adapt
-                && (self.epoch.elapsed().as_nanos() as u64)
-                    < self.busy_until.load(Ordering::Relaxed))
+        self.spin && !self.busy()
+    }
+
+    /// Whether (under the auto policy) a member was preempted within [`BUSY_HOLD`].
+    fn busy(&self) -> bool {
+        self.adapt
+            && (self.epoch.elapsed().as_nanos() as u64) < self.busy_until.load(Ordering::Relaxed)
+    }
+
+    /// Runs a member's share `f`, adding its wall and CPU time to the totals (under the auto
+    /// policy).
+    fn timed<R>(&self, f: impl FnOnce() -> R) -> R {
+        let before = match self.adapt {
+            true => thread_cpu_ns().map(|cpu| (Instant::now(), cpu)),
+            false => None,
+        };
+        let r = f();
+        if let Some((start, cpu)) = before {
+            let wall = start.elapsed().as_nanos() as u64;
+            let cpu = thread_cpu_ns().map_or(wall, |now| now.saturating_sub(cpu));
+            self.share_wall.fetch_add(wall, Ordering::Relaxed);
+            self.share_cpu.fetch_add(cpu.min(wall), Ordering::Relaxed);
+        }
+        r
     }
 
     /// Records that a member was preempted: the cores are taken by other work.
@@ -525,7 +579,7 @@ fn work(shared: &TeamState, threads: usize) {
         let job = lock(&shared.job).expect("a job comes with its generation");
         // SAFETY: `Team::run` keeps the job alive until every share taken is done.
         let job = unsafe { &*job.0 };
-        if let Err(payload) = catch_unwind(AssertUnwindSafe(|| job(share))) {
+        if let Err(payload) = shared.timed(|| catch_unwind(AssertUnwindSafe(|| job(share)))) {
             lock(&shared.panic).get_or_insert(payload);
         }
         // Preempted during its share or its spin before it: the cores are busy.

@@ -26,6 +26,7 @@
 //! [`Updater`]'s.
 
 mod edit;
+mod governor;
 mod iter;
 mod ops;
 mod parallel;
@@ -44,6 +45,7 @@ use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater};
 use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::{Pose, Scan};
+use governor::Way;
 use store::Arena;
 use update::{Bounds, Changes, Mode};
 
@@ -202,10 +204,15 @@ pub struct Map {
     change_detection: bool,
     changes: Changes,
     updater: Option<Updater>,
+    /// A one-thread updater for the inserts that the governor runs alone (made on first use).
+    solo: Option<Updater>,
+    governor: governor::Governor,
     batch: Batch,
     last_apply: ApplyStats,
     /// Fewest keys per parallel task (tests lower it to exercise the parallel apply).
     pub(crate) min_task_keys: usize,
+    /// Whether the insert under way runs alone (its apply then runs serially).
+    solo_now: bool,
 }
 
 impl std::fmt::Debug for Map {
@@ -241,9 +248,12 @@ impl Map {
             change_detection: false,
             changes: Changes::new(),
             updater: None,
+            solo: None,
+            governor: governor::Governor::default(),
             batch: Batch::new(),
             last_apply: ApplyStats::default(),
             min_task_keys: parallel::MIN_TASK_KEYS,
+            solo_now: false,
         })
     }
 
@@ -273,7 +283,9 @@ impl Map {
     pub fn set_resolution(&mut self, resolution: f64) -> Result<()> {
         if resolution != self.resolution() {
             self.keys = key_math(resolution)?;
-            self.updater = None; // made for the old resolution
+            // made for the old resolution
+            self.updater = None;
+            self.solo = None;
         }
         Ok(())
     }
@@ -580,10 +592,32 @@ impl Map {
             }),
         };
         self.make_updater()?;
-        let updater = self.updater.as_mut().expect("made above");
+        let team = self.updater.as_ref().map(Updater::team);
+        let way = match team {
+            Some(team) if self.threads > 1 => self.governor.choose(team.share_times()),
+            _ => Way::Team,
+        };
+        if way == Way::Solo && self.solo.is_none() {
+            let options = Options {
+                threads: 1,
+                ..self.options
+            };
+            self.solo = Some(Updater::for_map(self.resolution(), options)?);
+        }
+        self.solo_now = way == Way::Solo;
+        let updater = match way {
+            Way::Team => self.updater.as_mut(),
+            Way::Solo => self.solo.as_mut(),
+        };
         let mut batch = std::mem::take(&mut self.batch);
-        let r = updater.compute_update_into(scan, &params, &mut batch);
+        let r = updater
+            .expect("made above")
+            .compute_update_into(scan, &params, &mut batch);
         let r = r.and_then(|()| self.apply_batch(&batch, lazy_eval));
+        self.solo_now = false;
+        if let Some(team) = self.updater.as_ref().map(Updater::team) {
+            self.governor.record(way, team.share_times());
+        }
         self.batch = batch;
         r
     }
@@ -706,7 +740,10 @@ impl Map {
             size: &mut self.size,
             changes: self.change_detection.then_some(&mut self.changes),
         };
-        let team = self.updater.as_ref().map(Updater::team);
+        // (An insert that the governor runs alone applies serially too.)
+        let team = (self.updater.as_ref())
+            .filter(|_| !self.solo_now)
+            .map(Updater::team);
         let tasks = parallel::apply(target, params, team, self.min_task_keys);
         self.last_apply = ApplyStats {
             seconds: start.elapsed().as_secs_f64(),
