@@ -524,7 +524,8 @@ fn corridor_set_equals_the_cpp_generators() {
     let (Some(map), Some(pattern)) = (data("geb079.bt"), data("scan.dat.bz2")) else {
         return;
     };
-    let graph = scratch("corridor-reference").join("corridor.graph");
+    let dir = scratch("corridor-reference");
+    let graph = dir.join("corridor.graph");
     ok(&[
         "--quiet",
         "corridor",
