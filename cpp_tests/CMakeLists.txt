@@ -139,6 +139,8 @@ octobatch_test(test_map_tree test_map_tree.cpp)
 octobatch_test(test_map_files test_map_files.cpp)
 # applyBatch and the drop-ins into OctoMap's OcTree, ColorOcTree, OcTreeStamped and a derived class.
 octobatch_test(test_apply_batch test_apply_batch.cpp)
+# ColorMap and StampedMap against ColorOcTree and OcTreeStamped: trees, colours, stamps, files.
+octobatch_test(test_color_stamped test_color_stamped.cpp)
 # Updater and Map handles used in a fork()ed child: the same results, no hang, a clean free.
 octobatch_test(test_fork test_fork.cpp)
 set_tests_properties(test_fork PROPERTIES TIMEOUT 300)

@@ -1,0 +1,470 @@
+// octobatch::ColorMap and octobatch::StampedMap against liboctomap's ColorOcTree and
+// OcTreeStamped, bit for bit.
+//
+// Exactness: the same calls on both (insertPointCloud in its three overloads on scan.dat and on
+// corridor scans cast in geb079.bt, with maxrange, lazy_eval, discretize and frame poses; single
+// updateNode calls; colours from a seeded generator through setNodeColor, averageNodeColor and
+// integrateNodeColor; updateInnerOccupancy, since before it OctoMap's inner colours depend on the
+// order of its key sets) give equal trees (OctoMap's operator==: structure, log-odds, colours or
+// time stamps) and the same .ot bytes, on 1 and 2 threads. Time stamps are OctoMap's own,
+// time(NULL) when a node is updated: a scan whose updates straddle a second is not compared (its
+// stamps, and so its pruning, may differ), and the map goes on from a copy of OctoMap's tree.
+// degradeOutdatedNodes runs on stamps set far from its threshold.
+//
+// Files and copies: write/read both ways with OctoMap, toColorOcTree/fromColorOcTree and
+// toOcTreeStamped/fromOcTreeStamped keep nodes, colours, stamps and parameters; copies are equal
+// and independent.
+//
+// Bad input: a file of another tree type, a .bt, every truncation of a small file, seeded byte
+// flips and a file nested below depth 16 give OB_FORMAT; a missing file OB_IO; bad
+// resolutions and depths above 16 OB_INVALID_ARGUMENT; nothing changes, nothing crashes.
+#include "map_common.hpp"
+
+#include <octomap/ColorOcTree.h>
+#include <octomap/OcTree.h>
+#include <octomap/OcTreeStamped.h>
+
+#include <ctime>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using maptest::point3d;
+
+/// The status of a failing call, OB_OK when it does not throw.
+template <class F>
+ob_status statusOf(F&& f) {
+  try {
+    f();
+  } catch (const octobatch::Error& e) {
+    return e.status();
+  }
+  return OB_OK;
+}
+
+/// The .ot bytes of OctoMap's write.
+template <class T>
+std::string ot(const T& t) {
+  std::ostringstream s(std::ios_base::out | std::ios_base::binary);
+  t.write(s);
+  return s.str();
+}
+
+/// OctoMap's reading of .ot bytes, as a tree of type T (nullptr where it is not one).
+template <class T>
+std::unique_ptr<T> octomapRead(const std::string& bytes) {
+  std::istringstream s(bytes, std::ios_base::in | std::ios_base::binary);
+  maptest::QuietStderr quiet;
+  std::unique_ptr<octomap::AbstractOcTree> t(octomap::AbstractOcTree::read(s));
+  T* typed = dynamic_cast<T*>(t.get());
+  if (typed) t.release();
+  return std::unique_ptr<T>(typed);
+}
+
+/// The scans of one comparison, with their sensor origins.
+struct Scans {
+  std::string name;
+  std::vector<octomap::Pointcloud> clouds;
+  std::vector<point3d> origins;
+};
+
+/// How the clouds are inserted.
+struct Insert {
+  double maxrange;
+  bool lazy, discretize, framed;
+};
+
+const Insert kInserts[] = {{-1, false, false, false}, {6.0, true, false, false}, {-1, false, true, true},
+                           {4.0, false, false, true}};
+
+/// Inserts cloud i of `s` into `tree` as `how` says, with OctoMap's overloads.
+template <class T>
+void insert(T& tree, const Scans& s, std::size_t i, const Insert& how) {
+  if (how.framed) {
+    // The cloud in a frame at the sensor, turned about z.
+    const octomap::pose6d frame(s.origins[i], octomath::Quaternion(0, 0, 0.3 + 0.1 * double(i)));
+    octomap::Pointcloud local = s.clouds[i];
+    local.transform(frame.inv());
+    tree.insertPointCloud(local, s.origins[i], frame, how.maxrange, how.lazy, how.discretize);
+  } else {
+    tree.insertPointCloud(s.clouds[i], s.origins[i], how.maxrange, how.lazy, how.discretize);
+  }
+}
+
+/// Inserts cloud i of `s` into OctoMap's tree and the map (OctoMap's warnings, such as rays that
+/// reach the key range's border, dropped).
+template <class T, class M>
+void insertBoth(T& ref, M& map, const Scans& s, std::size_t i, const Insert& how) {
+  maptest::QuietStderr quiet;
+  insert(ref, s, i, how);
+  insert(map, s, i, how);
+}
+
+/// One colour call on both trees for every `stride`th point of `cloud`, the call and the colour
+/// from `rng`.
+void colour(octomap::ColorOcTree& ref, octobatch::ColorMap& map, const octomap::Pointcloud& cloud, test::Rng& rng,
+            std::size_t stride) {
+  for (std::size_t i = 0; i < cloud.size(); i += stride) {
+    octomap::OcTreeKey k;
+    if (!ref.coordToKeyChecked(cloud[i], k)) continue;
+    const std::uint8_t r = std::uint8_t(rng.below(256)), g = std::uint8_t(rng.below(256)),
+                       b = std::uint8_t(rng.below(256));
+    switch (rng.below(4)) {
+      case 0: {
+        const bool a = ref.setNodeColor(k, r, g, b) != nullptr, m = map.setNodeColor(k, r, g, b) != nullptr;
+        CHECK(a == m);
+        break;
+      }
+      case 1:
+        CHECK((ref.averageNodeColor(k, r, g, b) != nullptr) == (map.averageNodeColor(k, r, g, b) != nullptr));
+        break;
+      case 2:
+        CHECK((ref.integrateNodeColor(k, r, g, b) != nullptr) == (map.integrateNodeColor(k, r, g, b) != nullptr));
+        break;
+      default: {
+        const point3d p = cloud[i];
+        CHECK((ref.setNodeColor(p.x(), p.y(), p.z(), r, g, b) != nullptr) ==
+              (map.setNodeColor(p.x(), p.y(), p.z(), r, g, b) != nullptr));
+      }
+    }
+  }
+}
+
+/// Compares a map with OctoMap's tree: equal trees (colours, stamps) and the same .ot bytes.
+template <class T, class M>
+void compare(const std::string& what, const T& ref, const M& map) {
+  CHECK_MSG(ref.size() == map.size(), what, ": size ", map.size(), ", OctoMap's ", ref.size());
+  CHECK_MSG(ref == map.octree(), what, ": the trees differ");
+  const std::string a = ot(ref), b = ot(map);
+  CHECK_MSG(a == b, what, ": the .ot bytes differ at byte ", maptest::firstDifference(a, b), " of ", a.size());
+}
+
+void colorScans(const Scans& s, double res, unsigned threads) {
+  for (std::size_t v = 0; v < sizeof kInserts / sizeof kInserts[0]; ++v) {
+    const Insert& how = kInserts[v];
+    const std::string what = test::str("ColorMap ", s.name, " ", res, " m, ", threads, " thr, variant ", v);
+    octomap::ColorOcTree ref(res);
+    octobatch::ColorMap map(res, octobatch::Options().threads(threads));
+    test::Rng rng(7 + v);
+    for (std::size_t i = 0; i < s.clouds.size(); ++i) {
+      insertBoth(ref, map, s, i, how);
+      colour(ref, map, s.clouds[i], rng, 7);
+      if (how.lazy) {
+        ref.updateInnerOccupancy();
+        map.updateInnerOccupancy();
+      }
+    }
+    ref.updateInnerOccupancy();
+    map.updateInnerOccupancy();
+    compare(what, ref, map);
+    CHECK(map.memoryUsage() == ref.memoryUsage());
+    // Files both ways, conversions, copies.
+    const std::string bytes = ot(ref);
+    std::istringstream in(bytes, std::ios_base::in | std::ios_base::binary);
+    const octobatch::ColorMap read = octobatch::ColorMap::read(in);
+    compare(what + ", read from OctoMap's file", ref, read);
+    const std::unique_ptr<octomap::ColorOcTree> back = octomapRead<octomap::ColorOcTree>(ot(map));
+    CHECK_MSG(back && *back == ref, what, ": OctoMap reads the map's file as another tree");
+    const std::unique_ptr<octomap::ColorOcTree> converted = map.toColorOcTree();
+    CHECK_MSG(*converted == ref && ot(*converted) == bytes, what, ": toColorOcTree differs");
+    octobatch::ColorMap copy(map);
+    CHECK(copy == map);
+    copy.updateNode(point3d(0.05f, 0.05f, 0.05f), true);
+    copy.setNodeColor(copy.coordToKey(point3d(0.05f, 0.05f, 0.05f)), 1, 2, 3);
+    CHECK_MSG(copy != map && ot(map) == bytes, what, ": a copy's change reached the original");
+    copy = map;
+    CHECK(copy == map);
+  }
+}
+
+/// Whether time(NULL) moved on since `start`.
+bool straddled(std::time_t start) { return std::time(nullptr) != start; }
+
+void stampedScans(const Scans& s, double res, unsigned threads) {
+  const octobatch::Options options = octobatch::Options().threads(threads);
+  for (std::size_t v = 0; v < sizeof kInserts / sizeof kInserts[0]; ++v) {
+    const Insert& how = kInserts[v];
+    const std::string what = test::str("StampedMap ", s.name, " ", res, " m, ", threads, " thr, variant ", v);
+    // A scan whose updates straddle a second can give other stamps, and so other pruning
+    // (OcTreeStamped prunes only equal stamps): the map then starts again from a copy of
+    // OctoMap's tree, and a run without a scan compared is tried again (short scans make that
+    // rare).
+    std::size_t compared = 0;
+    for (int attempt = 0; attempt < 5 && compared == 0; ++attempt) {
+      octomap::OcTreeStamped ref(res);
+      octobatch::StampedMap map(res, options);
+      for (std::size_t i = 0; i < s.clouds.size(); ++i) {
+        const std::time_t start = std::time(nullptr);
+        insertBoth(ref, map, s, i, how);
+        if (how.lazy) {
+          ref.updateInnerOccupancy();
+          map.updateInnerOccupancy();
+        }
+        if (straddled(start)) {
+          map = octobatch::StampedMap::fromOcTreeStamped(ref, options);
+          continue;
+        }
+        compare(test::str(what, ", scan ", i), ref, map);
+        CHECK(map.getLastUpdateTime() == ref.getLastUpdateTime());
+        CHECK(map.memoryUsage() == ref.memoryUsage());
+        ++compared;
+      }
+      const std::unique_ptr<octomap::OcTreeStamped> converted = map.toOcTreeStamped();
+      CHECK_MSG(*converted == map.octree(), what, ": toOcTreeStamped differs (stamps included)");
+      const octobatch::StampedMap copy(map);
+      CHECK_MSG(copy == map, what, ": a copy differs (stamps included)");
+    }
+    CHECK_MSG(compared > 0, what, ": every scan straddled a second, five times");
+  }
+}
+
+/// degradeOutdatedNodes on stamps set far from its threshold, from a copy of OctoMap's tree.
+void degrade(const Scans& s, double res) {
+  octomap::OcTreeStamped ref(res);
+  {
+    maptest::QuietStderr quiet;
+    for (std::size_t i = 0; i < s.clouds.size(); ++i) ref.insertPointCloud(s.clouds[i], s.origins[i]);
+  }
+  ref.setProbHit(0.8);
+  ref.setClampingThresMax(0.95);
+  const unsigned now = unsigned(std::time(nullptr));
+  std::size_t n = 0;
+  for (octomap::OcTreeStamped::leaf_iterator it = ref.begin_leafs(); it != ref.end_leafs(); ++it, ++n)
+    it->setTimestamp(n % 3 == 0 ? now - 1000 : now - 10);
+  octobatch::StampedMap map = octobatch::StampedMap::fromOcTreeStamped(ref);
+  compare("StampedMap::fromOcTreeStamped", ref, map);
+  CHECK(map.octree().getProbHitLog() == ref.getProbHitLog());
+  CHECK(map.octree().getClampingThresMaxLog() == ref.getClampingThresMaxLog());
+  ref.degradeOutdatedNodes(100);
+  map.degradeOutdatedNodes(100);
+  compare("degradeOutdatedNodes(100)", ref, map);
+  // OcTreeStamped's .ot holds no stamps: read back, they are 0 as in OctoMap's reading.
+  std::istringstream in(ot(map), std::ios_base::in | std::ios_base::binary);
+  const octobatch::StampedMap read = octobatch::StampedMap::read(in);
+  const std::unique_ptr<octomap::OcTreeStamped> theirs = octomapRead<octomap::OcTreeStamped>(ot(map));
+  CHECK(theirs && *theirs == read.octree());
+}
+
+void deletes(octomap::ColorOcTree& ref, octobatch::ColorMap& map);
+
+void singleUpdates() {
+  octomap::ColorOcTree ref(0.05);
+  octobatch::ColorMap map(0.05);
+  test::Rng rng(3);
+  for (int i = 0; i < 3000; ++i) {
+    const point3d p(float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), float(rng.uniform(-0.2, 0.2)));
+    const bool occupied = rng.chance(0.6);
+    if (rng.chance(0.3)) {
+      const float l = float(rng.uniform(-1, 1));
+      ref.updateNode(p, l, i % 5 == 0);
+      map.updateNode(p, l, i % 5 == 0);
+    } else {
+      ref.updateNode(double(p.x()), double(p.y()), double(p.z()), occupied);
+      map.updateNode(double(p.x()), double(p.y()), double(p.z()), occupied);
+    }
+    const octomap::OcTreeKey k = ref.coordToKey(p);
+    ref.integrateNodeColor(k, std::uint8_t(i), 9, std::uint8_t(255 - i % 256));
+    map.integrateNodeColor(k, std::uint8_t(i), 9, std::uint8_t(255 - i % 256));
+  }
+  ref.updateInnerOccupancy();
+  map.updateInnerOccupancy();
+  compare("ColorMap single updates", ref, map);
+  ref.prune();
+  map.prune();
+  compare("ColorMap single updates, pruned", ref, map);
+  deletes(ref, map);
+}
+
+/// The leaves of a ColorOcTree (key, depth, log-odds, colour), less those below `gone` at
+/// `depth`.
+std::vector<std::string> leaves(const octomap::ColorOcTree& t, const octomap::OcTreeKey& gone, unsigned depth) {
+  std::vector<std::string> out;
+  for (octomap::ColorOcTree::leaf_iterator it = t.begin_leafs(); it != t.end_leafs(); ++it) {
+    if (it.getDepth() >= depth && t.adjustKeyAtDepth(it.getKey(), depth) == gone) continue;
+    const octomap::ColorOcTreeNode::Color c = it->getColor();
+    out.push_back(test::str(test::keyStr(it.getKey()), " ", it.getDepth(), " ", it->getLogOdds(), " ", int(c.r), ",",
+                            int(c.g), ",", int(c.b)));
+  }
+  return out;
+}
+
+/// How many children `node` of `t` has.
+unsigned childCount(const octomap::ColorOcTree& t, const octomap::ColorOcTreeNode* node) {
+  unsigned n = 0;
+  for (unsigned i = 0; i < 8; ++i) n += t.nodeChildExists(node, i);
+  return n;
+}
+
+/// deleteNode: of a leaf whose parent keeps other children, as Debian's OctoMap; of an inner node
+/// (where Debian's OctoMap aborts), the node goes with everything below it.
+void deletes(octomap::ColorOcTree& ref, octobatch::ColorMap& map) {
+  bool leaf_done = false, inner_done = false;
+  for (octomap::ColorOcTree::leaf_iterator it = ref.begin_leafs(); it != ref.end_leafs(); ++it) {
+    if (it.getDepth() != 16) continue;
+    const octomap::OcTreeKey k = it.getKey();
+    if (!leaf_done && childCount(ref, ref.search(k, 15)) > 1) {
+      const bool a = ref.deleteNode(k), b = map.deleteNode(k);
+      CHECK(a == b);
+      compare("ColorMap deleteNode of a leaf", ref, map);
+      leaf_done = true;
+      break;
+    }
+  }
+  for (octomap::ColorOcTree::leaf_iterator it = ref.begin_leafs(); it != ref.end_leafs() && !inner_done; ++it) {
+    if (it.getDepth() != 16) continue;
+    const octomap::OcTreeKey k = ref.adjustKeyAtDepth(it.getKey(), 12);
+    if (!ref.nodeHasChildren(ref.search(k, 12)) || childCount(ref, ref.search(k, 11)) < 2) continue;
+    const std::vector<std::string> expected = leaves(ref, k, 12);
+    CHECK(!map.deleteNode(k, 12));
+    CHECK(leaves(map.octree(), k, 12) == expected);
+    CHECK(map.size() == map.calcNumNodes());
+    CHECK(map.search(k, 12) == nullptr || map.search(k, 12) != ref.search(k, 12));
+    inner_done = true;
+  }
+  CHECK(leaf_done && inner_done);
+}
+
+/// A small ColorOcTree file, for the hostile-file tests.
+std::string smallColorFile() {
+  octomap::ColorOcTree t(0.5);
+  for (int i = 0; i < 6; ++i) {
+    const point3d p(0.3f * float(i), 0.2f, -0.1f * float(i));
+    t.updateNode(p, true);
+    t.setNodeColor(t.coordToKey(p), std::uint8_t(40 * i), 7, 9);
+  }
+  t.updateInnerOccupancy();
+  return ot(t);
+}
+
+void badInput(const octomap::OcTree& geb079) {
+  // Other tree types and formats.
+  std::ostringstream bt(std::ios_base::out | std::ios_base::binary);
+  geb079.writeBinaryConst(bt);
+  const std::string color = smallColorFile();
+  octomap::OcTreeStamped stamped(0.5);
+  stamped.updateNode(point3d(1, 1, 1), true);
+  const struct {
+    const char* what;
+    std::string bytes;
+    bool color_ok, stamped_ok;
+  } files[] = {{"an OcTree .ot", ot(geb079), false, false},
+               {"a .bt", bt.str(), false, false},
+               {"a ColorOcTree .ot", color, true, false},
+               {"an OcTreeStamped .ot", ot(stamped), false, true},
+               {"nothing", "", false, false}};
+  for (const auto& f : files) {
+    std::istringstream a(f.bytes), b(f.bytes);
+    CHECK_MSG(statusOf([&] { octobatch::ColorMap::read(a); }) == (f.color_ok ? OB_OK : OB_FORMAT),
+              "ColorMap::read of ", f.what);
+    CHECK_MSG(statusOf([&] { octobatch::StampedMap::read(b); }) == (f.stamped_ok ? OB_OK : OB_FORMAT),
+              "StampedMap::read of ", f.what);
+  }
+  // Every truncation.
+  for (std::size_t n = 0; n < color.size(); ++n) {
+    std::istringstream s(color.substr(0, n));
+    CHECK_MSG(statusOf([&] { octobatch::ColorMap::read(s); }) == OB_FORMAT, "a ColorOcTree file cut to ", n,
+              " bytes");
+  }
+  // Seeded byte flips in the data: OB_FORMAT or a consistent map.
+  const std::size_t data = color.find("data\n") + 5;
+  test::Rng rng(11);
+  for (int i = 0; i < 2000; ++i) {
+    std::string b = color;
+    for (int j = 0; j < 3; ++j) b[data + rng.below(b.size() - data)] ^= char(1u << rng.below(8));
+    std::istringstream s(b);
+    try {
+      const octobatch::ColorMap m = octobatch::ColorMap::read(s);
+      CHECK(m.size() == m.calcNumNodes());
+    } catch (const octobatch::Error& e) {
+      CHECK(e.status() == OB_FORMAT);
+    }
+  }
+  // Nested below depth 16: 17 nodes with one child each, then a leaf.
+  {
+    std::string deep = "# Octomap OcTree file\nid ColorOcTree\nsize 18\nres 0.1\ndata\n";
+    for (int d = 0; d <= 17; ++d) deep += std::string(7, '\0') + char(d < 17 ? 1 : 0);
+    std::istringstream s(deep);
+    CHECK(statusOf([&] { octobatch::ColorMap::read(s); }) == OB_FORMAT);
+  }
+  // A bad resolution, a missing file.
+  {
+    // A size that is not the data's reads as OctoMap reads it: the data's tree.
+    std::string wrong = color;
+    wrong.replace(wrong.find("size "), 5, "size 1");
+    std::istringstream s(wrong);
+    const octobatch::ColorMap w = octobatch::ColorMap::read(s);
+    CHECK(w.size() == w.calcNumNodes() && ot(w) == color);
+    std::string res = color;
+    res.replace(res.find("res "), 4, "res -");
+    std::istringstream r(res);
+    CHECK(statusOf([&] { octobatch::ColorMap::read(r); }) == OB_FORMAT);
+    CHECK(statusOf([&] { octobatch::ColorMap::read(std::string("/nonexistent/dir/x.ot")); }) == OB_IO);
+    CHECK(statusOf([&] { octobatch::StampedMap::read(std::string("/nonexistent/dir/x.ot")); }) == OB_IO);
+  }
+  // Bad resolutions and depths.
+  for (double r : {0.0, -0.1, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    CHECK_MSG(statusOf([&] { octobatch::ColorMap m(r); }) == OB_INVALID_ARGUMENT, "ColorMap(", r, ")");
+    CHECK_MSG(statusOf([&] { octobatch::StampedMap m(r); }) == OB_INVALID_ARGUMENT, "StampedMap(", r, ")");
+  }
+  std::istringstream s(color);
+  octobatch::ColorMap m = octobatch::ColorMap::read(s);
+  const octomap::OcTreeKey k = m.coordToKey(point3d(0.3f, 0.2f, -0.1f));
+  CHECK(statusOf([&] { m.search(k, 17); }) == OB_INVALID_ARGUMENT);
+  CHECK(statusOf([&] { m.deleteNode(k, 17); }) == OB_INVALID_ARGUMENT);
+  CHECK(m.search(k, 16) != nullptr && ot(m) == color);
+  // No node at a key: nullptr and no change.
+  const octomap::OcTreeKey none = m.coordToKey(point3d(-3, -3, -3));
+  CHECK(m.setNodeColor(none, 1, 2, 3) == nullptr && m.averageNodeColor(none, 1, 2, 3) == nullptr &&
+        m.integrateNodeColor(none, 1, 2, 3) == nullptr && ot(m) == color);
+  // An empty map writes and reads as OctoMap's empty tree.
+  octobatch::StampedMap empty(0.2);
+  CHECK(empty.getLastUpdateTime() == 0 && ot(empty) == ot(octomap::OcTreeStamped(0.2)));
+  std::istringstream e(ot(empty));
+  CHECK(octobatch::StampedMap::read(e).size() == 0);
+}
+
+}  // namespace
+
+int main() {
+  test::Stopwatch w;
+  test::QuietCerr quiet;
+  singleUpdates();
+  if (test::haveData({"scan.dat.bz2", "geb079.bt"}, "scan.dat and the corridor")) {
+    octomap::Pointcloud scan;
+    octomap::OcTree geb079(0.1);
+    if (test::loadScanDat(scan) && geb079.readBinary(test::dataPath("geb079.bt"))) {
+      const std::size_t step = test::light() ? 16 : 4;
+      Scans dat{"scan.dat", {test::subsample(scan, step)}, {point3d(0, 0, 0)}};
+      // The same points as four short scans, for the stamps (see stampedScans).
+      Scans quarters{"scan.dat in quarters", {}, {}};
+      for (std::size_t k = 0; k < 4; ++k) {
+        quarters.clouds.push_back(test::subsample(scan, 4 * step, k * step));
+        quarters.origins.push_back(point3d(0, 0, 0));
+      }
+      Scans corridor{"corridor", {}, {}};
+      const octomap::Pointcloud pattern = test::subsample(scan, test::light() ? 64 : 16);
+      for (int i = 0; i < (test::light() ? 3 : 6); ++i) {
+        corridor.clouds.push_back(maptest::corridorScan(geb079, pattern, 3 * i));
+        corridor.origins.push_back(maptest::corridorOrigin(3 * i));
+      }
+      // (Light mode, as under the sanitizers: 2 threads only, not 0.05 m.)
+      for (unsigned threads : {1u, 2u}) {
+        if (test::light() && threads == 1) continue;
+        colorScans(dat, 0.1, threads);
+        colorScans(corridor, 0.1, threads);
+        stampedScans(quarters, 0.1, threads);
+        stampedScans(corridor, 0.2, threads);
+      }
+      if (!test::light()) colorScans(dat, 0.05, 0);
+      degrade(corridor, 0.1);
+      badInput(geb079);
+    } else {
+      test::fail("loading the example data failed");
+    }
+  }
+  std::printf("test_color_stamped: %ld failures, %.1f s\n", test::failureCount(), w.seconds());
+  return test::result();
+}
