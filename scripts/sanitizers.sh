@@ -97,6 +97,12 @@ have_rust_src() {
     [[ -f $sysroot/lib/rustlib/src/rust/library/Cargo.lock ]]
 }
 have_miri() { cargo "+$nightly" miri --version >/dev/null 2>&1; }
+# A nightly toolchain without them (a fresh rustup install of nightly has neither): added where
+# rustup can (best effort; without a network the steps below are skipped, visibly).
+if have_nightly && ! { have_rust_src && have_miri; } && command -v rustup >/dev/null; then
+  echo "sanitizers: adding the nightly components rust-src and miri"
+  timeout 600 rustup "+$nightly" component add rust-src miri || echo "sanitizers: could not add them"
+fi
 # rust_sanitizer <name>: whether nightly rustc builds and runs a program with -Zsanitizer=<name>
 # (its runtime is there). The probe links the uninstrumented std, which newer nightlies refuse
 # for some sanitizers unless told that the mismatch is meant; older ones do not know that flag.

@@ -76,7 +76,10 @@ fn copies_are_equal_until_one_changes() {
     m.update_node_occupied(OcTreeKey::new(40000, 30000, 32768), true, false);
     let mut c = m.clone();
     assert!(c == m);
-    assert_eq!(c.prob_hit(), m.prob_hit());
+    // The stored parameters (prob_hit() computes a probability, and Miri's transcendental
+    // functions are deliberately imprecise from call to call).
+    assert_eq!(c.occupancy(), m.occupancy());
+    assert_eq!(c.probabilities(), m.probabilities());
     c.update_node_occupied(OcTreeKey::new(40000, 30000, 32768), true, false);
     assert!(c != m);
     let mut other = Map::new(0.2, Options::default()).unwrap();
