@@ -11,7 +11,8 @@
 // stamps, and so its pruning, may differ), and the map goes on from a copy of OctoMap's tree.
 // degradeOutdatedNodes runs on stamps set far from its threshold.
 //
-// Files and copies: write/read both ways with OctoMap, toColorOcTree/fromColorOcTree and
+// Files and copies: write/read both ways with OctoMap, writeBinary (with its toMaxLikelihood and
+// prune), toColorOcTree/fromColorOcTree and
 // toOcTreeStamped/fromOcTreeStamped keep nodes, colours, stamps and parameters; copies are equal
 // and independent.
 //
@@ -177,6 +178,15 @@ void colorScans(const Scans& s, double res, unsigned threads) {
     CHECK_MSG(copy != map && ot(map) == bytes, what, ": a copy's change reached the original");
     copy = map;
     CHECK(copy == map);
+    // writeBinary: toMaxLikelihood and prune, then the .bt, as OctoMap's.
+    std::ostringstream a(std::ios_base::out | std::ios_base::binary), b(std::ios_base::out | std::ios_base::binary);
+    {
+      maptest::QuietStderr quiet;  // writeBinary prints "done."
+      ref.writeBinary(a);
+      copy.writeBinary(b);
+    }
+    CHECK_MSG(a.str() == b.str(), what, ": writeBinary's bytes differ");
+    compare(what + ", after writeBinary", ref, copy);
   }
 }
 

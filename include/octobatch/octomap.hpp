@@ -1023,6 +1023,10 @@ class TreeMap {
   bool write(const std::string& filename) const { return tree_->write(filename); }
   /// OctoMap's writeBinaryConst(stream): the occupancy as a .bt (colours or stamps not kept).
   bool writeBinaryConst(std::ostream& s) const { return tree_->writeBinaryConst(s); }
+  /// OctoMap's writeBinary(stream): toMaxLikelihood(), prune(), then the .bt.
+  bool writeBinary(std::ostream& s) { return tree_->writeBinary(s); }
+  /// OctoMap's toMaxLikelihood(): every node clamped to the bound on its side of the threshold.
+  void toMaxLikelihood() { tree_->toMaxLikelihood(); }
 
   /// OctoMap's tree equality: the same structure, and nodes equal as the node type compares them
   /// (log-odds and colour, log-odds and time stamp).
