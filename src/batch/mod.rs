@@ -8,6 +8,7 @@
 mod bricks;
 mod cast;
 mod distribute;
+mod governor;
 mod grid;
 mod merge;
 mod method;
@@ -26,6 +27,7 @@ use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::Scan;
 use cast::{BoxLimit, Caster};
+use governor::Way;
 use grid::KeyBox;
 pub(crate) use team::Team;
 
@@ -44,7 +46,9 @@ pub enum Method {
     /// into short contiguous runs (neighbouring directions, as scanners emit them) that each
     /// thread claims from a shared counter whenever it is free, casting them into its own grid
     /// and brick sets, then the parallel merge. It needs no trigonometry and no workload
-    /// estimate, and balances itself.
+    /// estimate, and balances itself. On a busy machine, where its threads do not get their
+    /// cores, it runs serially on the calling thread until they do (the same batch; under the
+    /// default `OCTOBATCH_WAIT_POLICY`, see the README's "Busy machines").
     #[default]
     Auto,
 }
@@ -342,6 +346,12 @@ pub struct Updater {
     options: Options,
     threads: usize,
     team: Team,
+    /// A team of the calling thread alone, for the batches that the governor runs alone.
+    alone: Team,
+    /// Whether the next `auto` batch runs on the team or alone (see `governor.rs`).
+    governor: governor::Governor,
+    /// Whether the last batch ran alone.
+    ran_alone: bool,
     scratch: Scratch,
 }
 
@@ -382,6 +392,9 @@ impl Updater {
             options,
             threads,
             team,
+            alone: Team::new(1)?,
+            governor: governor::Governor::default(),
+            ran_alone: false,
             scratch: Scratch::default(),
         })
     }
@@ -417,6 +430,12 @@ impl Updater {
     /// Its team of threads (one member where it needs no workers).
     pub(crate) fn team(&self) -> &Team {
         &self.team
+    }
+
+    /// Whether the last batch ran on the calling thread alone: the `auto` method on a busy
+    /// machine (see [`Method::Auto`]).
+    pub fn ran_alone(&self) -> bool {
+        self.ran_alone
     }
 
     /// Lets the updater's idle threads sleep at once instead of spinning for the next scan: for
@@ -458,12 +477,22 @@ impl Updater {
     ) -> Result<()> {
         let start = Instant::now();
         let caster = self.caster(scan, params)?;
-        let method = self.options.method.on(self.threads);
+        // `auto` on several threads runs alone while they do not get their cores.
+        let governed = self.options.method == Method::Auto && self.threads > 1;
+        let way = match governed {
+            true => self.governor.choose(self.team.share_times()),
+            false => Way::Team,
+        };
+        self.ran_alone = way == Way::Solo;
+        let (method, threads) = match way {
+            Way::Team => (self.options.method.on(self.threads), self.threads),
+            Way::Solo => (Method::Serial, 1),
+        };
         let mut stats = BatchStats {
             points: scan.points.len() as u64,
             threads: match method {
                 Method::Serial => 1,
-                _ => self.threads as u32,
+                _ => threads as u32,
             },
             ..BatchStats::default()
         };
@@ -475,8 +504,12 @@ impl Updater {
             distribution,
             distributed,
         } = &mut self.scratch;
-        let (keys, team) = (&self.keys, &self.team);
-        let parts = method::parts(method, self.threads);
+        let keys = &self.keys;
+        let team = match way {
+            Way::Team => &self.team,
+            Way::Solo => &self.alone,
+        };
+        let parts = method::parts(method, threads);
         if all_parts.len() < parts {
             all_parts.resize_with(parts, Default::default);
         }
@@ -511,6 +544,9 @@ impl Updater {
         stats.merge_seconds = merged.elapsed().as_secs_f64();
         batch.finish(parts, distributed.then_some(&*distribution), stats);
         batch.resolution = keys.resolution();
+        if governed {
+            self.governor.record(way, self.team.share_times());
+        }
         Ok(())
     }
 

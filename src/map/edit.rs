@@ -164,8 +164,6 @@ impl Clone for Map {
             change_detection: self.change_detection,
             changes: self.changes.clone(),
             updater: None,
-            solo: None,
-            governor: Default::default(),
             batch: Batch::new(),
             last_apply: Default::default(),
             min_task_keys: self.min_task_keys,

@@ -26,7 +26,6 @@
 //! [`Updater`]'s.
 
 mod edit;
-mod governor;
 mod iter;
 mod ops;
 mod parallel;
@@ -45,7 +44,6 @@ use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater};
 use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::{Pose, Scan};
-use governor::Way;
 use store::Arena;
 use update::{Bounds, Changes, Mode};
 
@@ -204,14 +202,11 @@ pub struct Map {
     change_detection: bool,
     changes: Changes,
     updater: Option<Updater>,
-    /// A one-thread updater for the inserts that the governor runs alone (made on first use).
-    solo: Option<Updater>,
-    governor: governor::Governor,
     batch: Batch,
     last_apply: ApplyStats,
     /// Fewest keys per parallel task (tests lower it to exercise the parallel apply).
     pub(crate) min_task_keys: usize,
-    /// Whether the insert under way runs alone (its apply then runs serially).
+    /// Whether the insert under way was batched alone (its apply then runs serially too).
     solo_now: bool,
 }
 
@@ -248,8 +243,6 @@ impl Map {
             change_detection: false,
             changes: Changes::new(),
             updater: None,
-            solo: None,
-            governor: governor::Governor::default(),
             batch: Batch::new(),
             last_apply: ApplyStats::default(),
             min_task_keys: parallel::MIN_TASK_KEYS,
@@ -283,9 +276,7 @@ impl Map {
     pub fn set_resolution(&mut self, resolution: f64) -> Result<()> {
         if resolution != self.resolution() {
             self.keys = key_math(resolution)?;
-            // made for the old resolution
-            self.updater = None;
-            self.solo = None;
+            self.updater = None; // made for the old resolution
         }
         Ok(())
     }
@@ -592,32 +583,13 @@ impl Map {
             }),
         };
         self.make_updater()?;
-        let team = self.updater.as_ref().map(Updater::team);
-        let way = match team {
-            Some(team) if self.threads > 1 => self.governor.choose(team.share_times()),
-            _ => Way::Team,
-        };
-        if way == Way::Solo && self.solo.is_none() {
-            let options = Options {
-                threads: 1,
-                ..self.options
-            };
-            self.solo = Some(Updater::for_map(self.resolution(), options)?);
-        }
-        self.solo_now = way == Way::Solo;
-        let updater = match way {
-            Way::Team => self.updater.as_mut(),
-            Way::Solo => self.solo.as_mut(),
-        };
+        let updater = self.updater.as_mut().expect("made above");
         let mut batch = std::mem::take(&mut self.batch);
-        let r = updater
-            .expect("made above")
-            .compute_update_into(scan, &params, &mut batch);
+        let r = updater.compute_update_into(scan, &params, &mut batch);
+        // (A batch that the updater's governor ran alone is applied serially too.)
+        self.solo_now = updater.ran_alone();
         let r = r.and_then(|()| self.apply_batch(&batch, lazy_eval));
         self.solo_now = false;
-        if let Some(team) = self.updater.as_ref().map(Updater::team) {
-            self.governor.record(way, team.share_times());
-        }
         self.batch = batch;
         r
     }
@@ -740,7 +712,6 @@ impl Map {
             size: &mut self.size,
             changes: self.change_detection.then_some(&mut self.changes),
         };
-        // (An insert that the governor runs alone applies serially too.)
         let team = (self.updater.as_ref())
             .filter(|_| !self.solo_now)
             .map(Updater::team);

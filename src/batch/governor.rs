@@ -1,17 +1,18 @@
-//! Whether a map's next insert runs on its team of threads or on the calling thread alone.
+//! Whether an [`super::Updater`]'s next `auto` batch runs on its team of threads or on the
+//! calling thread alone.
 //!
 //! Threads pay only where they get cores. On a busy machine they may not: under the scheduler's
 //! autogroups each session gets its share of the cores however many threads it runs, so two
 //! threads share the time one would have had, every step of the parallel path waits for its
 //! slowest (preempted) member, and the work that only the parallel path does (the threads'
-//! parts and their merge, the apply's task copies) is pure cost. So the governor watches how
-//! much CPU time the team's members got in their shares of a team insert, against the wall time
-//! the shares took ([`crate::batch::Team::share_times`]). Where they got less than
-//! [`BUSY_SHARE`] of it, the map runs its inserts alone, on a one-thread updater with the serial
-//! apply, and tries the team again after [`PROBE`] inserts, then after ever longer runs while
-//! the machine stays busy; a team insert whose members got their cores ends the busy spell. The
-//! verdict is the machine's, so a new map starts from the last one of any map in the process.
-//! On a quiet machine every insert runs on the team.
+//! parts and their merge; in a [`crate::Map`], the apply's task copies) is pure cost. So the
+//! governor watches how much CPU time the team's members got in their shares of a team batch,
+//! against the wall time the shares took ([`crate::batch::Team::share_times`]). Where they got
+//! less than [`BUSY_SHARE`] of it, the updater runs its batches alone (the serial method: the
+//! same batch; a map then applies it serially too), and tries the team again after [`PROBE`]
+//! batches, then after ever longer runs while the machine stays busy; a team batch whose members
+//! got their cores ends the busy spell. The verdict is the machine's, so a new updater starts
+//! from the last one of any in the process. On a quiet machine every batch runs on the team.
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -20,39 +21,39 @@ use std::sync::atomic::{AtomicU32, Ordering};
 /// to two thirds).
 const BUSY_SHARE: f64 = 0.8;
 
-/// While busy, an insert runs on the team after `PROBE` inserts alone, to learn whether the
-/// spell is over; after every probe that finds the machine still busy the wait doubles, up to
+/// While busy, a batch runs on the team after `PROBE` batches alone, to learn whether the spell
+/// is over; after every probe that finds the machine still busy the wait doubles, up to
 /// [`MAX_PROBE`].
 const PROBE: u32 = 8;
 
-/// The longest wait between probes, in inserts.
+/// The longest wait between probes, in batches.
 const MAX_PROBE: u32 = 64;
 
-/// The wait of the last verdict of any map in this process (0: quiet), where new maps start.
+/// The wait of the last verdict of any updater in this process (0: quiet), where new ones start.
 static LAST_WAIT: AtomicU32 = AtomicU32::new(0);
 
-/// How an insert runs.
+/// How a batch runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Way {
-    /// On the map's team of threads.
+    /// On the updater's team of threads.
     Team,
-    /// On the calling thread alone (a one-thread updater, the serial apply).
+    /// On the calling thread alone (the serial method).
     Solo,
 }
 
-/// The governor of one map: the inserts to run alone before the next team insert (0 on a quiet
-/// machine), those run alone since the last one, and the team's share times when the insert
-/// under way began.
+/// The governor of one updater: the batches to run alone before the next team batch (0 on a
+/// quiet machine), those run alone since the last one, and the team's share times when the
+/// batch under way began.
 #[derive(Clone, Debug)]
 pub(crate) struct Governor {
-    /// Inserts to run alone between team inserts: 0 when the last team insert found the
-    /// members on their cores.
+    /// Batches to run alone between team batches: 0 when the last team batch found the members
+    /// on their cores.
     wait: u32,
-    /// Inserts run alone since the last team insert.
+    /// Batches run alone since the last team batch.
     alone: u32,
-    /// The team's share times (wall, CPU) when the insert under way began.
+    /// The team's share times (wall, CPU) when the batch under way began.
     mark: (u64, u64),
-    /// Where the verdicts go for new maps to start from ([`LAST_WAIT`]).
+    /// Where the verdicts go for new updaters to start from ([`LAST_WAIT`]).
     verdicts: &'static AtomicU32,
 }
 
@@ -74,7 +75,7 @@ impl Governor {
         }
     }
 
-    /// The way the next insert runs, given the team's [`crate::batch::Team::share_times`] now.
+    /// The way the next batch runs, given the team's [`crate::batch::Team::share_times`] now.
     pub fn choose(&mut self, share_times: (u64, u64)) -> Way {
         self.mark = share_times;
         if self.alone >= self.wait {
@@ -86,7 +87,7 @@ impl Governor {
         }
     }
 
-    /// Records that an insert ran `way`; `share_times` are the team's after it.
+    /// Records that a batch ran `way`; `share_times` are the team's after it.
     pub fn record(&mut self, way: Way, share_times: (u64, u64)) {
         let wall = share_times.0.wrapping_sub(self.mark.0);
         let cpu = share_times.1.wrapping_sub(self.mark.1);
@@ -106,10 +107,10 @@ impl Governor {
 mod tests {
     use super::*;
 
-    /// Runs `inserts` inserts on `g`, the team's members getting `share` of their wall time;
+    /// Runs `batches` batches on `g`, the team's members getting `share` of their wall time;
     /// the ways they ran.
-    fn run(g: &mut Governor, clock: &mut (u64, u64), inserts: usize, share: f64) -> Vec<Way> {
-        (0..inserts)
+    fn run(g: &mut Governor, clock: &mut (u64, u64), batches: usize, share: f64) -> Vec<Way> {
+        (0..batches)
             .map(|_| {
                 let way = g.choose(*clock);
                 if way == Way::Team {
@@ -127,11 +128,11 @@ mod tests {
         static VERDICTS: AtomicU32 = AtomicU32::new(0);
         let mut g = Governor::starting_from(&VERDICTS);
         let mut clock = (0, 0);
-        // Quiet: every insert on the team.
+        // Quiet: every batch on the team.
         assert!(run(&mut g, &mut clock, 20, 0.98)
             .iter()
             .all(|&w| w == Way::Team));
-        // Busy: the first insert finds it out, then probes after 8, 16, 32, 64, 64 inserts.
+        // Busy: the first batch finds it out, then probes after 8, 16, 32, 64, 64 batches.
         let ways = run(&mut g, &mut clock, 1 + 9 + 17 + 33 + 65 + 65, 0.5);
         let team: Vec<usize> = (ways.iter().enumerate())
             .filter_map(|(i, &w)| (w == Way::Team).then_some(i))
