@@ -61,6 +61,8 @@ class ReadBuffer : public std::streambuf {
     char* b = const_cast<char*>(begin);  // read only: the get area is never written
     setg(b, b, b + (end - begin));
   }
+  /// The bytes read so far.
+  std::size_t position() const { return static_cast<std::size_t>(gptr() - eback()); }
 };
 }  // namespace detail
 
@@ -1062,7 +1064,8 @@ class TreeMap {
   template <class MAP>
   static MAP readAs(std::istream& s, const char* id, std::size_t node_bytes, const Options& options) {
     const std::string bytes((std::istreambuf_iterator<char>(s)), std::istreambuf_iterator<char>());
-    std::istringstream in(bytes, std::ios_base::in | std::ios_base::binary);
+    ReadBuffer all(bytes.data(), bytes.data() + bytes.size());
+    std::istream in(&all);
     std::string line;
     std::getline(in, line);
     static const char kHeader[] = "# Octomap OcTree file";
@@ -1074,7 +1077,7 @@ class TreeMap {
     if (!readOtHeader(in, file_id, size, res)) throw Error(OB_FORMAT, "the .ot header ends before its data line");
     if (file_id != id) throw Error(OB_FORMAT, "the file holds a " + file_id + ", not a " + id);
     if (!(res > 0) || !std::isfinite(res)) throw Error(OB_FORMAT, "the .ot resolution is not finite and > 0");
-    const std::size_t begin = in ? static_cast<std::size_t>(in.tellg()) : bytes.size();
+    const std::size_t begin = in ? all.position() : bytes.size();
     std::size_t at = begin, nodes = 0;
     if (at < bytes.size()) checkOtNodes(bytes, at, node_bytes, 0, nodes);
     else if (size != 0) throw Error(OB_FORMAT, "the .ot header gives size " + std::to_string(size) + " but no data follow");
@@ -1082,7 +1085,8 @@ class TreeMap {
     // files can give a size above their nodes'.)
     MAP map(res, options);
     if (nodes != 0) {
-      std::istringstream data(bytes.substr(begin, at - begin), std::ios_base::in | std::ios_base::binary);
+      ReadBuffer checked(bytes.data() + begin, bytes.data() + at);
+      std::istream data(&checked);
       map.tree_->readData(data);
     }
     return map;
