@@ -136,6 +136,8 @@ octobatch_test(test_map_rays test_map_rays.cpp)
 # The whole tree and single nodes: begin_tree, calcNumNodes, memoryFullGrid, operator==, copies,
 # deleteNode.
 octobatch_test(test_map_tree test_map_tree.cpp)
+# Node handles against OcTree's node pointers: navigation, editing, misuse.
+octobatch_test(test_map_nodes test_map_nodes.cpp)
 octobatch_test(test_map_files test_map_files.cpp)
 # applyBatch and the drop-ins into OctoMap's OcTree, ColorOcTree, OcTreeStamped and a derived class.
 octobatch_test(test_apply_batch test_apply_batch.cpp)

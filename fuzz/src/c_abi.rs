@@ -8,7 +8,7 @@ use std::ptr::{null, null_mut, NonNull};
 
 use octobatch::batch::{BatchStats, ThreadStats, MAX_THREADS};
 use octobatch::ffi::*;
-use octobatch::map::{Leaf, NodeInfo, Occupancy, Probabilities, TreeNode};
+use octobatch::map::{Leaf, NodeHandle, NodeInfo, Occupancy, Probabilities, TreeNode};
 use octobatch::OcTreeKey;
 
 use crate::input::Input;
@@ -18,7 +18,7 @@ pub const MAX_CALLS: usize = 64;
 
 /// The number of operations: an op byte picks operation `(byte & 127) % OPS` on slot
 /// `byte >> 7`.
-pub const OPS: u8 = 92;
+pub const OPS: u8 = 93;
 
 /// Resolutions handed to `ob_updater_new` and `ob_map_new` (valid and invalid ones).
 const RESOLUTIONS: [f64; 12] = [
@@ -95,6 +95,8 @@ struct Handles {
     changed: [*mut ob_changed_keys; 2],
     bytes: [*mut ob_bytes; 2],
     tree_nodes: [*mut ob_tree_nodes; 2],
+    /// A node handle per slot (of any map, fresh or stale; not owned).
+    nodes: [NodeHandle; 2],
 }
 
 impl Drop for Handles {
@@ -343,6 +345,7 @@ fn run(data: &[u8], trace: &mut dyn FnMut(u8, usize)) {
         changed: [null_mut(); 2],
         bytes: [null_mut(); 2],
         tree_nodes: [null_mut(); 2],
+        nodes: [NodeHandle::default(); 2],
     };
     let dir = scratch();
     let file = dir.join("tree");
@@ -1750,6 +1753,7 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
                 }
             }
         }
+        92 => node_call(map, s, input, h, v),
         _ => {
             // 90: ob_map_delete_node of a key, 91: ob_map_delete_node_point (a point out of the
             // key range deletes nothing); `out` NULL or not.
@@ -1796,5 +1800,148 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
                 check_deleted(map, k, depth, before, deleted);
             }
         }
+    }
+}
+
+/// Op 92: a node-handle call (`ob_map_root`, the queries, the edits) with the slot's handle
+/// (fresh, stale, another map's, or with a word altered by the input) or NULL. A failure
+/// changes nothing; a success keeps the tree's counts consistent and the handles it returns.
+///
+/// # Safety
+/// `map` NULL or live.
+unsafe fn node_call(
+    map: *mut ob_map,
+    s: usize,
+    input: &mut Input,
+    h: &mut Handles,
+    v: impl Fn(u32) -> bool,
+) {
+    let mut node = h.nodes[s];
+    if input.below(4) == 0 {
+        // SAFETY: a handle is four words of plain integers (and padding), any bits allowed.
+        let mut words: [u64; 4] = std::mem::transmute(node);
+        words[input.below(4)] ^= u64::from(input.u32()) << input.below(33);
+        // SAFETY: as above.
+        node = std::mem::transmute::<[u64; 4], NodeHandle>(words);
+    }
+    let before = (!map.is_null()).then(|| {
+        let mut copy = null_mut();
+        assert!(check(ob_map_clone(map, &mut copy), "ob_map_clone"));
+        copy
+    });
+    let child = input.below(9) as std::ffi::c_uint;
+    let value = input.pick(&FLOATS);
+    let (mut raw, mut out) = (0u8, NodeHandle::default());
+    let mut info = TreeNode {
+        key: OcTreeKey::new(0, 0, 0),
+        depth: 99,
+        log_odds: 0.0,
+        is_leaf: false,
+        size: 0.0,
+        center: [0.0; 3],
+    };
+    let bool_arg = bool_out(v(2), &mut raw);
+    let np = opt(v(1), &mut node);
+    let (status, what, nulls) = match input.below(15) {
+        0 => {
+            let st = ob_map_root(map, bool_arg, opt(v(3), &mut out));
+            if st == ob_status::OB_OK && written_bool(raw, "ob_map_root") == Some(true) {
+                h.nodes[s] = out;
+            }
+            (st, "ob_map_root", !v(2) || !v(3))
+        }
+        1 => {
+            let st = ob_map_node(map, node, opt(v(2), &mut info));
+            if st == ob_status::OB_OK {
+                assert!(info.depth <= 16, "ob_map_node: depth {}", info.depth);
+            }
+            (st, "ob_map_node", !v(2))
+        }
+        2 => (
+            ob_map_node_has_children(map, node, bool_arg),
+            "has_children",
+            !v(2),
+        ),
+        3 => (
+            ob_map_node_child_exists(map, node, child, bool_arg),
+            "child_exists",
+            !v(2),
+        ),
+        4 => {
+            let st = ob_map_node_child(map, node, child, opt(v(2), &mut out));
+            if st == ob_status::OB_OK {
+                h.nodes[s] = out;
+            }
+            (st, "ob_map_node_child", !v(2))
+        }
+        5 => (
+            ob_map_is_node_collapsible(map, node, bool_arg),
+            "collapsible",
+            !v(2),
+        ),
+        6 => {
+            let st = ob_map_create_node_child(map, np, child, opt(v(2), &mut out));
+            if st == ob_status::OB_OK {
+                h.nodes[1 - s] = out;
+            }
+            (st, "ob_map_create_node_child", !v(1) || !v(2))
+        }
+        7 => (
+            ob_map_delete_node_child(map, np, child),
+            "delete_node_child",
+            !v(1),
+        ),
+        8 => (ob_map_expand_node(map, np), "ob_map_expand_node", !v(1)),
+        9 => (
+            ob_map_prune_node(map, np, bool_arg),
+            "ob_map_prune_node",
+            !v(1),
+        ),
+        10 => (
+            ob_map_set_node_log_odds(map, np, value),
+            "set_node_log_odds",
+            !v(1),
+        ),
+        11 => (
+            ob_map_update_node_log_odds(map, np, value),
+            "update_node_log_odds",
+            !v(1),
+        ),
+        12 => (
+            ob_map_integrate_node(map, np, input.bool()),
+            "ob_map_integrate_node",
+            !v(1),
+        ),
+        13 => (
+            ob_map_node_to_max_likelihood(map, np),
+            "node_to_max_likelihood",
+            !v(1),
+        ),
+        _ => (
+            ob_map_update_occupancy_children(map, np),
+            "update_occupancy_children",
+            !v(1),
+        ),
+    };
+    let ok = check(status, what);
+    if map.is_null() || nulls {
+        assert_eq!(
+            status,
+            ob_status::OB_NULL_ARGUMENT,
+            "{what} with a NULL argument"
+        );
+    } else if !ok {
+        assert_eq!(status, ob_status::OB_INVALID_ARGUMENT, "{what}");
+    }
+    if ok && v(1) {
+        h.nodes[s] = node; // refreshed by the edits
+    }
+    if let Some(copy) = before {
+        if !ok && !holds_nan(map) {
+            assert!(equal(copy, map), "{what} failed and changed the map");
+        }
+        let (_, size, walked, _, _) = tree_summary(map);
+        assert!(walked <= size, "{what}: {walked} nodes walked, {size} kept");
+        ob_map_free(copy);
     }
 }

@@ -264,6 +264,20 @@ typedef struct ob_leaf {
   double center[3];
 } ob_leaf;
 
+/// A node of a [`Map`], valid until the map's next change (see the module docs): OctoMap's
+/// `NODE*`, made safe. The layout of the C ABI's `ob_node_handle`; its fields are for the map
+/// only. The default handle names no node of any map (every call with it fails).
+typedef struct ob_node_handle {
+  /// The map's identity.
+  uint64_t map;
+  /// The map's generation when the handle was made.
+  uint64_t generation;
+  /// The node's key, as OctoMap's `tree_iterator` gives it (the key of its centre).
+  struct ob_key key;
+  /// The node's depth, 0 (the root) to 16.
+  uint32_t depth;
+} ob_node_handle;
+
 /// One node of the tree, inner or leaf, as OctoMap's `tree_iterator` shows it. The layout of the
 /// C ABI's `ob_tree_node`.
 typedef struct ob_tree_node {
@@ -923,6 +937,137 @@ enum ob_status ob_bytes_view(const struct ob_bytes *bytes, const uint8_t **data,
 /// # Safety
 /// `bytes` must be NULL or bytes from this library that were not freed yet.
 void ob_bytes_free(struct ob_bytes *bytes);
+
+/// OctoMap's `getRoot()`: `*exists` tells whether the map has a root (it has none while empty);
+/// where it has, its handle goes to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `exists` and `out` NULL or writable.
+enum ob_status ob_map_root(const struct ob_map *map, bool *exists, struct ob_node_handle *out);
+
+/// The node of `node` as `ob_map_tree_nodes` shows it (key, depth, log-odds, size, centre;
+/// `is_leaf` when it has no children), to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_node(const struct ob_map *map,
+                           struct ob_node_handle node,
+                           struct ob_tree_node *out);
+
+/// OctoMap's `nodeHasChildren(node)`, to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_node_has_children(const struct ob_map *map,
+                                        struct ob_node_handle node,
+                                        bool *out);
+
+/// OctoMap's `nodeChildExists(node, child)`, to `*out`; `OB_INVALID_ARGUMENT` for a child index
+/// above 7.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_node_child_exists(const struct ob_map *map,
+                                        struct ob_node_handle node,
+                                        unsigned int child,
+                                        bool *out);
+
+/// OctoMap's `getNodeChild(node, child)`: the child's handle to `*out`; `OB_INVALID_ARGUMENT`
+/// where the child does not exist (where OctoMap's assertion fails).
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_node_child(const struct ob_map *map,
+                                 struct ob_node_handle node,
+                                 unsigned int child,
+                                 struct ob_node_handle *out);
+
+/// OctoMap's `isNodeCollapsible(node)`, to `*out`: all eight children exist, have no children
+/// and equal log-odds.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_is_node_collapsible(const struct ob_map *map,
+                                          struct ob_node_handle node,
+                                          bool *out);
+
+/// OctoMap's `createNodeChild(node, child)`: a new child of log-odds 0 (`ob_map_size` grows by
+/// one), its handle to `*out`; `*node` is refreshed. `OB_INVALID_ARGUMENT` where the child exists
+/// (OctoMap's assertion), the node is at depth 16 or the index is above 7.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable; `out` NULL or writable.
+enum ob_status ob_map_create_node_child(struct ob_map *map,
+                                        struct ob_node_handle *node,
+                                        unsigned int child,
+                                        struct ob_node_handle *out);
+
+/// OctoMap's `deleteNodeChild(node, child)`: the child goes with everything below it;
+/// `ob_map_size` drops by one, as in OctoMap (which does not count the nodes below). `*node` is
+/// refreshed. `OB_INVALID_ARGUMENT` where the child does not exist.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+enum ob_status ob_map_delete_node_child(struct ob_map *map,
+                                        struct ob_node_handle *node,
+                                        unsigned int child);
+
+/// OctoMap's `expandNode(node)`: eight children with the node's log-odds (`ob_map_size` grows
+/// by eight); `*node` is refreshed. `OB_INVALID_ARGUMENT` where the node has children (OctoMap's
+/// assertion) or is at depth 16.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+enum ob_status ob_map_expand_node(struct ob_map *map, struct ob_node_handle *node);
+
+/// OctoMap's `pruneNode(node)`: where the node is collapsible it takes its children's log-odds
+/// and loses them (`ob_map_size` drops by eight); whether it did goes to `*out` (may be NULL).
+/// `*node` is refreshed.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable; `out` NULL or writable.
+enum ob_status ob_map_prune_node(struct ob_map *map, struct ob_node_handle *node, bool *out);
+
+/// OcTreeNode's `setLogOdds(value)`: the node's log-odds becomes `value`, unclamped; the nodes
+/// above keep theirs. `*node` is refreshed.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+enum ob_status ob_map_set_node_log_odds(struct ob_map *map,
+                                        struct ob_node_handle *node,
+                                        float value);
+
+/// OctoMap's `updateNodeLogOdds(node, update)`: adds `update` and clamps to the clamping
+/// bounds; the nodes above keep theirs. `*node` is refreshed.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+enum ob_status ob_map_update_node_log_odds(struct ob_map *map,
+                                           struct ob_node_handle *node,
+                                           float update);
+
+/// OctoMap's `integrateHit(node)` (`integrate_miss` false) or `integrateMiss(node)` (true):
+/// `ob_map_update_node_log_odds` with the hit or miss log-odds. `*node` is refreshed.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+enum ob_status ob_map_integrate_node(struct ob_map *map,
+                                     struct ob_node_handle *node,
+                                     bool occupied);
+
+/// OctoMap's `nodeToMaxLikelihood(node)`: the upper clamping bound when the node is occupied,
+/// else the lower one. `*node` is refreshed.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+enum ob_status ob_map_node_to_max_likelihood(struct ob_map *map, struct ob_node_handle *node);
+
+/// OcTreeNode's `updateOccupancyChildren()`: the node takes its children's largest log-odds
+/// (`-FLT_MAX` when it has none, as OctoMap's `getMaxChildLogOdds`). `*node` is refreshed.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+enum ob_status ob_map_update_occupancy_children(struct ob_map *map, struct ob_node_handle *node);
 
 /// Creates an empty key ray in `*out`; free it with `ob_key_ray_free`.
 ///

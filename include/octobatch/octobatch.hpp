@@ -490,6 +490,33 @@ struct TreeNode : IteratedNode<ob_tree_node> {
 };
 static_assert(sizeof(TreeNode) == sizeof(ob_tree_node), "TreeNode adds no members to ob_tree_node");
 
+/// A node of a Map, OctoMap's `NODE*` made safe: a value naming the node (map, key, depth) and
+/// the map's state when it was made. It is valid until the map's next change; a change made
+/// through a handle (`createNodeChild(handle, i)`, `expandNode(handle)`, ...) refreshes that
+/// handle. Using a stale handle, or one of another map, throws Error (OB_INVALID_ARGUMENT) and
+/// changes nothing. A default-constructed handle is empty (getRoot() of an empty map).
+class NodeHandle {
+ public:
+  /// An empty handle: converts to false; every call with it throws.
+  NodeHandle() : h_() {}
+  /// Wraps the C handle.
+  explicit NodeHandle(const ob_node_handle& h) : h_(h) {}
+  /// False for an empty handle (OctoMap's NULL node).
+  explicit operator bool() const { return h_.map != 0; }
+  /// The node's key (OctoMap's iterator key: for depth 16 the cell's key, above that of the
+  /// node's centre).
+  const Key& getKey() const { return h_.key; }
+  /// The node's depth, 0 (the root) to 16.
+  unsigned getDepth() const { return h_.depth; }
+  /// The C handle.
+  const ob_node_handle& c() const { return h_; }
+  /// The C handle, for calls that refresh it.
+  ob_node_handle* c_mut() { return &h_; }
+
+ private:
+  ob_node_handle h_;
+};
+
 /// A snapshot of `T`s (the C struct `C`) owned by the handle `H`, for range-for.
 template <class T, class C, class H, ob_status (*View)(const H*, const C**, size_t*), void (*Free)(H*)>
 class Snapshot {
@@ -1050,6 +1077,77 @@ class Map {
   /// deleteNode on an octomap::OcTreeKey (needs <octobatch/octomap.hpp>).
   inline bool deleteNode(const octomap::OcTreeKey& key, unsigned depth = 0);
 
+  // --- node handles (OctoMap's calls on NODE*) ---------------------------------------------
+  /// OctoMap's getRoot(): the root's handle, empty (false) while the map is empty.
+  NodeHandle getRoot() const {
+    bool exists = false;
+    ob_node_handle r;
+    check(ob_map_root(h(), &exists, &r));
+    return exists ? NodeHandle(r) : NodeHandle();
+  }
+  /// The node as treeNodes() shows it (key, depth, log-odds, size, centre; isLeaf() when it has
+  /// no children).
+  TreeNode node(const NodeHandle& n) const {
+    TreeNode t;
+    check(ob_map_node(h(), n.c(), &t));
+    return t;
+  }
+  /// OctoMap's nodeHasChildren(node).
+  bool nodeHasChildren(const NodeHandle& n) const { return ask(ob_map_node_has_children, n); }
+  /// OctoMap's nodeChildExists(node, i); throws for i > 7.
+  bool nodeChildExists(const NodeHandle& n, unsigned i) const {
+    bool b = false;
+    check(ob_map_node_child_exists(h(), n.c(), i, &b));
+    return b;
+  }
+  /// OctoMap's getNodeChild(node, i); throws where the child does not exist (OctoMap asserts).
+  NodeHandle getNodeChild(const NodeHandle& n, unsigned i) const {
+    ob_node_handle c;
+    check(ob_map_node_child(h(), n.c(), i, &c));
+    return NodeHandle(c);
+  }
+  /// OctoMap's isNodeCollapsible(node).
+  bool isNodeCollapsible(const NodeHandle& n) const { return ask(ob_map_is_node_collapsible, n); }
+  /// OctoMap's isNodeOccupied(node).
+  bool isNodeOccupied(const NodeHandle& n) const { return isOccupied(node(n).log_odds); }
+  /// OctoMap's isNodeAtThreshold(node).
+  bool isNodeAtThreshold(const NodeHandle& n) const { return atThreshold(node(n).log_odds); }
+  /// OctoMap's createNodeChild(node, i): a new child of log-odds 0, its handle returned; `n` is
+  /// refreshed. Throws where the child exists (OctoMap asserts) or `n` is at depth 16.
+  NodeHandle createNodeChild(NodeHandle& n, unsigned i) {
+    ob_node_handle c;
+    check(ob_map_create_node_child(h(), n.c_mut(), i, &c));
+    return NodeHandle(c);
+  }
+  /// OctoMap's deleteNodeChild(node, i): the child goes with everything below it (size() drops
+  /// by one, as in OctoMap); `n` is refreshed. Throws where the child does not exist.
+  void deleteNodeChild(NodeHandle& n, unsigned i) { check(ob_map_delete_node_child(h(), n.c_mut(), i)); }
+  /// OctoMap's expandNode(node): eight children of the node's log-odds; `n` is refreshed.
+  /// Throws where the node has children (OctoMap asserts) or is at depth 16.
+  void expandNode(NodeHandle& n) { check(ob_map_expand_node(h(), n.c_mut())); }
+  /// OctoMap's pruneNode(node): whether the collapsible node was pruned; `n` is refreshed.
+  bool pruneNode(NodeHandle& n) {
+    bool b = false;
+    check(ob_map_prune_node(h(), n.c_mut(), &b));
+    return b;
+  }
+  /// OcTreeNode's setLogOdds(value), unclamped, the nodes above unchanged; `n` is refreshed.
+  void setNodeLogOdds(NodeHandle& n, float value) { check(ob_map_set_node_log_odds(h(), n.c_mut(), value)); }
+  /// OctoMap's updateNodeLogOdds(node, update): added and clamped; `n` is refreshed.
+  void updateNodeLogOdds(NodeHandle& n, float update) {
+    check(ob_map_update_node_log_odds(h(), n.c_mut(), update));
+  }
+  /// OctoMap's integrateHit(node); `n` is refreshed.
+  void integrateHit(NodeHandle& n) { check(ob_map_integrate_node(h(), n.c_mut(), true)); }
+  /// OctoMap's integrateMiss(node); `n` is refreshed.
+  void integrateMiss(NodeHandle& n) { check(ob_map_integrate_node(h(), n.c_mut(), false)); }
+  /// OctoMap's nodeToMaxLikelihood(node); `n` is refreshed.
+  void nodeToMaxLikelihood(NodeHandle& n) { check(ob_map_node_to_max_likelihood(h(), n.c_mut())); }
+  /// OcTreeNode's updateOccupancyChildren(): the children's largest log-odds (-FLT_MAX without
+  /// children); `n` is refreshed.
+  void updateOccupancyChildren(NodeHandle& n) { check(ob_map_update_occupancy_children(h(), n.c_mut())); }
+
+
   // --- leaves ------------------------------------------------------------------------------
   /// A snapshot of the leaves (begin_leafs(maxDepth)), for range-for.
   Leaves leaves(unsigned maxDepth = 0) const { return snapshot(maxDepth, nullptr, nullptr); }
@@ -1132,6 +1230,11 @@ class Map {
   bool atThreshold(float l) const {
     bool b = false;
     check(ob_map_is_node_at_threshold(h(), l, &b));
+    return b;
+  }
+  bool ask(ob_status (*f)(const ob_map*, ob_node_handle, bool*), const NodeHandle& n) const {
+    bool b = false;
+    check(f(h(), n.c(), &b));
     return b;
   }
   static bool inRange(ob_status s) {

@@ -21,6 +21,7 @@
 
 mod batch;
 mod map;
+mod nodes;
 mod ray;
 #[cfg(test)]
 mod tests;
@@ -29,6 +30,7 @@ mod updater;
 
 pub use batch::*;
 pub use map::*;
+pub use nodes::*;
 pub use ray::*;
 pub use tree::*;
 pub use updater::*;

@@ -482,6 +482,7 @@ impl Map {
             )));
         }
         self.set_resolution(h.resolution)?;
+        self.changed();
         self.arena = arena;
         self.size = nodes as usize;
         // The leaves hold the clamping bounds, `-0.0` only when set so directly.
@@ -573,6 +574,7 @@ impl Map {
                 "tree size mismatch: the header says {size} nodes, the data holds {nodes}"
             )));
         }
+        self.changed();
         self.arena = arena;
         self.size = nodes as usize;
         self.negative_zero = negative_zero;

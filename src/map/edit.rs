@@ -7,7 +7,7 @@ use crate::batch::Batch;
 use crate::key::{OcTreeKey, Point3, TREE_DEPTH};
 
 /// Gives block `b` and every block below it back to the arena.
-fn release_subtree(arena: &mut Arena, b: u32) {
+pub(crate) fn release_subtree(arena: &mut Arena, b: u32) {
     for i in 0..8 {
         let c = arena.blocks[b as usize].child[i];
         if c < LEAF {
@@ -19,7 +19,7 @@ fn release_subtree(arena: &mut Arena, b: u32) {
 
 /// Child index of `key` below a node at `depth` (OctoMap's `computeChildIdx(key, 15 - depth)`).
 #[inline]
-fn child_index(key: OcTreeKey, depth: u32) -> usize {
+pub(crate) fn child_index(key: OcTreeKey, depth: u32) -> usize {
     let bit = TREE_DEPTH - 1 - depth;
     (0..3)
         .map(|a| usize::from((key.k[a] >> bit) & 1) << a)
@@ -30,6 +30,8 @@ impl Map {
     /// OctoMap's `swapContent(other)`: the maps swap their nodes and node counts; resolution,
     /// parameters, bounding box and change detection stay with each.
     pub fn swap_content(&mut self, other: &mut Map) {
+        self.changed();
+        other.changed();
         std::mem::swap(&mut self.arena, &mut other.arena);
         std::mem::swap(&mut self.size, &mut other.size);
         std::mem::swap(&mut self.negative_zero, &mut other.negative_zero);
@@ -59,6 +61,7 @@ impl Map {
     /// child, false otherwise (also when there was no such node). As in OctoMap, `size()` drops
     /// by one per deleted node, not counting the nodes below a deleted inner node.
     pub fn delete_node(&mut self, key: OcTreeKey, depth: u32) -> bool {
+        self.changed();
         if self.arena.root().1 == EMPTY {
             return true;
         }
@@ -168,6 +171,8 @@ impl Clone for Map {
             last_apply: Default::default(),
             min_task_keys: self.min_task_keys,
             solo_now: false,
+            id: super::nodes::new_map_id(),
+            generation: 0,
         }
     }
 }

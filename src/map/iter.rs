@@ -53,7 +53,7 @@ pub(crate) fn coord_at_depth(key: u16, depth: u32, resolution: f64) -> f64 {
 /// The iterator key of child `i` of the node of iterator key `key` (OctoMap's `computeChildKey`
 /// with the centre offset `off` of the child's depth).
 #[inline]
-fn child_key(mut key: [u16; 3], i: usize, off: u16) -> [u16; 3] {
+pub(crate) fn child_key(mut key: [u16; 3], i: usize, off: u16) -> [u16; 3] {
     for (axis, k) in key.iter_mut().enumerate() {
         *k = if i & (1 << axis) != 0 {
             *k + off
@@ -81,6 +81,26 @@ pub struct TreeNode {
     pub size: f64,
     /// Its centre (OctoMap's `getCoordinate`).
     pub center: [f64; 3],
+}
+
+impl TreeNode {
+    /// The node of `key` at `depth` in a map of `resolution`.
+    pub(crate) fn new(
+        key: OcTreeKey,
+        depth: u32,
+        log_odds: f32,
+        is_leaf: bool,
+        resolution: f64,
+    ) -> Self {
+        TreeNode {
+            key,
+            depth,
+            log_odds,
+            is_leaf,
+            size: node_size(resolution, depth),
+            center: key.k.map(|k| coord_at_depth(k, depth, resolution)),
+        }
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -197,15 +217,14 @@ impl Iterator for TreeNodes<'_> {
                 });
             }
         }
-        let r = self.map.resolution();
-        Some(TreeNode {
-            key: OcTreeKey { k: e.key },
-            depth: e.depth,
-            log_odds: e.value,
+        let key = OcTreeKey { k: e.key };
+        Some(TreeNode::new(
+            key,
+            e.depth,
+            e.value,
             is_leaf,
-            size: node_size(r, e.depth),
-            center: e.key.map(|k| coord_at_depth(k, e.depth, r)),
-        })
+            self.map.resolution(),
+        ))
     }
 }
 

@@ -27,6 +27,7 @@
 
 mod edit;
 mod iter;
+mod nodes;
 mod ops;
 mod parallel;
 mod query;
@@ -35,6 +36,7 @@ pub(crate) mod store;
 mod update;
 
 pub use iter::{Leaf, Leaves, TreeNode, TreeNodes};
+pub use nodes::NodeHandle;
 pub use query::{NodeInfo, RayHit};
 
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
@@ -208,6 +210,10 @@ pub struct Map {
     pub(crate) min_task_keys: usize,
     /// Whether the insert under way was batched alone (its apply then runs serially too).
     solo_now: bool,
+    /// The map's identity, for [`NodeHandle`]s (unique in the process; a copy gets its own).
+    pub(crate) id: u64,
+    /// Counts the changes of the tree; a [`NodeHandle`] of an older generation is stale.
+    pub(crate) generation: u64,
 }
 
 impl std::fmt::Debug for Map {
@@ -247,6 +253,8 @@ impl Map {
             last_apply: ApplyStats::default(),
             min_task_keys: parallel::MIN_TASK_KEYS,
             solo_now: false,
+            id: nodes::new_map_id(),
+            generation: 0,
         })
     }
 
@@ -276,6 +284,7 @@ impl Map {
     pub fn set_resolution(&mut self, resolution: f64) -> Result<()> {
         if resolution != self.resolution() {
             self.keys = key_math(resolution)?;
+            self.changed();
             self.updater = None; // made for the old resolution
         }
         Ok(())
@@ -500,6 +509,7 @@ impl Map {
     /// see [`crate::memory`], or a bug), the nodes may be half-updated: the map is cleared, so
     /// that it is consistent and usable, before the unwinding goes on.
     fn clear_on_unwind<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
+        self.changed();
         match catch_unwind(AssertUnwindSafe(|| f(self))) {
             Ok(r) => r,
             Err(payload) => {

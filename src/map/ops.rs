@@ -62,6 +62,7 @@ impl Map {
     /// whose eight children are equal leaves by a leaf; stops at the first level where nothing
     /// was pruned (as OctoMap does). The root itself is not pruned.
     pub fn prune(&mut self) {
+        self.changed();
         let root = self.arena.root().1;
         if root >= LEAF {
             return;
@@ -77,6 +78,7 @@ impl Map {
 
     /// OctoMap's `expand()`: expands every pruned node down to depth 16.
     pub fn expand(&mut self) {
+        self.changed();
         if self.arena.root().1 == EMPTY {
             return;
         }
@@ -88,6 +90,7 @@ impl Map {
     /// OctoMap's `toMaxLikelihood()`: every node's log-odds becomes the upper clamping bound when
     /// it is occupied, else the lower one.
     pub fn to_max_likelihood(&mut self) {
+        self.changed();
         if self.arena.root().1 == EMPTY {
             return;
         }
@@ -107,6 +110,7 @@ impl Map {
     /// OctoMap's `updateInnerOccupancy()`: sets every inner node to its largest child, bottom up
     /// (after updates with `lazy_eval`).
     pub fn update_inner_occupancy(&mut self) {
+        self.changed();
         let root = self.arena.root().1;
         if root < LEAF {
             let v = update_inner(&mut self.arena, root);
@@ -117,6 +121,7 @@ impl Map {
     /// OctoMap's `clear()`: deletes every node. Parameters, the bounding box and the changed keys
     /// stay.
     pub fn clear(&mut self) {
+        self.changed();
         self.arena = Arena::default();
         self.size = 0;
         self.negative_zero = self.occupancy().has_negative_zero();

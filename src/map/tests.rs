@@ -360,3 +360,133 @@ fn lazy_batches_stay_lazy_where_the_map_may_hold_negative_zero() {
         check_same("lazy batch on a -0.0 map", &reference, &batched);
     }
 }
+
+#[test]
+fn node_handles_walk_the_tree_as_the_iterator() {
+    let mut m = map(1);
+    assert!(m.root().is_none());
+    for k in [[32768, 32768, 32768], [32700, 32900, 32768], [1, 2, 3]] {
+        m.update_node_occupied(OcTreeKey::new(k[0], k[1], k[2]), true, false);
+    }
+    // Depth first, children 0..7, through the handles: the iterator's sequence.
+    fn visit(m: &Map, h: NodeHandle, out: &mut Vec<TreeNode>) {
+        out.push(m.node(&h).unwrap());
+        for i in 0..8 {
+            if m.node_child_exists(&h, i).unwrap() {
+                visit(m, m.node_child(&h, i).unwrap(), out);
+            }
+        }
+    }
+    let mut seen = Vec::new();
+    visit(&m, m.root().unwrap(), &mut seen);
+    assert_eq!(seen, m.tree_nodes(0).collect::<Vec<_>>());
+}
+
+#[test]
+fn node_handles_edit_as_octomap_and_go_stale() {
+    let mut m = map(1);
+    m.update_node_occupied(OcTreeKey::new(32768, 32768, 32768), true, false);
+    let mut root = m.root().unwrap();
+    let before = m.size();
+    let mut c = m.create_node_child(&mut root, 0).unwrap();
+    assert_eq!(m.size(), before + 1);
+    assert_eq!(m.node(&c).unwrap().log_odds, 0.0);
+    assert!(
+        m.node(&root).is_ok(),
+        "the handle changed through stays fresh"
+    );
+    // The child exists already; a bad index; depth 16.
+    assert!(m.create_node_child(&mut root, 0).is_err());
+    assert!(m.node_child_exists(&root, 8).is_err());
+    m.expand_node(&mut c).unwrap();
+    assert_eq!(m.size(), before + 9);
+    let err = m.node(&root).unwrap_err();
+    assert!(err.to_string().contains("stale"), "{err}");
+    assert!(m.expand_node(&mut c).is_err(), "has children already");
+    assert!(m.is_node_collapsible(&c).unwrap());
+    assert!(m.prune_node(&mut c).unwrap());
+    assert_eq!(m.size(), before + 1);
+    assert!(!m.prune_node(&mut c).unwrap());
+    // Value calls: unclamped set, clamped update, hit, max likelihood, children's maximum.
+    m.set_node_log_odds(&mut c, 100.0).unwrap();
+    assert_eq!(m.node(&c).unwrap().log_odds, 100.0);
+    m.update_node_log_odds(&mut c, 0.5).unwrap();
+    assert_eq!(m.node(&c).unwrap().log_odds, logodds(0.971));
+    m.set_node_log_odds(&mut c, 0.0).unwrap();
+    m.integrate_hit(&mut c).unwrap();
+    assert_eq!(m.node(&c).unwrap().log_odds, logodds(0.7));
+    m.node_to_max_likelihood(&mut c).unwrap();
+    assert_eq!(m.node(&c).unwrap().log_odds, logodds(0.971));
+    let mut root = m.root().unwrap();
+    m.update_occupancy_children(&mut root).unwrap();
+    assert_eq!(m.node(&root).unwrap().log_odds, logodds(0.971));
+    // Deleting the root's children one by one leaves it a leaf.
+    for i in 0..8 {
+        if m.node_child_exists(&root, i).unwrap() {
+            m.delete_node_child(&mut root, i).unwrap();
+        }
+    }
+    assert!(!m.node_has_children(&root).unwrap());
+    assert!(m.delete_node_child(&mut root, 0).is_err());
+    // Every change of the map, not only those through handles, makes handles stale; a copy's
+    // handles are foreign to the original.
+    let h = m.root().unwrap();
+    m.update_node_occupied(OcTreeKey::new(1, 1, 1), false, false);
+    assert!(m.node(&h).is_err());
+    let h = m.root().unwrap();
+    let copy = m.clone();
+    let err = copy.node(&h).unwrap_err();
+    assert!(err.to_string().contains("another map"), "{err}");
+    assert_eq!(
+        copy.root().map(|r| copy.node(&r).unwrap()),
+        Some(m.node(&h).unwrap())
+    );
+}
+
+#[test]
+fn every_change_of_the_map_makes_handles_stale() {
+    let k = OcTreeKey::new(32768, 32768, 32768);
+    type Change = (&'static str, fn(&mut Map));
+    let changes: Vec<Change> = vec![
+        ("update_node", |m| {
+            m.update_node(OcTreeKey::new(5, 5, 5), 0.1, false);
+        }),
+        ("set_node_value", |m| {
+            m.set_node_value(OcTreeKey::new(5, 5, 5), 0.1, true);
+        }),
+        ("update_keys", |m| {
+            m.update_keys(&[OcTreeKey::new(9, 9, 9)], &[], false)
+        }),
+        ("insert_point_cloud", |m| {
+            m.insert_point_cloud(&[[1.0, 0.0, 0.0]], [0.0; 3], -1.0, false, false)
+                .unwrap()
+        }),
+        ("insert_point_cloud_rays", |m| {
+            m.insert_point_cloud_rays(&[[1.0, 0.0, 0.0]], [0.0; 3], false)
+        }),
+        ("insert_ray", |m| {
+            m.insert_ray([0.0; 3], [1.0, 0.0, 0.0], -1.0, false);
+        }),
+        ("prune", Map::prune),
+        ("expand", Map::expand),
+        ("to_max_likelihood", Map::to_max_likelihood),
+        ("update_inner_occupancy", Map::update_inner_occupancy),
+        ("clear", Map::clear),
+        ("delete_node", |m| {
+            m.delete_node(OcTreeKey::new(5, 5, 5), 0);
+        }),
+        ("set_resolution", |m| m.set_resolution(0.2).unwrap()),
+        ("swap_content", |m| m.swap_content(&mut map(1))),
+        ("read_binary", |m| {
+            let bytes = m.binary_bytes();
+            m.read_binary(&bytes).unwrap()
+        }),
+    ];
+    for (what, change) in changes {
+        let mut m = map(1);
+        m.update_node_occupied(k, true, false);
+        let h = m.root().unwrap();
+        change(&mut m);
+        assert!(m.node(&h).is_err(), "{what} left the handle fresh");
+    }
+}
