@@ -1,8 +1,9 @@
 // octobatch::Map's ray-by-ray inserts against octomap::OcTree: insertRay (random rays, rays cut
 // at maxrange, rays in one cell, ends outside the key range or not finite, with its return
-// value) and OctoMap 1.9's insertPointCloudRays (scan.dat, duplicated points, into an empty map
-// and into geb079.bt, whose pruned nodes must expand), lazy and not, with change detection on:
-// the same tree, log-odds bit for bit, and the same changed keys.
+// value) and OctoMap 1.9's insertPointCloudRays (all of scan.dat, more updates than one sorted
+// chunk holds; parts of it with duplicated points, into an empty map and into geb079.bt, whose
+// pruned nodes must expand), lazy and not, with change detection on: the same tree, log-odds bit
+// for bit, and the same changed keys.
 #include "map_common.hpp"
 
 #include <octomap/OcTree.h>
@@ -111,6 +112,8 @@ int main() {
     }
     octomap::Pointcloud cloud = test::subsample(scan, test::light() ? 64 : 16);
     for (size_t i = 0; i < 200 && i < cloud.size(); ++i) cloud.push_back(cloud[i]);  // every point counts
+    // All of scan.dat: 7 million updates, sorted and applied in several chunks.
+    cloudRays("all of scan.dat", nullptr, test::light() ? test::subsample(scan, 2) : scan, point3d(0, 0, 0), false);
     for (bool lazy : {false, true}) {
       cloudRays("scan.dat", nullptr, cloud, point3d(0, 0, 0), lazy);
       cloudRays("scan.dat into geb079.bt", &geb, test::subsample(cloud, 4), point3d(0.5f, 0.2f, 0.8f), lazy);

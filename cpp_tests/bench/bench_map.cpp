@@ -264,30 +264,30 @@ int main(int argc, char** argv) {
     }
     const double rays_res = std::atof(opt["rays"].c_str());
     if (rays_res > 0) {
-      // OctoMap 1.9's insertPointCloudRays (ray after ray, key by key) on scan.dat, 1 thread.
+      // OctoMap 1.9's insertPointCloudRays (ray after ray, key by key) on scan.dat, 1 thread; the
+      // two alternate, round by round, and each round gives a ratio (this machine's speed drifts
+      // between rounds more than between two calls in one round).
       const octomap::Pointcloud scan = text_scan::read(data + "/scan.dat.bz2");
       const octomap::point3d origin(0, 0, 0);
-      std::vector<double> to, tm;
-      std::string expected;
-      for (unsigned r = 0; r < octomap_repeats; ++r) {
+      std::vector<double> to, tm, ratio;
+      for (unsigned r = 0; r < std::max(repeats, octomap_repeats); ++r) {
         octomap::OcTree t(rays_res);
-        const double t0 = now();
+        double t0 = now();
         t.insertPointCloudRays(scan, origin);
         to.push_back(now() - t0);
-        expected = otBytes(t);
-      }
-      bool equal = true;
-      for (unsigned r = 0; r < repeats; ++r) {
         octobatch::Map m(rays_res, octobatch::Options().threads(1));
-        const double t0 = now();
+        t0 = now();
         m.insertPointCloudRays(scan, origin);
         tm.push_back(now() - t0);
-        equal = equal && m.writeToBuffer().str() == expected;
+        ratio.push_back(to.back() / tm.back());
+        if (m.writeToBuffer().str() != otBytes(t))
+          throw std::runtime_error("Map::insertPointCloudRays differs from OcTree's; its time is void");
       }
-      if (!equal) throw std::runtime_error("Map::insertPointCloudRays differs from OcTree's; its time is void");
+      std::sort(ratio.begin(), ratio.end());
       std::printf("\nscan.dat %.2f m, %zu points: OcTree::insertPointCloudRays %.3f s, Map::insertPointCloudRays "
-                  "(1 thread) %.3f s: %.2fx OctoMap\n",
-                  rays_res, scan.size(), median(to), median(tm), median(to) / median(tm));
+                  "(1 thread) %.3f s: %.2fx OctoMap (median of %zu rounds' ratios; %.2fx to %.2fx)\n",
+                  rays_res, scan.size(), median(to), median(tm), median(ratio), ratio.size(), ratio.front(),
+                  ratio.back());
     }
     if (nq) {
       octomap::OcTree geb(0.1);

@@ -436,7 +436,7 @@ impl Map {
     /// `OB_OUT_OF_MEMORY`, after clearing the map.
     pub fn update_node(&mut self, key: OcTreeKey, log_odds_update: f32, lazy_eval: bool) -> f32 {
         self.walk(Self::key_mode(lazy_eval), |w| {
-            w.update(key, key.morton(), log_odds_update)
+            w.update(key.morton(), log_odds_update)
         })
     }
 
@@ -459,7 +459,7 @@ impl Map {
             log_odds_value
         };
         let v = if max < v { max } else { v };
-        self.walk(Self::key_mode(lazy_eval), |w| w.set(key, key.morton(), v))
+        self.walk(Self::key_mode(lazy_eval), |w| w.set(key.morton(), v))
     }
 
     /// OctoMap's `setNodeValue(point, log_odds_value, lazy_eval)`: `None` (and no change) when

@@ -1,14 +1,18 @@
 //! OctoMap's ray-by-ray inserts, `insertRay` and 1.9's `insertPointCloudRays`: each ray's free
-//! cells, then its end cell, through `updateNode` one key at a time, in the order OctoMap updates
-//! them (so the result, change detection included, is OctoMap's bit for bit).
+//! cells, then its end cell, through `updateNode` one key at a time, with the result of OctoMap's
+//! order of updates (the tree and change detection bit for bit).
 //!
-//! `insertPointCloudRays` walks all its keys with one [`Walker`](super::update::Walker) in the
-//! map's batch mode: consecutive keys of a ray share almost their whole path from the root, and
-//! a node is finalized (pruned, or set to its largest child) when the walk leaves it, instead of
-//! all 16 ancestors after every key. The tree is the same: an update's effect depends only on
-//! the state of its own cell, which pruning and expansion preserve (see `update.rs`); the walk
-//! that comes back to a finalized node finds the cell as the per-key order would have left it.
+//! `insertPointCloudRays` does not walk the tree in ray order. An update's effect depends only on
+//! the state of its own cell, which pruning and expansion preserve (see `update.rs`), so any order
+//! that keeps each cell's own updates in ray order gives the same cells; and a walker that
+//! finalizes a node (prunes it, or sets it to its largest child) when it leaves it for good gives
+//! the same inner nodes. So the updates of a chunk of rays are stable-sorted by Morton code (a
+//! radix sort: each cell's updates stay in ray order) and applied in one walk in the map's batch
+//! mode, each cell and each inner node visited once per chunk instead of once per ray through it.
+//! Where the map may hold a `-0.0` (whose sign in the inner nodes only OctoMap's own order of
+//! operations reproduces), the updates go key by key in ray order.
 
+use super::update::Mode;
 use super::Map;
 use crate::key::{OcTreeKey, Point3};
 use crate::ray::{compute_ray_keys, norm, normalized, sub};
@@ -42,18 +46,32 @@ impl Map {
         let mode = self.batch_mode(lazy_eval);
         let keys = self.keys;
         let mut ray = Vec::new();
-        self.walk(mode, |w| {
-            for &p in points {
+        // Each ray's updates, `morton << 1 | hit`, a chunk of rays at a time.
+        let (mut updates, mut scratch) = (Vec::new(), Vec::new());
+        let mut rest = points;
+        while !rest.is_empty() {
+            updates.clear();
+            while let Some((&p, tail)) = rest.split_first() {
+                if updates.len() >= CHUNK_UPDATES {
+                    break;
+                }
+                rest = tail;
                 if compute_ray_keys(&keys, sensor_origin, p, &mut ray).is_err() {
                     continue; // an end outside the key range: OctoMap skips the point
                 }
-                for &key in ray.iter() {
-                    w.update(key, key.morton(), miss);
-                }
-                let end = keys.point_to_key(p); // in range: the ray's keys were computed
-                w.update(end, end.morton(), hit);
+                updates.extend(ray.iter().map(|k| k.morton() << 1));
+                // In range: the ray's keys were computed.
+                updates.push(keys.point_to_key(p).morton() << 1 | 1);
             }
-        })
+            if mode != Mode::Eager {
+                sort_by_cell(&mut updates, &mut scratch);
+            }
+            self.walk(mode, |w| {
+                for &u in updates.iter() {
+                    w.update(u >> 1, if u & 1 == 1 { hit } else { miss });
+                }
+            });
+        }
     }
 
     /// [`Map::insert_ray`] with `ray` as scratch space.
@@ -88,5 +106,40 @@ impl Map {
             self.update_node_point(end, hit, lazy_eval);
         }
         true
+    }
+}
+
+/// The most updates sorted and applied at once (8 MiB of them, and as much scratch space; the
+/// unit tests take small chunks, to cover many).
+const CHUNK_UPDATES: usize = if cfg!(test) { 1 << 9 } else { 1 << 20 };
+
+/// Sorts updates `morton << 1 | hit` by Morton code, stably (so each cell's updates keep their
+/// order): an LSD radix sort, three passes of 16 bits over the 48-bit codes, through `scratch`.
+fn sort_by_cell(updates: &mut Vec<u64>, scratch: &mut Vec<u64>) {
+    const BITS: u32 = 16;
+    const MASK: u64 = (1 << BITS) - 1;
+    let mut counts = vec![[0u32; 1 << BITS]; (48 / BITS) as usize];
+    for &u in updates.iter() {
+        for (pass, c) in counts.iter_mut().enumerate() {
+            c[((u >> (1 + BITS * pass as u32)) & MASK) as usize] += 1;
+        }
+    }
+    scratch.clear();
+    scratch.resize(updates.len(), 0);
+    for (pass, c) in counts.iter_mut().enumerate() {
+        if c.iter().any(|&n| n as usize == updates.len()) {
+            continue; // one digit for all: the pass would change nothing
+        }
+        let mut start = 0u32;
+        for n in c.iter_mut() {
+            (*n, start) = (start, start + *n);
+        }
+        let shift = 1 + BITS * pass as u32;
+        for &u in updates.iter() {
+            let d = &mut c[((u >> shift) & MASK) as usize];
+            scratch[*d as usize] = u;
+            *d += 1;
+        }
+        std::mem::swap(updates, scratch);
     }
 }

@@ -490,3 +490,45 @@ fn every_change_of_the_map_makes_handles_stale() {
         assert!(m.node(&h).is_err(), "{what} left the handle fresh");
     }
 }
+
+/// OctoMap 1.9's insertPointCloudRays as it runs: ray after ray, key by key from the root.
+fn reference_rays(m: &mut Map, points: &[Point3], origin: Point3, lazy: bool) {
+    let (miss, hit) = (m.occupancy().prob_miss_log, m.occupancy().prob_hit_log);
+    let mut ray = Vec::new();
+    for &p in points {
+        if crate::ray::compute_ray_keys(m.keys(), origin, p, &mut ray).is_ok() {
+            for &k in &ray {
+                m.update_node(k, miss, lazy);
+            }
+            let end = m.keys().point_to_key(p);
+            m.update_node(end, hit, lazy);
+        }
+    }
+}
+
+#[test]
+fn point_cloud_rays_equal_ray_after_ray_updates() {
+    let mut rng = Rng(11);
+    for round in 0..12 {
+        let mut a = map(1);
+        a.enable_change_detection(true);
+        // Start from a map with pruned, clamped and lazily updated parts.
+        let (free, occ) = random_batch(&mut rng, 32760, 12, 60, 30);
+        a.update_keys(&free, &occ, round % 3 == 0);
+        for _ in 0..6 {
+            a.update_keys(&[], &occ[..occ.len() / 2], false);
+        }
+        a.prune();
+        let mut b = a.clone();
+        let origin = [0.05 * rng.below(10) as f32, 0.0, -0.1];
+        let mut points: Vec<Point3> = (0..40 + rng.below(200))
+            .map(|_| [0, 1, 2].map(|_| rng.below(400) as f32 / 100.0 - 2.0))
+            .collect();
+        points.extend_from_within(..points.len() / 3); // every point counts, repeats too
+        points.push([1e9, 0.0, 0.0]); // outside the key range: skipped
+        let lazy = round % 4 == 1;
+        a.insert_point_cloud_rays(&points, origin, lazy);
+        reference_rays(&mut b, &points, origin, lazy);
+        check_same(&format!("round {round}"), &b, &a);
+    }
+}

@@ -164,21 +164,22 @@ impl<'a, S: Store> Walker<'a, S> {
         }
     }
 
-    /// `updateNode(key, update)`; `morton` is `key.morton()`. Returns the log-odds of the leaf
-    /// that holds the key afterwards.
-    pub fn update(&mut self, key: OcTreeKey, morton: u64, update: f32) -> f32 {
-        self.change(key, morton, Change::Add(update))
+    /// `updateNode(key, update)` for the key of Morton code `morton` ([`OcTreeKey::morton`]).
+    /// Returns the log-odds of the leaf that holds the key afterwards.
+    pub fn update(&mut self, morton: u64, update: f32) -> f32 {
+        self.change(morton, Change::Add(update))
     }
 
-    /// `setNodeValue(key, value)` with `value` clamped already; `morton` is `key.morton()`.
-    pub fn set(&mut self, key: OcTreeKey, morton: u64, value: f32) -> f32 {
-        self.change(key, morton, Change::Set(value))
+    /// `setNodeValue(key, value)` for the key of Morton code `morton`, with `value` clamped
+    /// already.
+    pub fn set(&mut self, morton: u64, value: f32) -> f32 {
+        self.change(morton, Change::Set(value))
     }
 
     #[inline(always)]
-    fn change(&mut self, key: OcTreeKey, morton: u64, change: Change) -> f32 {
+    fn change(&mut self, morton: u64, change: Change) -> f32 {
         self.start(morton);
-        let v = self.walk(key, morton, change);
+        let v = self.walk(morton, change);
         if self.mode == Mode::Eager {
             self.finish();
         }
@@ -235,7 +236,7 @@ impl<'a, S: Store> Walker<'a, S> {
     }
 
     #[inline(always)]
-    fn walk(&mut self, key: OcTreeKey, morton: u64, change: Change) -> f32 {
+    fn walk(&mut self, morton: u64, change: Change) -> f32 {
         // Search: follow existing nodes from the deepest kept level.
         let mut lvl = self.len - 1;
         let mut node = self.path[lvl];
@@ -338,7 +339,7 @@ impl<'a, S: Store> Walker<'a, S> {
         if self.detect.is_some()
             && (created || (before >= self.bounds.occupied) != (v >= self.bounds.occupied))
         {
-            self.records.push((key, created));
+            self.records.push((OcTreeKey::from_morton(morton), created));
         }
         v
     }
@@ -356,10 +357,10 @@ pub(crate) fn apply_keys<S: Store>(
 ) {
     if w.mode == Mode::Eager {
         for &k in free {
-            w.update(k, k.morton(), miss);
+            w.update(k.morton(), miss);
         }
         for &k in occupied {
-            w.update(k, k.morton(), hit);
+            w.update(k.morton(), hit);
         }
     } else {
         let (mut i, mut j) = (0, 0);
@@ -367,11 +368,11 @@ pub(crate) fn apply_keys<S: Store>(
         let mut mo = occupied.first().map_or(u64::MAX, |k| k.morton());
         while i < free.len() || j < occupied.len() {
             if mf < mo {
-                w.update(free[i], mf, miss);
+                w.update(mf, miss);
                 i += 1;
                 mf = free.get(i).map_or(u64::MAX, |k| k.morton());
             } else {
-                w.update(occupied[j], mo, hit);
+                w.update(mo, hit);
                 j += 1;
                 mo = occupied.get(j).map_or(u64::MAX, |k| k.morton());
             }
