@@ -401,6 +401,36 @@ fn sequences(c: &mut Corpus, scan: &[Point3]) {
     tree.extend_from_slice(&[84 | 0x80, 0x03, 85, 0x0f, 59 | 0x80, 0xff]); // copied, compared
     tree.extend_from_slice(&[88, 0xff, 87, 0x07]); // a snapshot freed, the view of none
     seeds.push(("tree-delete".to_string(), tree));
+    // Node handles (op 92: an alteration byte, the child index, a float, the call): the root, its
+    // children, edits through the handle, a stale handle after ob_map_prune, an altered one, a
+    // NULL map, and another map's handle.
+    let mut nodes = vec![25, 0xff, 0, 0, 4, 0]; // ob_map_new(0.1, 1 thread, auto)
+    nodes.extend_from_slice(&abi_insert(&scan[2500..])); // ob_map_insert_point_cloud
+    let node = |child: u8, float: u8, call: u8| [92, 0xff, 1, child, float, call];
+    nodes.extend_from_slice(&node(0, 0, 0)); // ob_map_root
+    nodes.extend_from_slice(&node(0, 0, 1)); // ob_map_node
+    for child in 0..8 {
+        nodes.extend_from_slice(&node(child, 0, 4)); // ob_map_node_child, down where it exists
+    }
+    nodes.extend_from_slice(&node(8, 0, 3)); // child index 8: OB_INVALID_ARGUMENT
+    nodes.extend_from_slice(&node(2, 0, 6)); // ob_map_create_node_child (or it exists already)
+    nodes.extend_from_slice(&node(0, 0, 8)); // ob_map_expand_node
+    nodes.extend_from_slice(&node(0, 0, 5)); // ob_map_is_node_collapsible
+    nodes.extend_from_slice(&node(0, 4, 10)); // ob_map_set_node_log_odds(2.0)
+    nodes.extend_from_slice(&node(0, 1, 11)); // ob_map_update_node_log_odds(-0.4)
+    nodes.extend_from_slice(&[92, 0xff, 1, 0, 0, 12, 1]); // ob_map_integrate_node (a hit)
+    nodes.extend_from_slice(&node(0, 0, 13)); // ob_map_node_to_max_likelihood
+    nodes.extend_from_slice(&node(0, 0, 14)); // ob_map_update_occupancy_children
+    nodes.extend_from_slice(&node(0, 0, 9)); // ob_map_prune_node
+    nodes.extend_from_slice(&node(3, 0, 7)); // ob_map_delete_node_child
+    nodes.extend_from_slice(&[51, 0xff]); // ob_map_prune: the handle goes stale
+    nodes.extend_from_slice(&node(0, 0, 2)); // a stale handle: OB_INVALID_ARGUMENT
+    nodes.extend_from_slice(&node(0, 0, 0)); // the root again
+    nodes.extend_from_slice(&[92, 0xff, 0, 1, 7, 0, 0, 0, 3, 0, 0, 1]); // its generation altered
+    nodes.extend_from_slice(&[92, 0x00, 1, 0, 0, 8]); // a NULL map: OB_NULL_ARGUMENT
+    nodes.extend_from_slice(&[25 | 0x80, 0xff, 0, 0, 4, 0]); // a second map
+    nodes.extend_from_slice(&[92 | 0x80, 0xff, 1, 0, 0, 8]); // the first map's child on it
+    seeds.push(("node-handles".to_string(), nodes));
     // Every operation with valid pointers, on handles that hold something: two threads and the
     // k-d method (a distribution), a scan batched, applied and inserted with change detection
     // on, then the rest in order (each with the arguments that zeros decode to), the frees

@@ -264,9 +264,10 @@ typedef struct ob_leaf {
   double center[3];
 } ob_leaf;
 
-/// A node of a [`Map`], valid until the map's next change (see the module docs): OctoMap's
-/// `NODE*`, made safe. The layout of the C ABI's `ob_node_handle`; its fields are for the map
-/// only. The default handle names no node of any map (every call with it fails).
+/// A node of a map, OctoMap's `NODE*` made safe: valid until the map's next change, except that
+/// a change made through a handle refreshes that handle; a stale handle, or one of another map,
+/// is an error, never a crash. Its fields are for the map only. The default (all-zero) handle
+/// names no node of any map.
 typedef struct ob_node_handle {
   /// The map's identity.
   uint64_t map;

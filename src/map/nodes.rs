@@ -29,9 +29,10 @@ pub(crate) fn new_map_id() -> u64 {
     NEXT_MAP_ID.fetch_add(1, Ordering::Relaxed)
 }
 
-/// A node of a [`Map`], valid until the map's next change (see the module docs): OctoMap's
-/// `NODE*`, made safe. The layout of the C ABI's `ob_node_handle`; its fields are for the map
-/// only. The default handle names no node of any map (every call with it fails).
+/// A node of a map, OctoMap's `NODE*` made safe: valid until the map's next change, except that
+/// a change made through a handle refreshes that handle; a stale handle, or one of another map,
+/// is an error, never a crash. Its fields are for the map only. The default (all-zero) handle
+/// names no node of any map.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct NodeHandle {
