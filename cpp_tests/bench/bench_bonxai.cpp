@@ -37,11 +37,10 @@
 
 namespace {
 
-double now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
+using bench::graphScans;
 using bench::median;
+using bench::now;
+using bench::otBytes;
 using bench::Scan;
 using bench::split;
 
@@ -63,24 +62,6 @@ std::vector<BonxaiScan> forBonxai(const std::vector<Scan>& scans) {
     out.push_back(std::move(b));
   }
   return out;
-}
-
-std::string otBytes(const octomap::OcTree& t) {
-  std::ostringstream s(std::ios_base::out | std::ios_base::binary);
-  t.write(s);
-  return s.str();
-}
-
-/// The scans of a ScanGraph in the world frame.
-std::vector<Scan> graphScans(const octomap::ScanGraph& graph, size_t max_scans) {
-  std::vector<Scan> scans;
-  for (const octomap::ScanNode* node : graph) {
-    if (scans.size() >= max_scans) break;
-    Scan s{*node->scan, node->pose.trans()};
-    s.cloud.transform(node->pose);
-    scans.push_back(std::move(s));
-  }
-  return scans;
 }
 
 /// "low to high" of the sorted values.

@@ -34,19 +34,12 @@
 
 namespace {
 
-double now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
+using bench::graphScans;
 using bench::median;
+using bench::now;
+using bench::otBytes;
 using bench::Scan;
 using bench::split;
-
-std::string otBytes(const octomap::OcTree& t) {
-  std::ostringstream s(std::ios_base::out | std::ios_base::binary);
-  t.write(s);
-  return s.str();
-}
 
 /// Random queries inside a box around a tree (a tenth wider on each side).
 struct Queries {
@@ -171,16 +164,9 @@ int main(int argc, char** argv) {
   try {
     const std::string data = opt["data"];
     auto graph = corridor::load(opt["graph"], data + "/geb079.bt", data + "/scan.dat.bz2");
-    std::vector<Scan> scans;
+    const std::vector<Scan> scans = graphScans(*graph, std::strtoul(opt["scans"].c_str(), nullptr, 10));
     size_t points = 0;
-    const size_t max_scans = std::strtoul(opt["scans"].c_str(), nullptr, 10);
-    for (auto* node : *graph) {
-      if (scans.size() >= max_scans) break;
-      Scan s{*node->scan, node->pose.trans()};
-      s.cloud.transform(node->pose);
-      points += s.cloud.size();
-      scans.push_back(std::move(s));
-    }
+    for (const Scan& s : scans) points += s.cloud.size();
     const unsigned repeats = unsigned(std::max(1, std::atoi(opt["repeats"].c_str())));
     const unsigned octomap_repeats =
         opt["octomap-repeats"].empty() ? repeats : unsigned(std::max(1, std::atoi(opt["octomap-repeats"].c_str())));

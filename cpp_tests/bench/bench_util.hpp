@@ -1,8 +1,10 @@
-// Small helpers shared by the benchmark programs (octobatch_bench, bench_map).
+// Small helpers shared by the benchmark programs (octobatch_bench, bench_map, bench_bonxai).
 #ifndef OCTOBATCH_BENCH_UTIL_HPP
 #define OCTOBATCH_BENCH_UTIL_HPP
 
+#include <octomap/OcTree.h>
 #include <octomap/Pointcloud.h>
+#include <octomap/ScanGraph.h>
 
 #include <signal.h>
 #include <sys/prctl.h>
@@ -10,6 +12,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -41,6 +44,30 @@ struct Scan {
   octomap::Pointcloud cloud;
   octomap::point3d origin;
 };
+
+/// Seconds on the steady clock.
+inline double now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+/// The .ot bytes of a tree (OcTree::write).
+inline std::string otBytes(const octomap::OcTree& t) {
+  std::ostringstream s(std::ios_base::out | std::ios_base::binary);
+  t.write(s);
+  return s.str();
+}
+
+/// The first `max_scans` scans of a graph in the world frame.
+inline std::vector<Scan> graphScans(octomap::ScanGraph& graph, size_t max_scans) {
+  std::vector<Scan> scans;
+  for (octomap::ScanNode* node : graph) {
+    if (scans.size() >= max_scans) break;
+    Scan s{*node->scan, node->pose.trans()};
+    s.cloud.transform(node->pose);
+    scans.push_back(std::move(s));
+  }
+  return scans;
+}
 
 /// The benchmark's "busy machine" mode: `n` competing processes, each spinning on the CPU for as
 /// long as this object lives, as a robot's other nodes load its cores. They are killed (also when
