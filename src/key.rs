@@ -36,7 +36,10 @@ impl OcTreeKey {
     /// the leaves (child index = x bit + 2 * y bit + 4 * z bit).
     #[inline]
     pub fn morton(self) -> u64 {
-        spread(self.k[0]) | (spread(self.k[1]) << 1) | (spread(self.k[2]) << 2)
+        let [x, y, z] = self.k.map(|k| k as usize);
+        let low = SPREAD8[x & 0xFF] | (SPREAD8[y & 0xFF] << 1) | (SPREAD8[z & 0xFF] << 2);
+        let high = SPREAD8[x >> 8] | (SPREAD8[y >> 8] << 1) | (SPREAD8[z >> 8] << 2);
+        low | (high << 24)
     }
 
     /// The key of a Morton code made by [`OcTreeKey::morton`].
@@ -46,9 +49,21 @@ impl OcTreeKey {
     }
 }
 
+/// [`spread`] of every byte: a key's Morton code from six lookups (a third of the operations
+/// of spreading its bits arithmetically).
+static SPREAD8: [u64; 256] = {
+    let mut t = [0u64; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = spread(i as u16);
+        i += 1;
+    }
+    t
+};
+
 /// Spreads the 16 bits of `v` to every third bit of a `u64`.
 #[inline]
-fn spread(v: u16) -> u64 {
+const fn spread(v: u16) -> u64 {
     let mut x = v as u64;
     x = (x | (x << 16)) & 0x0000_FF00_00FF;
     x = (x | (x << 8)) & 0x00F0_0F00_F00F;
@@ -197,6 +212,19 @@ mod tests {
         assert_eq!(OcTreeKey::new(0, 0, 1).morton(), 4);
         assert_eq!(OcTreeKey::new(2, 0, 0).morton(), 8);
         assert_eq!(OcTreeKey::new(65535, 65535, 65535).morton(), (1 << 48) - 1);
+        // The table lookups equal the bits spread one by one, for every value on each axis.
+        // (Under Miri every 257th.)
+        for v in (0..=u16::MAX).step_by(if cfg!(miri) { 257 } else { 1 }) {
+            let bits = |v: u16, axis: u32| -> u64 {
+                (0..16)
+                    .map(|i| u64::from((v >> i) & 1) << (3 * i + axis))
+                    .sum()
+            };
+            let (a, b) = (v, v.rotate_left(5) ^ 0x5a5a);
+            let k = OcTreeKey::new(a, b, !a);
+            assert_eq!(k.morton(), bits(a, 0) | bits(b, 1) | bits(!a, 2), "{k:?}");
+            assert_eq!(OcTreeKey::from_morton(k.morton()), k);
+        }
     }
 
     #[test]

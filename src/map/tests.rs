@@ -444,6 +444,7 @@ fn node_handles_edit_as_octomap_and_go_stale() {
 }
 
 #[test]
+#[cfg_attr(miri, ignore = "safe code only, and slow under Miri")]
 fn every_change_of_the_map_makes_handles_stale() {
     let k = OcTreeKey::new(32768, 32768, 32768);
     type Change = (&'static str, fn(&mut Map));
@@ -507,6 +508,7 @@ fn reference_rays(m: &mut Map, points: &[Point3], origin: Point3, lazy: bool) {
 }
 
 #[test]
+#[cfg_attr(miri, ignore = "safe code only, and slow under Miri")]
 fn point_cloud_rays_equal_ray_after_ray_updates() {
     let mut rng = Rng(11);
     for round in 0..12 {
