@@ -237,16 +237,17 @@ impl Map {
     /// build aborts on a child that has children). Refreshes `h`. Fails where the child does not
     /// exist.
     pub fn delete_node_child(&mut self, h: &mut NodeHandle, i: u32) -> Result<()> {
-        if !self.node_child_exists(h, i)? {
-            return Err(Error::invalid(format!("the node has no child {i}")));
-        }
+        let i = check_child_index(i)?;
         let at = self.locate(h)?;
         let c = self.children_of(at);
-        let gone = self.arena.blocks[c as usize].child[i as usize];
+        if c >= LEAF || self.arena.blocks[c as usize].child[i] == EMPTY {
+            return Err(Error::invalid(format!("the node has no child {i}")));
+        }
+        let gone = self.arena.blocks[c as usize].child[i];
         if gone < LEAF {
             release_subtree(&mut self.arena, gone);
         }
-        self.arena.link(c, i as usize, EMPTY);
+        self.arena.link(c, i, EMPTY);
         if self.arena.blocks[c as usize]
             .child
             .iter()
@@ -286,11 +287,11 @@ impl Map {
     /// log-odds and loses them (`size()` drops by eight); returns whether it was pruned.
     /// Refreshes `h`.
     pub fn prune_node(&mut self, h: &mut NodeHandle) -> Result<bool> {
-        if !self.is_node_collapsible(h)? {
-            return Ok(false);
-        }
         let at = self.locate(h)?;
         let c = self.children_of(at);
+        if c >= LEAF || !self.arena.blocks[c as usize].collapsible() {
+            return Ok(false);
+        }
         *self.value_mut(at) = self.arena.blocks[c as usize].value[0];
         self.arena.release(c);
         self.arena.link(at.block, at.slot, LEAF);
@@ -314,19 +315,8 @@ impl Map {
     /// OctoMap's `updateNodeLogOdds(node, update)`: adds `update` to the node's log-odds and
     /// clamps the sum to the clamping bounds; the nodes above keep theirs. Refreshes `h`.
     pub fn update_node_log_odds(&mut self, h: &mut NodeHandle, update: f32) -> Result<()> {
-        let (min, max) = (
-            self.occupancy().clamping_thres_min_log,
-            self.occupancy().clamping_thres_max_log,
-        );
         let at = self.locate(h)?;
-        let v = *self.value_mut(at) + update;
-        let v = if v < min {
-            min
-        } else if v > max {
-            max
-        } else {
-            v
-        };
+        let v = self.bounds().add(*self.value_mut(at), update);
         self.set_node_log_odds(h, v)
     }
 

@@ -37,6 +37,19 @@ impl Bounds {
     pub fn at_bound(&self, update: f32, value: f32) -> bool {
         (update >= 0.0 && value >= self.max) || (update <= 0.0 && value <= self.min)
     }
+
+    /// OctoMap's `updateNodeLogOdds`: `value + update`, clamped to the bounds (NaN passes).
+    #[inline]
+    pub fn add(&self, value: f32, update: f32) -> f32 {
+        let v = value + update;
+        if v < self.min {
+            self.min
+        } else if v > self.max {
+            self.max
+        } else {
+            v
+        }
+    }
 }
 
 /// When inner nodes are pruned and updated.
@@ -323,16 +336,7 @@ impl<'a, S: Store> Walker<'a, S> {
         let blk = self.store.block_mut(node.block);
         let before = blk.value[node.slot as usize];
         let v = match change {
-            Change::Add(update) => {
-                let v = before + update;
-                if v < self.bounds.min {
-                    self.bounds.min
-                } else if v > self.bounds.max {
-                    self.bounds.max
-                } else {
-                    v
-                }
-            }
+            Change::Add(update) => self.bounds.add(before, update),
             Change::Set(value) => value,
         };
         blk.value[node.slot as usize] = v;
