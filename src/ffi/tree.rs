@@ -167,7 +167,7 @@ pub unsafe extern "C" fn ob_map_set_resolution(map: *mut ob_map, resolution: f64
 
 /// OctoMap's `swapContent(other)`: the two maps swap their nodes (and node counts); everything
 /// else (resolution, parameters, bounding box, change detection) stays with each map. `a` and `b`
-/// may be the same map.
+/// may be the same map. `OB_INVALID_ARGUMENT`, both unchanged, for maps of different kinds.
 ///
 /// # Safety
 /// `a` and `b` NULL or live.
@@ -177,7 +177,7 @@ pub unsafe extern "C" fn ob_map_swap_content(a: *mut ob_map, b: *mut ob_map) -> 
     guard(|| unsafe {
         let a = handle_mut(a, "a")?;
         if !std::ptr::eq(&*a, b.cast_const().cast()) {
-            a.swap_content(handle_mut(b, "b")?);
+            a.swap_content(handle_mut(b, "b")?)?;
         }
         Ok(())
     })

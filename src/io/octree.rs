@@ -31,8 +31,10 @@ use super::reader::Reader;
 use crate::batch::Options;
 use crate::error::{Error, ErrorKind, Result};
 use crate::key::TREE_DEPTH;
-use crate::map::store::{Arena, Block, Store, EMPTY, LEAF};
+use crate::map::data::{with_data, Data, Word};
+use crate::map::store::{Arena, Block, Nodes, Payload, Store, EMPTY, LEAF};
 use crate::map::Map;
+use crate::map::MapKind;
 
 /// First line of a `.bt` file.
 pub const BINARY_FILE_HEADER: &str = "# Octomap OcTree binary file";
@@ -76,9 +78,10 @@ pub fn format_g(x: f64) -> String {
     }
 }
 
-fn header(magic: &str, size: usize, resolution: f64) -> String {
+fn header(magic: &str, kind: MapKind, size: usize, resolution: f64) -> String {
     format!(
-        "{magic}{COMMENT}id OcTree\nsize {size}\nres {}\ndata\n",
+        "{magic}{COMMENT}id {}\nsize {size}\nres {}\ndata\n",
+        kind.tree_type(),
         format_g(resolution)
     )
 }
@@ -245,9 +248,9 @@ fn count(nodes: &mut u64, n: u64, limit: u64, r: &Reader) -> Result<()> {
 
 /// The node data of a `.bt` below the node `(b, s)` at `depth` (OctoMap's `readBinaryNode`).
 #[allow(clippy::too_many_arguments)]
-fn read_bt_node(
+fn read_bt_node<S: Store>(
     r: &mut Reader,
-    arena: &mut Arena,
+    arena: &mut S,
     b: u32,
     s: usize,
     depth: u32,
@@ -258,7 +261,7 @@ fn read_bt_node(
 ) -> Result<()> {
     let at = r.offset();
     let bits = r.array::<2>("node (2 bytes)")?;
-    arena.blocks[b as usize].value[s] = max;
+    arena.block_mut(b).value[s] = max;
     let mut kids = Block::NONE;
     let mut n = 0;
     for i in 0..8 {
@@ -278,10 +281,10 @@ fn read_bt_node(
         return Ok(());
     }
     count(nodes, n, limit, r)?;
-    let k = arena.alloc(kids);
-    arena.blocks[b as usize].child[s] = k;
+    let k = arena.alloc(kids, [S::P::NEW; 8]);
+    arena.link(b, s, k);
     for i in 0..8 {
-        let blk = &arena.blocks[k as usize];
+        let blk = arena.block(k);
         if blk.child[i] == EMPTY || (blk.value[i] as f64 + 200.0).abs() >= 1e-3 {
             continue;
         }
@@ -291,32 +294,40 @@ fn read_bt_node(
             )));
         }
         read_bt_node(r, arena, k, i, depth + 1, min, max, nodes, limit)?;
-        let c = arena.blocks[k as usize].child[i];
+        let c = arena.block(k).child[i];
         let v = if c == LEAF {
             -f32::MAX
         } else {
-            arena.blocks[c as usize].max_child()
+            arena.block(c).max_child()
         };
-        arena.blocks[k as usize].value[i] = v;
+        arena.block_mut(k).value[i] = v;
     }
     Ok(())
 }
 
 /// The node data of a `.ot` below the node `(b, s)` at `depth` (OctoMap's `readNodesRecurs`).
 #[allow(clippy::too_many_arguments)]
-fn read_ot_node(
+fn read_ot_node<S: Store>(
     r: &mut Reader,
-    arena: &mut Arena,
-    b: u32,
-    s: usize,
+    arena: &mut S,
+    (b, s): (u32, usize),
     depth: u32,
     nodes: &mut u64,
     limit: u64,
     negative_zero: &mut bool,
-) -> Result<()> {
+) -> Result<()>
+where
+    S::P: Word,
+{
     let v = r.f32("node log-odds")?;
     *negative_zero |= v.to_bits() == (-0.0f32).to_bits();
-    arena.blocks[b as usize].value[s] = v;
+    arena.block_mut(b).value[s] = v;
+    if S::P::IN_OT {
+        // A ColorOcTree node's colour: red, green, blue.
+        let [red, green, blue] = r.array::<3>("node colour (3 bytes)")?;
+        let w = u32::from(red) | u32::from(green) << 8 | u32::from(blue) << 16;
+        arena.set_data(b, s, S::P::from_word(w));
+    }
     let at = r.offset();
     let [mask] = r.array::<1>("node children byte")?;
     if mask == 0 {
@@ -334,11 +345,11 @@ fn read_ot_node(
             kids.child[i] = LEAF;
         }
     }
-    let k = arena.alloc(kids);
-    arena.blocks[b as usize].child[s] = k;
+    let k = arena.alloc(kids, [S::P::NEW; 8]);
+    arena.link(b, s, k);
     for i in 0..8 {
         if mask & (1 << i) != 0 {
-            read_ot_node(r, arena, k, i, depth + 1, nodes, limit, negative_zero)?;
+            read_ot_node(r, arena, (k, i), depth + 1, nodes, limit, negative_zero)?;
         }
     }
     Ok(())
@@ -368,18 +379,24 @@ fn write_bt_node(arena: &Arena, c: u32, occupied: f32, out: &mut Vec<u8>) {
     }
 }
 
-fn write_ot_node(arena: &Arena, v: f32, c: u32, out: &mut Vec<u8>) {
-    out.extend_from_slice(&v.to_le_bytes());
+/// The `.ot` data of the node `(b, s)` of `map` and its subtree (OctoMap's `writeNodesRecurs`).
+fn write_ot_node(map: &Map, b: u32, s: usize, out: &mut Vec<u8>) {
+    let blocks = &map.arena.blocks;
+    out.extend_from_slice(&blocks[b as usize].value[s].to_le_bytes());
+    if map.kind() == MapKind::ColorOcTree {
+        out.extend_from_slice(&map.word_at(b, s).to_le_bytes()[..3]);
+    }
+    let c = blocks[b as usize].child[s];
     if c == LEAF {
         out.push(0);
         return;
     }
-    let blk = &arena.blocks[c as usize];
+    let blk = &blocks[c as usize];
     let mask = (0..8).fold(0u8, |m, i| m | (u8::from(blk.child[i] != EMPTY) << i));
     out.push(mask);
     for i in 0..8 {
         if blk.child[i] != EMPTY {
-            write_ot_node(arena, blk.value[i], blk.child[i], out);
+            write_ot_node(map, c, i, out);
         }
     }
 }
@@ -412,7 +429,13 @@ impl Map {
     /// C ABI reports as `OB_OUT_OF_MEMORY` when memory for them runs out; the writers that
     /// return a `Result` return that error instead.
     pub fn binary_bytes(&self) -> Vec<u8> {
-        let mut out = header(BINARY_FILE_HEADER, self.size, self.resolution()).into_bytes();
+        let mut out = header(
+            BINARY_FILE_HEADER,
+            self.kind(),
+            self.size,
+            self.resolution(),
+        )
+        .into_bytes();
         let root = self.arena.root().1;
         if root != EMPTY {
             crate::memory::reserve_or_unwind(&mut out, 2 * self.size / 3, "the .bt bytes");
@@ -467,13 +490,24 @@ impl Map {
         let occ = self.occupancy();
         let (min, max) = (occ.clamping_thres_min_log, occ.clamping_thres_max_log);
         let mut arena = Arena::default();
+        let mut node_data = Data::new(self.kind());
         let mut nodes = 0u64;
         if h.size > 0 {
             let mut r = Reader::new(data);
             r.bytes(h.data, "header")?;
             arena.blocks[0].child[0] = LEAF;
             nodes = 1;
-            read_bt_node(&mut r, &mut arena, 0, 0, 0, min, max, &mut nodes, h.size)?;
+            with_data!(node_data, |d| read_bt_node(
+                &mut r,
+                &mut Nodes::new(&mut arena, d),
+                0,
+                0,
+                0,
+                min,
+                max,
+                &mut nodes,
+                h.size
+            ))?;
         }
         if nodes != h.size {
             return Err(format_error(format!(
@@ -484,6 +518,7 @@ impl Map {
         self.set_resolution(h.resolution)?;
         self.changed();
         self.arena = arena;
+        self.data = node_data;
         self.size = nodes as usize;
         // The leaves hold the clamping bounds, `-0.0` only when set so directly.
         self.negative_zero = occ.has_negative_zero();
@@ -498,11 +533,11 @@ impl Map {
     /// OctoMap's `write(ostream)` bytes: the `.ot` with every node's log-odds. Runs out of
     /// memory as [`Map::binary_bytes`] does.
     pub fn full_bytes(&self) -> Vec<u8> {
-        let mut out = header(FILE_HEADER, self.size, self.resolution()).into_bytes();
-        let (v, root) = self.arena.root();
-        if root != EMPTY {
-            crate::memory::reserve_or_unwind(&mut out, 5 * self.size, "the .ot bytes");
-            write_ot_node(&self.arena, v, root, &mut out);
+        let mut out = header(FILE_HEADER, self.kind(), self.size, self.resolution()).into_bytes();
+        if self.arena.root().1 != EMPTY {
+            let per_node = 5 + self.kind().ot_data_bytes();
+            crate::memory::reserve_or_unwind(&mut out, per_node * self.size, "the .ot bytes");
+            write_ot_node(self, 0, 0, &mut out);
         }
         out
     }
@@ -521,23 +556,31 @@ impl Map {
     /// default parameters (as OctoMap's factory creates it) and `options`. The id must be
     /// `OcTree`.
     pub fn read(data: &[u8], options: Options) -> Result<Map> {
-        crate::memory::catch(|| Self::read_unguarded(data, options))
+        Self::read_kind(data, options, MapKind::OcTree)
     }
 
-    /// [`Map::read`], unwinding when memory for the nodes runs out.
-    fn read_unguarded(data: &[u8], options: Options) -> Result<Map> {
+    /// [`Map::read`] for a tree of `kind`: the file's id must be its tree type (a
+    /// `ColorOcTree`'s `.ot` holds the colours, an `OcTreeStamped`'s no stamps: they read as 0).
+    pub fn read_kind(data: &[u8], options: Options, kind: MapKind) -> Result<Map> {
+        crate::memory::catch(|| Self::read_unguarded(data, options, kind))
+    }
+
+    /// [`Map::read_kind`], unwinding when memory for the nodes runs out.
+    fn read_unguarded(data: &[u8], options: Options, kind: MapKind) -> Result<Map> {
         let h = parse_header(data, FILE_HEADER)?.ok_or_else(|| {
             format_error(format!(
                 "not an OctoMap tree file: first line does not start with \"{FILE_HEADER}\""
             ))
         })?;
-        if h.id != "OcTree" && h.id != "1" {
+        let legacy = kind == MapKind::OcTree && h.id == "1";
+        if h.id != kind.tree_type() && !legacy {
             return Err(format_error(format!(
-                "tree type '{}' is not OcTree",
-                h.id.chars().take(40).collect::<String>()
+                "tree type '{}' is not {}",
+                h.id.chars().take(40).collect::<String>(),
+                kind.tree_type()
             )));
         }
-        let mut map = Map::new(h.resolution, options)?;
+        let mut map = Map::with_kind(h.resolution, options, kind)?;
         map.read_data(data, h.data, h.size)?;
         Ok(map)
     }
@@ -557,18 +600,18 @@ impl Map {
         r.bytes(start, "header")?;
         let mut arena = Arena::default();
         arena.blocks[0].child[0] = LEAF;
+        let mut node_data = Data::new(self.kind());
         let mut nodes = 1u64;
         let mut negative_zero = false;
-        read_ot_node(
+        with_data!(node_data, |d| read_ot_node(
             &mut r,
-            &mut arena,
-            0,
-            0,
+            &mut Nodes::new(&mut arena, d),
+            (0, 0),
             0,
             &mut nodes,
             size,
-            &mut negative_zero,
-        )?;
+            &mut negative_zero
+        ))?;
         if nodes != size {
             return Err(format_error(format!(
                 "tree size mismatch: the header says {size} nodes, the data holds {nodes}"
@@ -576,6 +619,7 @@ impl Map {
         }
         self.changed();
         self.arena = arena;
+        self.data = node_data;
         self.size = nodes as usize;
         self.negative_zero = negative_zero;
         Ok(())

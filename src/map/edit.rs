@@ -1,9 +1,12 @@
 //! Whole-map comparison and copying (OctoMap's `operator==` and copy constructor) and node
 //! deletion (`deleteNode`).
 
-use super::store::{Arena, Block, Store, EMPTY, LEAF};
+use super::data::with_data;
+use super::ops::expand_leaf;
+use super::store::{Arena, Nodes, Payload, Store, EMPTY, LEAF};
 use super::Map;
 use crate::batch::Batch;
+use crate::error::{Error, Result};
 use crate::key::{OcTreeKey, Point3, TREE_DEPTH};
 
 /// Gives block `b` and every block below it back to the arena.
@@ -28,13 +31,23 @@ pub(crate) fn child_index(key: OcTreeKey, depth: u32) -> usize {
 
 impl Map {
     /// OctoMap's `swapContent(other)`: the maps swap their nodes and node counts; resolution,
-    /// parameters, bounding box and change detection stay with each.
-    pub fn swap_content(&mut self, other: &mut Map) {
+    /// parameters, bounding box and change detection stay with each. Fails, both unchanged, for
+    /// maps of different kinds (OctoMap swaps trees of one type only).
+    pub fn swap_content(&mut self, other: &mut Map) -> Result<()> {
+        if self.kind() != other.kind() {
+            return Err(Error::invalid(format!(
+                "cannot swap the nodes of an {} and an {}",
+                self.kind().tree_type(),
+                other.kind().tree_type()
+            )));
+        }
         self.changed();
         other.changed();
         std::mem::swap(&mut self.arena, &mut other.arena);
+        std::mem::swap(&mut self.data, &mut other.data);
         std::mem::swap(&mut self.size, &mut other.size);
         std::mem::swap(&mut self.negative_zero, &mut other.negative_zero);
+        Ok(())
     }
 
     /// OctoMap's `calcNumNodes()`: the nodes counted by walking the tree (`size()` is the count
@@ -69,12 +82,13 @@ impl Map {
             0 => TREE_DEPTH,
             d => d.min(TREE_DEPTH),
         };
-        let emptied = self.delete_below(0, 0, 0, depth, key);
+        let now = self.now();
+        let emptied = self.delete_below(0, 0, 0, depth, key, now);
         let root = self.arena.blocks[0].child[0];
         if emptied && root < LEAF {
             // The root keeps its log-odds and becomes a leaf, as OctoMap's childless root.
             self.arena.release(root);
-            self.arena.link(0, 0, LEAF);
+            self.arena.blocks[0].child[0] = LEAF;
         }
         emptied
     }
@@ -97,6 +111,7 @@ impl Map {
         depth: u32,
         max_depth: u32,
         key: OcTreeKey,
+        now: u32,
     ) -> bool {
         if depth >= max_depth {
             return true;
@@ -107,45 +122,58 @@ impl Map {
             if b == 0 {
                 return false; // the root without children: nothing below it
             }
-            // A pruned node: expanded into eight children of its log-odds.
-            c = self
-                .arena
-                .alloc(Block::filled(self.arena.blocks[b as usize].value[s]));
-            self.arena.link(b, s, c);
+            // A pruned node: expanded into eight children of its log-odds and data.
+            c = with_data!(self.data, |data| expand_leaf(
+                &mut Nodes::new(&mut self.arena, data),
+                b,
+                s
+            ));
             self.size += 8;
         } else if self.arena.blocks[c as usize].child[pos] == EMPTY {
             return false;
         }
-        if !self.delete_below(c, pos, depth + 1, max_depth, key) {
+        if !self.delete_below(c, pos, depth + 1, max_depth, key, now) {
             return false;
         }
         let gone = self.arena.blocks[c as usize].child[pos];
         if gone < LEAF {
             release_subtree(&mut self.arena, gone);
         }
-        self.arena.link(c, pos, EMPTY);
+        self.arena.blocks[c as usize].child[pos] = EMPTY;
         self.size -= 1;
         let blk = self.arena.blocks[c as usize];
         if blk.child.iter().all(|&x| x == EMPTY) {
             return true;
         }
         self.arena.blocks[b as usize].value[s] = blk.max_child();
+        self.inner_updated(b, s, now);
         false
+    }
+
+    /// `updateOccupancyChildren`'s change of the data of the node `(b, s)` (a stamped map's
+    /// time), at time `now`.
+    pub(crate) fn inner_updated(&mut self, b: u32, s: usize, now: u32) {
+        with_data!(self.data, |data| {
+            Nodes::new(&mut self.arena, data).map_data(b, s, |d| d.inner(now));
+        })
     }
 }
 
 impl PartialEq for Map {
-    /// OctoMap's `operator==`: the same resolution, the same node count (`size()`) and the same
-    /// nodes in iteration order (depth, key and log-odds); the parameters are not compared.
+    /// OctoMap's `operator==`: the same kind and resolution, the same node count (`size()`) and
+    /// the same nodes in iteration order (depth, key, log-odds, and a colour map's colours or a
+    /// stamped map's stamps); the parameters are not compared.
     /// Log-odds are compared as floats, as OctoMap does, so a map holding a NaN (which
     /// `update_node` lets through, as OctoMap) is not equal even to itself.
     fn eq(&self, other: &Map) -> bool {
-        self.resolution() == other.resolution()
+        self.kind() == other.kind()
+            && self.resolution() == other.resolution()
             && self.size == other.size
             && self
                 .tree_nodes(0)
                 .map(|n| (n.depth, n.key, n.log_odds))
                 .eq(other.tree_nodes(0).map(|n| (n.depth, n.key, n.log_odds)))
+            && self.data_words() == other.data_words()
     }
 }
 
@@ -161,6 +189,8 @@ impl Clone for Map {
             occ: self.occ,
             probs: self.probs,
             arena: self.arena.clone(),
+            data: self.data.clone(),
+            clock: self.clock.clone(),
             size: self.size,
             negative_zero: self.negative_zero,
             bbx: self.bbx,

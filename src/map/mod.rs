@@ -25,6 +25,7 @@
 //! A `Map` is used by one thread at a time; it batches and applies on one team of threads, its
 //! [`Updater`]'s.
 
+pub(crate) mod data;
 mod edit;
 mod iter;
 mod nodes;
@@ -35,9 +36,11 @@ mod rays;
 pub(crate) mod store;
 mod update;
 
+pub use data::{Clock, ColorOp, MapKind};
 pub use iter::{Leaf, Leaves, TreeNode, TreeNodes};
 pub use nodes::NodeHandle;
 pub use query::{NodeInfo, RayHit};
+pub use store::{Rgb, Stamp};
 
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::time::Instant;
@@ -46,7 +49,8 @@ use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater};
 use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::{Pose, Scan};
-use store::Arena;
+use data::{with_data, Data, WalkOp};
+use store::{Arena, Nodes};
 use update::{Bounds, Changes, Mode};
 
 /// OctoMap's `logodds(p)`: `float(log(p / (1 - p)))`.
@@ -197,6 +201,10 @@ pub struct Map {
     occ: Occupancy,
     probs: Probabilities,
     pub(crate) arena: Arena,
+    /// The nodes' data beside their log-odds (colours, time stamps), by the map's kind.
+    pub(crate) data: Data,
+    /// Where a stamped map's time comes from (`None`: the system clock, as OctoMap's).
+    clock: Option<Clock>,
     pub(crate) size: usize,
     /// The tree may hold a `-0.0` log-odds (read from a file): batches are applied eagerly.
     pub(crate) negative_zero: bool,
@@ -233,6 +241,13 @@ impl Map {
     /// Fails when the resolution is not finite and positive or `threads` exceeds
     /// [`MAX_THREADS`](crate::batch::MAX_THREADS).
     pub fn new(resolution: f64, options: Options) -> Result<Self> {
+        Self::with_kind(resolution, options, MapKind::OcTree)
+    }
+
+    /// An empty map of the tree type `kind` (OctoMap's `OcTree`, `ColorOcTree` or
+    /// `OcTreeStamped`): its nodes' data, their rules, and its files' tree type. Fails as
+    /// [`Map::new`].
+    pub fn with_kind(resolution: f64, options: Options, kind: MapKind) -> Result<Self> {
         let keys = key_math(resolution)?;
         let threads = options.resolved_threads()?;
         let probs = Probabilities::default();
@@ -243,6 +258,8 @@ impl Map {
             occ: probs.to_logodds(),
             probs,
             arena: Arena::default(),
+            data: Data::new(kind),
+            clock: None,
             size: 0,
             negative_zero: false,
             bbx: Bbx::default(),
@@ -435,9 +452,10 @@ impl Map {
     /// When memory for new nodes runs out, it unwinds with a payload that the C ABI reports as
     /// `OB_OUT_OF_MEMORY`, after clearing the map.
     pub fn update_node(&mut self, key: OcTreeKey, log_odds_update: f32, lazy_eval: bool) -> f32 {
-        self.walk(Self::key_mode(lazy_eval), |w| {
-            w.update(key.morton(), log_odds_update)
-        })
+        self.walk(
+            Self::key_mode(lazy_eval),
+            data::Update(key.morton(), log_odds_update),
+        )
     }
 
     /// OctoMap's `setNodeValue(key, log_odds_value, lazy_eval)`: the cell (created, or expanded
@@ -459,7 +477,7 @@ impl Map {
             log_odds_value
         };
         let v = if max < v { max } else { v };
-        self.walk(Self::key_mode(lazy_eval), |w| w.set(key.morton(), v))
+        self.walk(Self::key_mode(lazy_eval), data::Set(key.morton(), v))
     }
 
     /// OctoMap's `setNodeValue(point, log_odds_value, lazy_eval)`: `None` (and no change) when
@@ -474,20 +492,21 @@ impl Map {
         Some(self.set_node_value(key, log_odds_value, lazy_eval))
     }
 
-    /// Runs `change` on a walker from the root in `mode` (OctoMap's own order of operations for
+    /// Runs `op` on a walker from the root in `mode` (OctoMap's own order of operations for
     /// one key: [`Map::key_mode`]), then books its node count and change-detection records.
-    pub(crate) fn walk<R>(
-        &mut self,
-        mode: Mode,
-        change: impl FnOnce(&mut update::Walker<'_, Arena>) -> R,
-    ) -> R {
+    pub(crate) fn walk<O: WalkOp>(&mut self, mode: Mode, op: O) -> O::Out {
+        let now = self.now();
         self.clear_on_unwind(|map| {
             let bounds = map.bounds();
             let detect = map.change_detection.then_some(&map.changes);
-            let mut w = update::Walker::new(&mut map.arena, (0, 0), 0, false, bounds, mode, detect);
-            let r = change(&mut w);
-            w.finish();
-            let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
+            let (r, delta, records) = with_data!(map.data, |data| {
+                let mut nodes = Nodes::new(&mut map.arena, data);
+                let mut w = update::Walker::new(&mut nodes, (0, 0), 0, false, bounds, mode, detect);
+                w.now = now;
+                let r = op.run(&mut w);
+                w.finish();
+                (r, w.size_delta, std::mem::take(&mut w.records))
+            });
             map.size = (map.size as i64 + delta) as usize;
             for (k, created) in records {
                 update::record_change(&mut map.changes, k, created);
@@ -670,7 +689,9 @@ impl Map {
             }
             ok
         };
-        if unique(&f) && unique(&o) && disjoint {
+        // (A colour map's result depends on the order of distinct cells too: see `Payload`.)
+        let any_order = lazy_eval || !self.kind().prunes_at_once();
+        if unique(&f) && unique(&o) && disjoint && any_order {
             let mode = self.batch_mode(lazy_eval);
             self.apply_keys(&f, &o, mode);
         } else {
@@ -716,16 +737,20 @@ impl Map {
             hit: self.occ.prob_hit_log,
             bounds: self.bounds(),
             mode,
-        };
-        let target = parallel::Target {
-            arena: &mut self.arena,
-            size: &mut self.size,
-            changes: self.change_detection.then_some(&mut self.changes),
+            now: self.now(),
         };
         let team = (self.updater.as_ref())
             .filter(|_| !self.solo_now)
             .map(Updater::team);
-        let tasks = parallel::apply(target, params, team, self.min_task_keys);
+        let tasks = with_data!(self.data, |data| {
+            let target = parallel::Target {
+                arena: &mut self.arena,
+                data,
+                size: &mut self.size,
+                changes: self.change_detection.then_some(&mut self.changes),
+            };
+            parallel::apply(target, params, team, self.min_task_keys)
+        });
         self.last_apply = ApplyStats {
             seconds: start.elapsed().as_secs_f64(),
             tasks,

@@ -14,9 +14,12 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::data::with_data;
 use super::edit::{child_index, release_subtree};
 use super::iter::{child_key, TreeNode};
-use super::store::{Block, Store, EMPTY, LEAF};
+use super::ops::expand_leaf;
+use super::store::{Block, Nodes, Payload, Store, EMPTY, LEAF};
+use super::update::prune;
 use super::Map;
 use crate::error::{Error, Result};
 use crate::key::{OcTreeKey, TREE_DEPTH, TREE_MAX_VAL};
@@ -202,7 +205,15 @@ impl Map {
     /// log-odds.
     pub fn is_node_collapsible(&self, h: &NodeHandle) -> Result<bool> {
         let c = self.children_of(self.locate(h)?);
-        Ok(c < LEAF && self.arena.blocks[c as usize].collapsible())
+        if c >= LEAF || !self.arena.blocks[c as usize].collapsible() {
+            return Ok(false);
+        }
+        // A stamped map's nodes compare their stamps too.
+        let stamps = |d: &[[super::Stamp; 8]]| Payload::collapsible(&d[c as usize]);
+        Ok(match &self.data {
+            super::data::Data::Stamp(d) => stamps(d),
+            _ => true,
+        })
     }
 
     /// OctoMap's `createNodeChild(node, i)`: a new child `i` of log-odds 0, without children;
@@ -215,18 +226,26 @@ impl Map {
             return Err(Error::invalid("a node at depth 16 has no children"));
         }
         let c = self.children_of(at);
-        if c == LEAF {
-            let b = crate::memory::catch(|| Ok(self.arena.alloc(Block::with_new_child(i))))?;
-            self.arena.link(at.block, at.slot, b);
-        } else if self.arena.blocks[c as usize].child[i] != EMPTY {
+        if c != LEAF && self.arena.blocks[c as usize].child[i] != EMPTY {
             return Err(Error::invalid(format!(
                 "child {i} of the node exists already"
             )));
-        } else {
-            let blk = &mut self.arena.blocks[c as usize];
-            blk.child[i] = LEAF;
-            blk.value[i] = 0.0;
         }
+        crate::memory::catch(|| {
+            with_data!(self.data, |data| {
+                let n = &mut Nodes::new(&mut self.arena, data);
+                if c == LEAF {
+                    let b = n.alloc(Block::with_new_child(i), [Payload::NEW; 8]);
+                    n.link(at.block, at.slot, b);
+                } else {
+                    let blk = n.block_mut(c);
+                    blk.child[i] = LEAF;
+                    blk.value[i] = 0.0;
+                    n.set_data(c, i, Payload::NEW);
+                }
+            });
+            Ok(())
+        })?;
         self.size += 1;
         self.changed_through(h);
         Ok(self.child_handle(h, i))
@@ -247,7 +266,7 @@ impl Map {
         if gone < LEAF {
             release_subtree(&mut self.arena, gone);
         }
-        self.arena.link(c, i, EMPTY);
+        self.arena.blocks[c as usize].child[i] = EMPTY;
         if self.arena.blocks[c as usize]
             .child
             .iter()
@@ -256,7 +275,7 @@ impl Map {
             // No child left: the node is a leaf again (OctoMap keeps an empty children array,
             // which every call treats as none).
             self.arena.release(c);
-            self.arena.link(at.block, at.slot, LEAF);
+            self.arena.blocks[at.block as usize].child[at.slot] = LEAF;
         }
         self.size -= 1;
         self.changed_through(h);
@@ -275,9 +294,14 @@ impl Map {
         if c < LEAF {
             return Err(Error::invalid("the node has children already"));
         }
-        let value = self.arena.blocks[at.block as usize].value[at.slot];
-        let b = crate::memory::catch(|| Ok(self.arena.alloc(Block::filled(value))))?;
-        self.arena.link(at.block, at.slot, b);
+        crate::memory::catch(|| {
+            with_data!(self.data, |data| expand_leaf(
+                &mut Nodes::new(&mut self.arena, data),
+                at.block,
+                at.slot
+            ));
+            Ok(())
+        })?;
         self.size += 8;
         self.changed_through(h);
         Ok(())
@@ -288,13 +312,14 @@ impl Map {
     /// Refreshes `h`.
     pub fn prune_node(&mut self, h: &mut NodeHandle) -> Result<bool> {
         let at = self.locate(h)?;
-        let c = self.children_of(at);
-        if c >= LEAF || !self.arena.blocks[c as usize].collapsible() {
+        let pruned = with_data!(self.data, |data| prune(
+            &mut Nodes::new(&mut self.arena, data),
+            at.block,
+            at.slot
+        ));
+        if !pruned {
             return Ok(false);
         }
-        *self.value_mut(at) = self.arena.blocks[c as usize].value[0];
-        self.arena.release(c);
-        self.arena.link(at.block, at.slot, LEAF);
         self.size -= 8;
         self.changed_through(h);
         Ok(true)
@@ -313,11 +338,36 @@ impl Map {
     }
 
     /// OctoMap's `updateNodeLogOdds(node, update)`: adds `update` to the node's log-odds and
-    /// clamps the sum to the clamping bounds; the nodes above keep theirs. Refreshes `h`.
+    /// clamps the sum to the clamping bounds (a stamped map's node takes the time); the nodes
+    /// above keep theirs. Refreshes `h`.
     pub fn update_node_log_odds(&mut self, h: &mut NodeHandle, update: f32) -> Result<()> {
         let at = self.locate(h)?;
         let v = self.bounds().add(*self.value_mut(at), update);
-        self.set_node_log_odds(h, v)
+        let now = self.now();
+        self.set_node_log_odds(h, v)?;
+        with_data!(self.data, |data| {
+            Nodes::new(&mut self.arena, data).map_data(at.block, at.slot, |d| d.updated(now));
+        });
+        Ok(())
+    }
+
+    /// The data word of the node of `h`: a colour map's `r | g << 8 | b << 16`, a stamped map's
+    /// time stamp, 0 for an `OcTree`.
+    pub fn node_data_word(&self, h: &NodeHandle) -> Result<u32> {
+        let at = self.locate(h)?;
+        Ok(self.word_at(at.block, at.slot))
+    }
+
+    /// Sets the data word of the node of `h` (ColorOcTreeNode's `setColor`, OcTreeNodeStamped's
+    /// `setTimestamp`); fails for an `OcTree`. Refreshes `h`.
+    pub fn set_node_data_word(&mut self, h: &mut NodeHandle, word: u32) -> Result<()> {
+        let at = self.locate(h)?;
+        if self.kind() == super::MapKind::OcTree {
+            return Err(Error::invalid("an OcTree's nodes hold no data"));
+        }
+        self.set_word_at(at.block, at.slot, word);
+        self.changed_through(h);
+        Ok(())
     }
 
     /// OctoMap's `integrateHit(node)`: `update_node_log_odds` with the hit log-odds.
@@ -344,14 +394,19 @@ impl Map {
     }
 
     /// OcTreeNode's `updateOccupancyChildren()`: the node takes its children's largest
-    /// log-odds (`-f32::MAX` when it has none, as OctoMap's `getMaxChildLogOdds`). Refreshes `h`.
+    /// log-odds (`-f32::MAX` when it has none, as OctoMap's `getMaxChildLogOdds`; a stamped
+    /// map's node takes the time). Refreshes `h`.
     pub fn update_occupancy_children(&mut self, h: &mut NodeHandle) -> Result<()> {
-        let c = self.children_of(self.locate(h)?);
+        let at = self.locate(h)?;
+        let c = self.children_of(at);
         let max = if c < LEAF {
             self.arena.blocks[c as usize].max_child()
         } else {
             -f32::MAX
         };
-        self.set_node_log_odds(h, max)
+        let now = self.now();
+        self.set_node_log_odds(h, max)?;
+        self.inner_updated(at.block, at.slot, now);
+        Ok(())
     }
 }

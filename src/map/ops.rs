@@ -1,60 +1,69 @@
 //! Whole-tree operations: `prune`, `expand`, `toMaxLikelihood`, `updateInnerOccupancy`, `clear`.
 
-use super::store::{Arena, Block, Store, EMPTY, LEAF};
+use super::data::with_data;
+use super::store::{Block, Nodes, Payload, Store, EMPTY, LEAF};
+use super::update::prune;
 use super::Map;
 use crate::key::TREE_DEPTH;
 
 /// OctoMap's `pruneRecurs`: prunes the collapsible nodes at exactly `target` depth below the
 /// node whose children are block `b` (at `depth`). Returns how many were pruned.
-fn prune_at(arena: &mut Arena, b: u32, depth: u32, target: u32) -> usize {
+fn prune_at<S: Store>(nodes: &mut S, b: u32, depth: u32, target: u32) -> usize {
     let mut pruned = 0;
     for i in 0..8 {
-        let c = arena.blocks[b as usize].child[i];
+        let c = nodes.block(b).child[i];
         if c >= LEAF {
             continue;
         }
         if depth + 1 < target {
-            pruned += prune_at(arena, c, depth + 1, target);
-        } else if arena.blocks[c as usize].collapsible() {
-            let v = arena.blocks[c as usize].value[0];
-            arena.release(c);
-            let blk = &mut arena.blocks[b as usize];
-            blk.value[i] = v;
-            blk.child[i] = LEAF;
+            pruned += prune_at(nodes, c, depth + 1, target);
+        } else if prune(nodes, b, i) {
             pruned += 1;
         }
     }
     pruned
 }
 
+/// OctoMap's `expandNode` of the leaf `(b, s)`: eight children with its log-odds and data.
+/// Returns their block.
+pub(crate) fn expand_leaf<S: Store>(nodes: &mut S, b: u32, s: usize) -> u32 {
+    let d = nodes.data(b)[s];
+    let c = nodes.alloc(Block::filled(nodes.block(b).value[s]), [d; 8]);
+    nodes.link(b, s, c);
+    c
+}
+
 /// OctoMap's `expandRecurs` below the node `(b, s)` at `depth`.
-fn expand_from(arena: &mut Arena, b: u32, s: usize, depth: u32, added: &mut usize) {
+fn expand_from<S: Store>(nodes: &mut S, b: u32, s: usize, depth: u32, added: &mut usize) {
     if depth >= TREE_DEPTH {
         return;
     }
-    let mut c = arena.blocks[b as usize].child[s];
+    let mut c = nodes.block(b).child[s];
     if c == LEAF {
-        c = arena.alloc(Block::filled(arena.blocks[b as usize].value[s]));
-        arena.blocks[b as usize].child[s] = c;
+        c = expand_leaf(nodes, b, s);
         *added += 8;
     }
     for i in 0..8 {
-        if arena.blocks[c as usize].child[i] != EMPTY {
-            expand_from(arena, c, i, depth + 1, added);
+        if nodes.block(c).child[i] != EMPTY {
+            expand_from(nodes, c, i, depth + 1, added);
         }
     }
 }
 
-/// OctoMap's `updateInnerOccupancyRecurs` below block `b`; returns the largest child.
-fn update_inner(arena: &mut Arena, b: u32) -> f32 {
+/// OctoMap's `updateInnerOccupancyRecurs` below the node `(b, s)`, whose children are block
+/// `c`, at time `now` (a colour map's inner colours become their children's average).
+fn update_inner<S: Store>(nodes: &mut S, b: u32, s: usize, c: u32, now: u32) {
     for i in 0..8 {
-        let c = arena.blocks[b as usize].child[i];
-        if c < LEAF {
-            let v = update_inner(arena, c);
-            arena.blocks[b as usize].value[i] = v;
+        let k = nodes.block(c).child[i];
+        if k < LEAF {
+            update_inner(nodes, c, i, k, now);
         }
     }
-    arena.blocks[b as usize].max_child()
+    let kids = *nodes.block(c);
+    nodes.block_mut(b).value[s] = kids.max_child();
+    let exists = kids.child.map(|k| k != EMPTY);
+    let d = nodes.data(b)[s].inner_update(&nodes.data(c), exists, now);
+    nodes.set_data(b, s, d);
 }
 
 impl Map {
@@ -67,13 +76,16 @@ impl Map {
         if root >= LEAF {
             return;
         }
-        for depth in (1..TREE_DEPTH).rev() {
-            let n = prune_at(&mut self.arena, root, 0, depth);
-            self.size -= 8 * n;
-            if n == 0 {
-                break;
+        with_data!(self.data, |data| {
+            let nodes = &mut Nodes::new(&mut self.arena, data);
+            for depth in (1..TREE_DEPTH).rev() {
+                let n = prune_at(nodes, root, 0, depth);
+                self.size -= 8 * n;
+                if n == 0 {
+                    break;
+                }
             }
-        }
+        });
     }
 
     /// OctoMap's `expand()`: expands every pruned node down to depth 16.
@@ -83,7 +95,13 @@ impl Map {
             return;
         }
         let mut added = 0;
-        expand_from(&mut self.arena, 0, 0, 0, &mut added);
+        with_data!(self.data, |data| expand_from(
+            &mut Nodes::new(&mut self.arena, data),
+            0,
+            0,
+            0,
+            &mut added
+        ));
         self.size += added;
     }
 
@@ -108,13 +126,20 @@ impl Map {
     }
 
     /// OctoMap's `updateInnerOccupancy()`: sets every inner node to its largest child, bottom up
-    /// (after updates with `lazy_eval`).
+    /// (after updates with `lazy_eval`); a colour map's inner nodes take the average of their
+    /// children's set colours, a stamped map's the time.
     pub fn update_inner_occupancy(&mut self) {
         self.changed();
+        let now = self.now();
         let root = self.arena.root().1;
         if root < LEAF {
-            let v = update_inner(&mut self.arena, root);
-            self.arena.blocks[0].value[0] = v;
+            with_data!(self.data, |data| update_inner(
+                &mut Nodes::new(&mut self.arena, data),
+                0,
+                0,
+                root,
+                now
+            ));
         }
     }
 
@@ -122,7 +147,8 @@ impl Map {
     /// stay.
     pub fn clear(&mut self) {
         self.changed();
-        self.arena = Arena::default();
+        self.arena = Default::default();
+        self.data = super::data::Data::new(self.kind());
         self.size = 0;
         self.negative_zero = self.occupancy().has_negative_zero();
     }

@@ -17,7 +17,10 @@
 //! Nothing in a subtree depends on another subtree's keys (each update depends only on its own
 //! cell), so the tree equals the serial apply's for every thread count.
 
-use super::store::{relocate, Arena, Block, SharedBlocks, Store, TaskStore, EMPTY, LEAF, LOCAL};
+use super::store::{
+    no_data, relocate, Arena, Block, Nodes, Payload, SharedBlocks, Store, TaskStore, EMPTY, LEAF,
+    LOCAL,
+};
 use super::update::{apply_keys, child_index, finalize, Bounds, Changes, Mode, Walker};
 use crate::batch::Team;
 use crate::key::OcTreeKey;
@@ -82,9 +85,10 @@ struct Top {
     fresh: bool,
 }
 
-/// The arena and counters that the apply changes.
-pub(crate) struct Target<'a> {
+/// The arena, node data and counters that the apply changes.
+pub(crate) struct Target<'a, P> {
     pub arena: &'a mut Arena,
+    pub data: &'a mut Vec<[P; 8]>,
     pub size: &'a mut usize,
     pub changes: Option<&'a mut Changes>,
 }
@@ -99,20 +103,22 @@ pub(crate) struct ApplyParams<'k> {
     pub hit: f32,
     pub bounds: Bounds,
     pub mode: Mode,
+    /// The time of the updates (for stamped nodes).
+    pub now: u32,
 }
 
 /// Applies `p` below the root on the members of `team` in tasks of at least `min_task` keys
-/// ([`Mode::Eager`] always runs serially, and so does a team of one). Returns the number of
-/// tasks (1: serial).
-pub(crate) fn apply(
-    t: Target<'_>,
+/// ([`Mode::Eager`] always runs serially, and so do a team of one and node data that prune at
+/// once, whose pruning may reach above a subtree). Returns the number of tasks (1: serial).
+pub(crate) fn apply<P: Payload>(
+    t: Target<'_, P>,
     p: ApplyParams<'_>,
     team: Option<&Team>,
     min_task: usize,
 ) -> usize {
     let total = p.free.len() + p.occupied.len();
     let mut tasks = Vec::new();
-    let team = team.filter(|team| team.threads() > 1 && p.mode != Mode::Eager);
+    let team = team.filter(|team| team.threads() > 1 && p.mode != Mode::Eager && !P::PRUNE_AT_ONCE);
     if let Some(team) = team {
         let target = (total / (team.threads() * TASKS_PER_THREAD)).max(min_task);
         if total > 2 * target {
@@ -135,14 +141,17 @@ pub(crate) fn apply(
 }
 
 /// The serial apply: one walker from the root.
-fn apply_serial(t: Target<'_>, p: ApplyParams<'_>) {
+fn apply_serial<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>) {
     let Target {
         arena,
+        data,
         size,
         changes,
     } = t;
     let detect = changes.as_deref();
-    let mut w = Walker::new(arena, (0, 0), 0, false, p.bounds, p.mode, detect);
+    let mut nodes = Nodes::new(arena, data);
+    let mut w = Walker::new(&mut nodes, (0, 0), 0, false, p.bounds, p.mode, detect);
+    w.now = p.now;
     apply_keys(&mut w, p.free, p.occupied, p.miss, p.hit);
     let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
     *size = (*size as i64 + delta) as usize;
@@ -155,8 +164,8 @@ fn apply_serial(t: Target<'_>, p: ApplyParams<'_>) {
 
 /// Walks from the root to each task's subtree, creating and expanding as OctoMap's first walk
 /// would. Returns `None` for tasks whose keys all return early at a pruned leaf.
-fn prepare(
-    arena: &mut Arena,
+fn prepare<P: Payload>(
+    nodes: &mut Nodes<'_, P>,
     size: &mut usize,
     tasks: &[Task],
     miss: f32,
@@ -164,9 +173,10 @@ fn prepare(
     bounds: Bounds,
 ) -> Vec<Option<Top>> {
     let mut root_fresh = false;
-    if arena.blocks[0].child[0] == EMPTY {
-        arena.blocks[0].value[0] = 0.0;
-        arena.blocks[0].child[0] = LEAF;
+    if nodes.block(0).child[0] == EMPTY {
+        nodes.block_mut(0).value[0] = 0.0;
+        nodes.link(0, 0, LEAF);
+        nodes.set_data(0, 0, P::NEW);
         *size += 1;
         root_fresh = true;
     }
@@ -179,14 +189,14 @@ fn prepare(
         for d in 0..t.depth {
             path.push(node);
             let (b, s) = (node.0, node.1 as usize);
-            let c = arena.blocks[b as usize].child[s];
+            let c = nodes.block(b).child[s];
             let pos = child_index(t.prefix, d);
             let kids = if c == LEAF {
-                let blk = if created {
+                let (blk, data) = if created {
                     *size += 1;
-                    Block::with_new_child(pos)
+                    (Block::with_new_child(pos), [P::NEW; 8])
                 } else {
-                    let v = arena.blocks[b as usize].value[s];
+                    let v = nodes.block(b).value[s];
                     let walks = (!t.free.is_empty() && !bounds.at_bound(miss, v))
                         || (!t.occupied.is_empty() && !bounds.at_bound(hit, v));
                     if !walks {
@@ -194,16 +204,16 @@ fn prepare(
                         break;
                     }
                     *size += 8;
-                    Block::filled(v)
+                    (Block::filled(v), [nodes.data(b)[s]; 8])
                 };
-                let k = arena.alloc(blk);
-                arena.blocks[b as usize].child[s] = k;
+                let k = nodes.alloc(blk, data);
+                nodes.link(b, s, k);
                 k
             } else {
-                let kb = &mut arena.blocks[c as usize];
-                if kb.child[pos] == EMPTY {
-                    kb.value[pos] = 0.0;
-                    kb.child[pos] = LEAF;
+                if nodes.block(c).child[pos] == EMPTY {
+                    nodes.block_mut(c).value[pos] = 0.0;
+                    nodes.link(c, pos, LEAF);
+                    nodes.set_data(c, pos, P::NEW);
                     *size += 1;
                     created = true;
                 } else {
@@ -223,32 +233,45 @@ fn prepare(
 }
 
 /// What one task hands back.
-struct Outcome {
-    store: TaskStore,
+struct Outcome<P> {
+    store: TaskStore<P>,
     size_delta: i64,
     walked: bool,
     records: Vec<(OcTreeKey, bool)>,
 }
 
 /// The parallel apply of `tasks`, which split `p`'s keys into subtrees.
-fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>) {
+fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>) {
     let Target {
         arena,
+        data,
         size,
         changes,
     } = t;
-    let tops = prepare(arena, size, &tasks, p.miss, p.hit, p.bounds);
+    let tops = prepare(
+        &mut Nodes::new(arena, data),
+        size,
+        &tasks,
+        p.miss,
+        p.hit,
+        p.bounds,
+    );
 
     // The subtrees, in parallel. Each task starts from a copy of its root's slot, written back
     // at the merge, and touches only the blocks below it.
-    let jobs: Vec<(&Task, &Top, f32, u32)> = tasks
+    let jobs: Vec<(&Task, &Top, (f32, u32, P))> = tasks
         .iter()
         .zip(&tops)
         .filter_map(|(t, top)| {
             let top = top.as_ref()?;
             let blk = &arena.blocks[top.root.0 as usize];
             let s = top.root.1 as usize;
-            Some((t, top, blk.value[s], blk.child[s]))
+            let d = if no_data::<P>() {
+                P::NEW
+            } else {
+                data[top.root.0 as usize][s]
+            };
+            Some((t, top, (blk.value[s], blk.child[s], d)))
         })
         .collect();
     // The arena's free blocks are shared out, in proportion to the tasks' keys.
@@ -264,7 +287,7 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
         let n = n.min(arena.free.len());
         spare.push(arena.free.split_off(arena.free.len() - n));
     }
-    let shared = SharedBlocks::new(&mut arena.blocks);
+    let shared = SharedBlocks::new(&mut arena.blocks, data);
     let detect = changes.as_deref();
     // Each task with its share of the spare blocks, and what it comes to.
     let mut work: Vec<_> = jobs
@@ -272,38 +295,36 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
         .zip(spare)
         .map(|(job, spare)| (job, spare, None))
         .collect();
-    team.for_each_mut(
-        &mut work,
-        |_, (&(task, top, value, child), spare, outcome)| {
-            let keys = task.free.len() + task.occupied.len();
-            let mut store = TaskStore::new(shared, value, child, std::mem::take(spare), keys / 8);
-            let mut w = Walker::new(
-                &mut store,
-                (LOCAL, 0),
-                task.depth,
-                top.fresh,
-                p.bounds,
-                p.mode,
-                detect,
-            );
-            apply_keys(
-                &mut w,
-                &p.free[task.free.clone()],
-                &p.occupied[task.occupied.clone()],
-                p.miss,
-                p.hit,
-            );
-            let (size_delta, walked) = (w.size_delta, w.walked);
-            let records = std::mem::take(&mut w.records);
-            *outcome = Some(Outcome {
-                store,
-                size_delta,
-                walked,
-                records,
-            });
-        },
-    );
-    let outcomes: Vec<Outcome> = work
+    team.for_each_mut(&mut work, |_, (&(task, top, root), spare, outcome)| {
+        let keys = task.free.len() + task.occupied.len();
+        let mut store = TaskStore::new(shared, root, std::mem::take(spare), keys / 8);
+        let mut w = Walker::new(
+            &mut store,
+            (LOCAL, 0),
+            task.depth,
+            top.fresh,
+            p.bounds,
+            p.mode,
+            detect,
+        );
+        w.now = p.now;
+        apply_keys(
+            &mut w,
+            &p.free[task.free.clone()],
+            &p.occupied[task.occupied.clone()],
+            p.miss,
+            p.hit,
+        );
+        let (size_delta, walked) = (w.size_delta, w.walked);
+        let records = std::mem::take(&mut w.records);
+        *outcome = Some(Outcome {
+            store,
+            size_delta,
+            walked,
+            records,
+        });
+    });
+    let outcomes: Vec<Outcome<P>> = work
         .into_iter()
         .map(|(.., outcome)| outcome.expect("every task ran"))
         .collect();
@@ -327,6 +348,13 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
     }
     let old = arena.blocks.len();
     arena.blocks.resize(next, Block::NONE);
+    if !no_data::<P>() {
+        // The new blocks' data, in the same order (the data hold one entry per block).
+        crate::memory::reserve_or_unwind(data, next - old, "the map's node data");
+        for o in &outcomes {
+            data.extend_from_slice(&o.store.local_data[1..]);
+        }
+    }
     let mut rest = &mut arena.blocks[old..];
     let mut slots = Vec::with_capacity(outcomes.len());
     for o in &outcomes {
@@ -343,7 +371,7 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
             }
         }
     });
-    for ((o, &base), &(_, top, _, _)) in outcomes.iter().zip(&bases).zip(&jobs) {
+    for ((o, &base), &(_, top, _)) in outcomes.iter().zip(&bases).zip(&jobs) {
         let st = &o.store;
         for &(b, s) in &st.fixups {
             let c = &mut arena.blocks[b as usize].child[s as usize];
@@ -352,6 +380,9 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
         let (b, s) = (top.root.0 as usize, top.root.1 as usize);
         arena.blocks[b].value[s] = st.local[0].value[0];
         arena.blocks[b].child[s] = relocate(st.local[0].child[0], base);
+        if !no_data::<P>() {
+            data[b][s] = st.local_data[0][0];
+        }
         arena.free.extend_from_slice(&st.freed_shared);
         arena
             .free
@@ -370,10 +401,11 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
     }
 
     // Finalize the nodes above the subtrees, deepest first, as the walker finalizes its path.
+    let mut nodes = Nodes::new(arena, data);
     let mut stack: Vec<(u32, u8, bool)> = Vec::with_capacity(16);
     let mut prev: Option<u64> = None;
     let mut removed = 0i64;
-    for (o, &(task, top, _, _)) in outcomes.iter().zip(&jobs) {
+    for (o, &(task, top, _)) in outcomes.iter().zip(&jobs) {
         let keep = match prev {
             None => 0,
             Some(p) => {
@@ -384,7 +416,7 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
         while stack.len() > keep {
             let (b, s, dirty) = stack.pop().expect("non-empty");
             if dirty {
-                removed += finalize(arena, b, s as usize);
+                removed += finalize(&mut nodes, b, s as usize, p.now);
             }
         }
         stack.extend(top.path[stack.len()..].iter().map(|&(b, s)| (b, s, false)));
@@ -397,7 +429,7 @@ fn run_parallel(t: Target<'_>, p: ApplyParams<'_>, team: &Team, tasks: Vec<Task>
     }
     while let Some((b, s, dirty)) = stack.pop() {
         if dirty {
-            removed += finalize(arena, b, s as usize);
+            removed += finalize(&mut nodes, b, s as usize, p.now);
         }
     }
     *size = (*size as i64 + removed) as usize;

@@ -12,7 +12,9 @@
 //! Where the map may hold a `-0.0` (whose sign in the inner nodes only OctoMap's own order of
 //! operations reproduces), the updates go key by key in ray order.
 
-use super::update::Mode;
+use super::data::WalkOp;
+use super::store::Store;
+use super::update::{Mode, Walker};
 use super::Map;
 use crate::key::{OcTreeKey, Point3};
 use crate::ray::{compute_ray_keys, norm, normalized, sub};
@@ -43,7 +45,11 @@ impl Map {
         lazy_eval: bool,
     ) {
         let (miss, hit) = (self.occ.prob_miss_log, self.occ.prob_hit_log);
-        let mode = self.batch_mode(lazy_eval);
+        let mut mode = self.batch_mode(lazy_eval);
+        if mode == Mode::Deferred && self.kind().prunes_at_once() {
+            // A colour map's result depends on the order of distinct cells: ray after ray.
+            mode = Mode::Eager;
+        }
         let keys = self.keys;
         let mut ray = Vec::new();
         // Each ray's updates, `morton << 1 | hit`, a chunk of rays at a time.
@@ -66,11 +72,7 @@ impl Map {
             if mode != Mode::Eager {
                 sort_by_cell(&mut updates, &mut scratch);
             }
-            self.walk(mode, |w| {
-                for &u in updates.iter() {
-                    w.update(u >> 1, if u & 1 == 1 { hit } else { miss });
-                }
-            });
+            self.walk(mode, Updates(&updates, miss, hit));
         }
     }
 
@@ -106,6 +108,19 @@ impl Map {
             self.update_node_point(end, hit, lazy_eval);
         }
         true
+    }
+}
+
+/// Applies updates `morton << 1 | hit` in their order, with the log-odds `miss` or `hit`.
+struct Updates<'u>(&'u [u64], f32, f32);
+
+impl WalkOp for Updates<'_> {
+    type Out = ();
+    fn run<S: Store>(self, w: &mut Walker<'_, S>) {
+        let Updates(updates, miss, hit) = self;
+        for &u in updates {
+            w.update(u >> 1, if u & 1 == 1 { hit } else { miss });
+        }
     }
 }
 

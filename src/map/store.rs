@@ -5,9 +5,12 @@
 //! the block that holds its own eight children. A block is one 64-byte cache line. Block 0 is the
 //! root's container: slot 0 is the root, the other slots stay [`EMPTY`].
 //!
+//! Beside each block, a map of a kind with node data (a colour map, a stamped map) keeps the
+//! [`Payload`] of its eight nodes, in a vector of its own indexed as the blocks.
+//!
 //! The walker that applies updates is generic over [`Store`], so that the same code runs on the
-//! map's own [`Arena`] and, during a parallel apply, on a [`TaskStore`]: one subtree's view of the
-//! arena plus blocks of its own, merged back afterwards.
+//! map's own nodes ([`Nodes`]: the arena and its data) and, during a parallel apply, on a
+//! [`TaskStore`]: one subtree's view of the arena plus blocks of its own, merged back afterwards.
 
 /// Marks a slot whose child does not exist.
 pub(crate) const EMPTY: u32 = u32::MAX;
@@ -78,14 +81,148 @@ impl Block {
     }
 }
 
-/// Block access and allocation for the update walker.
+/// What a node holds beside its log-odds, with the rules of OctoMap's node type for it: nothing
+/// (`OcTreeNode`), a colour (`ColorOcTreeNode`) or a time stamp (`OcTreeNodeStamped`).
+pub(crate) trait Payload:
+    Copy + PartialEq + std::fmt::Debug + Send + Sync + 'static
+{
+    /// A new node's data (the node type's constructor).
+    const NEW: Self;
+    /// Whether a node is pruned right after each update below it, as OctoMap's `updateNode`
+    /// does, instead of once when a batch leaves it: where expanding a pruned node does not give
+    /// back its children's own data (a colour map's averaged colours), the order shows.
+    const PRUNE_AT_ONCE: bool;
+    /// The data after `updateNodeLogOdds` changed the node, at time `now`.
+    fn updated(self, now: u32) -> Self;
+    /// The data of an inner node after `updateOccupancyChildren`, at time `now`.
+    fn inner(self, now: u32) -> Self;
+    /// Whether children of equal log-odds may be pruned (the node type's `isNodeCollapsible`
+    /// beyond the log-odds).
+    fn collapsible(kids: &[Self; 8]) -> bool;
+    /// A pruned node's data, from its eight children (`pruneNode`).
+    fn pruned(kids: &[Self; 8]) -> Self;
+    /// An inner node's data in `updateInnerOccupancy`, from its children where `exists`.
+    fn inner_update(self, kids: &[Self; 8], exists: [bool; 8], now: u32) -> Self;
+}
+
+/// `OcTreeNode`: no data.
+impl Payload for () {
+    const NEW: Self = ();
+    const PRUNE_AT_ONCE: bool = false;
+    #[inline(always)]
+    fn updated(self, _: u32) -> Self {}
+    #[inline(always)]
+    fn inner(self, _: u32) -> Self {}
+    #[inline(always)]
+    fn collapsible(_: &[Self; 8]) -> bool {
+        true
+    }
+    #[inline(always)]
+    fn pruned(_: &[Self; 8]) -> Self {}
+    #[inline(always)]
+    fn inner_update(self, _: &[Self; 8], _: [bool; 8], _: u32) -> Self {}
+}
+
+/// `ColorOcTreeNode::Color`: red, green, blue.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Rgb(pub [u8; 3]);
+
+impl Rgb {
+    /// White, a new node's colour, which OctoMap takes for "no colour set".
+    pub const WHITE: Rgb = Rgb([255; 3]);
+
+    /// OctoMap's `isColorSet`: not white.
+    pub fn is_set(self) -> bool {
+        self != Self::WHITE
+    }
+
+    /// OctoMap's `getAverageChildColor` over the colours that are set (white for none).
+    fn average(kids: &[Rgb; 8], exists: [bool; 8]) -> Rgb {
+        let (mut sum, mut n) = ([0u32; 3], 0u32);
+        for (c, _) in kids.iter().zip(exists).filter(|&(c, e)| e && c.is_set()) {
+            for (s, &v) in sum.iter_mut().zip(&c.0) {
+                *s += u32::from(v);
+            }
+            n += 1;
+        }
+        if n == 0 {
+            return Self::WHITE;
+        }
+        Rgb(sum.map(|s| (s / n) as u8))
+    }
+}
+
+/// `ColorOcTreeNode`: updates leave the colour; pruning looks at log-odds only, and the pruned
+/// node takes its first child's colour, then (where that is set) the average of the set ones.
+impl Payload for Rgb {
+    const NEW: Self = Rgb::WHITE;
+    const PRUNE_AT_ONCE: bool = true;
+    #[inline]
+    fn updated(self, _: u32) -> Self {
+        self
+    }
+    #[inline]
+    fn inner(self, _: u32) -> Self {
+        self
+    }
+    #[inline]
+    fn collapsible(_: &[Self; 8]) -> bool {
+        true
+    }
+    #[inline]
+    fn pruned(kids: &[Self; 8]) -> Self {
+        if kids[0].is_set() {
+            Rgb::average(kids, [true; 8])
+        } else {
+            kids[0]
+        }
+    }
+    fn inner_update(self, kids: &[Self; 8], exists: [bool; 8], _: u32) -> Self {
+        Rgb::average(kids, exists)
+    }
+}
+
+/// `OcTreeNodeStamped`'s time stamp: an update and `updateOccupancyChildren` set it to the
+/// time; only children of equal stamps are pruned (its `operator==`), and the pruned node takes
+/// theirs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stamp(pub u32);
+
+impl Payload for Stamp {
+    const NEW: Self = Stamp(0);
+    const PRUNE_AT_ONCE: bool = false;
+    #[inline]
+    fn updated(self, now: u32) -> Self {
+        Stamp(now)
+    }
+    #[inline]
+    fn inner(self, now: u32) -> Self {
+        Stamp(now)
+    }
+    #[inline]
+    fn collapsible(kids: &[Self; 8]) -> bool {
+        kids.iter().all(|&k| k == kids[0])
+    }
+    #[inline]
+    fn pruned(kids: &[Self; 8]) -> Self {
+        kids[0]
+    }
+    fn inner_update(self, _: &[Self; 8], _: [bool; 8], now: u32) -> Self {
+        Stamp(now)
+    }
+}
+
+/// Block access and allocation for the update walker: the blocks and, beside each, its eight
+/// nodes' [`Payload`].
 pub(crate) trait Store {
+    /// The data of a node beside its log-odds.
+    type P: Payload;
     /// Block `b`.
     fn block(&self, b: u32) -> &Block;
     /// Block `b`, mutably.
     fn block_mut(&mut self, b: u32) -> &mut Block;
-    /// Stores `block` and returns its index.
-    fn alloc(&mut self, block: Block) -> u32;
+    /// Stores `block` with `data` and returns its index.
+    fn alloc(&mut self, block: Block, data: [Self::P; 8]) -> u32;
     /// Gives block `b` back for reuse.
     fn release(&mut self, b: u32);
     /// Sets `child[slot]` of block `b` (every child index is written through here).
@@ -93,6 +230,22 @@ pub(crate) trait Store {
     fn link(&mut self, b: u32, slot: usize, child: u32) {
         self.block_mut(b).child[slot] = child;
     }
+    /// The data of block `b`'s nodes.
+    fn data(&self, b: u32) -> [Self::P; 8];
+    /// Sets the data of the node in `slot` of block `b`.
+    fn set_data(&mut self, b: u32, slot: usize, p: Self::P);
+    /// Changes the data of the node in `slot` of block `b` by `f`.
+    #[inline(always)]
+    fn map_data(&mut self, b: u32, slot: usize, f: impl FnOnce(Self::P) -> Self::P) {
+        let d = f(self.data(b)[slot]);
+        self.set_data(b, slot, d);
+    }
+}
+
+/// Whether a payload takes no room (`()`): then no data are stored or copied.
+#[inline(always)]
+pub(crate) const fn no_data<P>() -> bool {
+    std::mem::size_of::<P>() == 0
 }
 
 /// The map's node store: blocks, with block 0 the root's container, and a free list.
@@ -135,17 +288,10 @@ impl Arena {
     }
 }
 
-impl Store for Arena {
-    #[inline(always)]
-    fn block(&self, b: u32) -> &Block {
-        &self.blocks[b as usize]
-    }
-    #[inline(always)]
-    fn block_mut(&mut self, b: u32) -> &mut Block {
-        &mut self.blocks[b as usize]
-    }
+impl Arena {
+    /// Stores `block` and returns its index.
     #[inline]
-    fn alloc(&mut self, block: Block) -> u32 {
+    pub fn alloc(&mut self, block: Block) -> u32 {
         match self.free.pop() {
             Some(b) => {
                 self.blocks[b as usize] = block;
@@ -163,30 +309,109 @@ impl Store for Arena {
             }
         }
     }
+
+    /// Gives block `b` back for reuse.
     #[inline]
-    fn release(&mut self, b: u32) {
+    pub fn release(&mut self, b: u32) {
         self.free.push(b);
     }
 }
 
-/// The arena's blocks as a raw pointer, shared by the tasks of a parallel apply, each of which
-/// touches only the blocks of its own subtree.
-#[derive(Clone, Copy)]
-pub(crate) struct SharedBlocks {
+/// The map's nodes as a [`Store`]: its arena and the data beside each block (`data[b]` for
+/// block `b`; none for `()`).
+pub(crate) struct Nodes<'a, P> {
+    pub arena: &'a mut Arena,
+    pub data: &'a mut Vec<[P; 8]>,
+}
+
+impl<'a, P: Payload> Nodes<'a, P> {
+    /// The store of `arena` and its `data`.
+    pub fn new(arena: &'a mut Arena, data: &'a mut Vec<[P; 8]>) -> Self {
+        Self { arena, data }
+    }
+}
+
+/// Stores `d` as the data of block `b` in `data`, which holds one entry per block below `b`.
+#[inline]
+pub(crate) fn put_data<P: Payload>(data: &mut Vec<[P; 8]>, b: u32, d: [P; 8]) {
+    if no_data::<P>() {
+        return;
+    }
+    let i = b as usize;
+    if i < data.len() {
+        data[i] = d;
+    } else {
+        if data.len() == data.capacity() {
+            let more = (data.len() / 4).max(1024);
+            crate::memory::reserve_or_unwind(data, more, "the map's node data");
+        }
+        data.push(d);
+    }
+}
+
+impl<P: Payload> Store for Nodes<'_, P> {
+    type P = P;
+    #[inline(always)]
+    fn block(&self, b: u32) -> &Block {
+        &self.arena.blocks[b as usize]
+    }
+    #[inline(always)]
+    fn block_mut(&mut self, b: u32) -> &mut Block {
+        &mut self.arena.blocks[b as usize]
+    }
+    #[inline]
+    fn alloc(&mut self, block: Block, data: [P; 8]) -> u32 {
+        let b = self.arena.alloc(block);
+        put_data(self.data, b, data);
+        b
+    }
+    #[inline]
+    fn release(&mut self, b: u32) {
+        self.arena.release(b);
+    }
+    #[inline(always)]
+    fn data(&self, b: u32) -> [P; 8] {
+        if no_data::<P>() {
+            return [P::NEW; 8];
+        }
+        self.data[b as usize]
+    }
+    #[inline(always)]
+    fn set_data(&mut self, b: u32, slot: usize, p: P) {
+        if !no_data::<P>() {
+            self.data[b as usize][slot] = p;
+        }
+    }
+}
+
+/// The arena's blocks and their data as raw pointers, shared by the tasks of a parallel apply,
+/// each of which touches only the blocks of its own subtree.
+pub(crate) struct SharedBlocks<P> {
     ptr: *mut Block,
+    data: *mut [P; 8],
     len: usize,
 }
 
-// SAFETY: tasks access disjoint blocks only (see `TaskStore`).
-unsafe impl Send for SharedBlocks {}
-// SAFETY: as above.
-unsafe impl Sync for SharedBlocks {}
+impl<P> Clone for SharedBlocks<P> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<P> Copy for SharedBlocks<P> {}
 
-impl SharedBlocks {
-    /// Shares `blocks` for the duration of a parallel apply.
-    pub fn new(blocks: &mut [Block]) -> Self {
+// SAFETY: tasks access disjoint blocks only (see `TaskStore`).
+unsafe impl<P: Send> Send for SharedBlocks<P> {}
+// SAFETY: as above.
+unsafe impl<P: Send> Sync for SharedBlocks<P> {}
+
+impl<P: Payload> SharedBlocks<P> {
+    /// Shares `blocks` and their `data` (one entry per block, or none for `()`) for the
+    /// duration of a parallel apply.
+    pub fn new(blocks: &mut [Block], data: &mut [[P; 8]]) -> Self {
+        assert!(no_data::<P>() || data.len() == blocks.len());
         Self {
             ptr: blocks.as_mut_ptr(),
+            data: data.as_mut_ptr(),
             len: blocks.len(),
         }
     }
@@ -195,10 +420,12 @@ impl SharedBlocks {
 /// One subtree's store during a parallel apply: the arena's blocks (shared, of which it touches
 /// only those of its subtree) and blocks of its own, tagged with [`LOCAL`] until the merge.
 /// Local block 0 holds the subtree's root in slot 0.
-pub(crate) struct TaskStore {
-    shared: SharedBlocks,
+pub(crate) struct TaskStore<P> {
+    shared: SharedBlocks<P>,
     /// Own blocks; `local[0]` is the subtree root's container.
     pub local: Vec<Block>,
+    /// The data of the own blocks (none for `()`).
+    pub local_data: Vec<[P; 8]>,
     /// Free arena blocks this task owns: given to it or released by it (reused first, then
     /// given back to the arena).
     pub freed_shared: Vec<u32>,
@@ -208,13 +435,13 @@ pub(crate) struct TaskStore {
     pub fixups: Vec<(u32, u8)>,
 }
 
-impl TaskStore {
-    /// A store over `shared` whose subtree root is `(value, child)`, allocating from the free
-    /// arena blocks `spare` first, with room for `expected` blocks of its own.
+impl<P: Payload> TaskStore<P> {
+    /// A store over `shared` whose subtree root is `(value, child)` with data `data`,
+    /// allocating from the free arena blocks `spare` first, with room for `expected` blocks of
+    /// its own.
     pub fn new(
-        shared: SharedBlocks,
-        value: f32,
-        child: u32,
+        shared: SharedBlocks<P>,
+        (value, child, data): (f32, u32, P),
         spare: Vec<u32>,
         expected: usize,
     ) -> Self {
@@ -224,9 +451,12 @@ impl TaskStore {
         let mut local = Vec::new();
         crate::memory::reserve_or_unwind(&mut local, expected + 1, "the map's nodes");
         local.push(root);
+        let mut local_data = Vec::new();
+        put_data(&mut local_data, 0, [data; 8]);
         Self {
             shared,
             local,
+            local_data,
             freed_shared: spare,
             freed_local: Vec::new(),
             fixups: Vec::new(),
@@ -234,7 +464,8 @@ impl TaskStore {
     }
 }
 
-impl Store for TaskStore {
+impl<P: Payload> Store for TaskStore<P> {
+    type P = P;
     #[inline(always)]
     fn block(&self, b: u32) -> &Block {
         if b & LOCAL != 0 {
@@ -257,9 +488,10 @@ impl Store for TaskStore {
         }
     }
     #[inline]
-    fn alloc(&mut self, block: Block) -> u32 {
+    fn alloc(&mut self, block: Block, data: [P; 8]) -> u32 {
         if let Some(b) = self.freed_shared.pop().or_else(|| self.freed_local.pop()) {
             *self.block_mut(b) = block;
+            self.set_block_data(b, data);
             return b;
         }
         let b = check_index(self.local.len()) | LOCAL;
@@ -268,6 +500,7 @@ impl Store for TaskStore {
             crate::memory::reserve_or_unwind(&mut self.local, more, "the map's nodes");
         }
         self.local.push(block);
+        put_data(&mut self.local_data, b & !LOCAL, data);
         b
     }
     #[inline]
@@ -284,6 +517,50 @@ impl Store for TaskStore {
             self.fixups.push((b, slot as u8));
         }
         self.block_mut(b).child[slot] = child;
+    }
+    #[inline(always)]
+    fn data(&self, b: u32) -> [P; 8] {
+        if no_data::<P>() {
+            return [P::NEW; 8];
+        }
+        *self.data_ref(b)
+    }
+    #[inline(always)]
+    fn set_data(&mut self, b: u32, slot: usize, p: P) {
+        if !no_data::<P>() {
+            self.data_mut(b)[slot] = p;
+        }
+    }
+}
+
+impl<P: Payload> TaskStore<P> {
+    /// The data of block `b` (a payload that takes room).
+    fn data_ref(&self, b: u32) -> &[P; 8] {
+        if b & LOCAL != 0 {
+            &self.local_data[(b & !LOCAL) as usize]
+        } else {
+            assert!((b as usize) < self.shared.len);
+            // SAFETY: as in `block`: the data have one entry per shared block.
+            unsafe { &*self.shared.data.add(b as usize) }
+        }
+    }
+
+    /// The data of block `b`, mutably.
+    fn data_mut(&mut self, b: u32) -> &mut [P; 8] {
+        if b & LOCAL != 0 {
+            &mut self.local_data[(b & !LOCAL) as usize]
+        } else {
+            assert!((b as usize) < self.shared.len);
+            // SAFETY: as in `block_mut`.
+            unsafe { &mut *self.shared.data.add(b as usize) }
+        }
+    }
+
+    /// Sets all of block `b`'s data.
+    fn set_block_data(&mut self, b: u32, d: [P; 8]) {
+        if !no_data::<P>() {
+            *self.data_mut(b) = d;
+        }
     }
 }
 

@@ -201,12 +201,44 @@ fn check_same(what: &str, a: &Map, b: &Map) {
     }
     assert_eq!(a.changed_keys(), b.changed_keys(), "{what}: changed keys");
     assert_eq!(a.size(), da.len(), "{what}: size counter vs nodes");
+    assert_eq!(a.data_words(), b.data_words(), "{what}: colours or stamps");
+    assert!(a == b, "{what}: operator==");
+}
+
+/// The reference for a colour map, whose result depends on the order of distinct cells:
+/// updateNode per key from the root, in the batch's order (both lists merged in Morton order).
+fn reference_apply_merged(m: &mut Map, free: &[OcTreeKey], occ: &[OcTreeKey], lazy: bool) {
+    let mut all: Vec<(OcTreeKey, bool)> = free.iter().map(|&k| (k, false)).collect();
+    all.extend(occ.iter().map(|&k| (k, true)));
+    all.sort_by_key(|(k, _)| k.morton());
+    for (k, hit) in all {
+        m.update_node_occupied(k, hit, lazy);
+    }
 }
 
 fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
+    run_sequence_of(seed, lo, side, steps, MapKind::OcTree);
+}
+
+/// Random batches, prunes, expansions and (for a colour map) colours applied to a reference
+/// map key by key and to maps of `kind` as batches, serially and in parallel; they must stay
+/// equal.
+fn run_sequence_of(seed: u64, lo: u16, side: u16, steps: usize, kind: MapKind) {
+    use std::sync::atomic::{AtomicU32, Ordering};
     let mut rng = Rng(seed);
+    let time = std::sync::Arc::new(AtomicU32::new(1));
+    let make = |threads: usize| {
+        let options = Options {
+            threads,
+            ..Options::default()
+        };
+        let mut m = Map::with_kind(0.1, options, kind).unwrap();
+        let t = time.clone();
+        m.set_clock(Some(std::sync::Arc::new(move || t.load(Ordering::Relaxed))));
+        m
+    };
     let mut maps: Vec<(String, Map)> =
-        vec![("reference".into(), map(1)), ("serial".into(), map(1))];
+        vec![("reference".into(), make(1)), ("serial".into(), make(1))];
     // Under Miri (scripts/sanitizers.sh) one parallel map, in small tasks.
     let parallel: &[(usize, usize)] = if cfg!(miri) {
         &[(3, 2)]
@@ -214,7 +246,7 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
         &[(2, 1), (3, 7), (5, 64), (8, 3)]
     };
     for &(t, min) in parallel {
-        let mut m = map(t);
+        let mut m = make(t);
         m.min_task_keys = min;
         maps.push((format!("{t} threads, tasks >= {min}"), m));
     }
@@ -231,8 +263,24 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
         let (free, occ) = random_batch(&mut rng, lo, side, pf, po);
         let lazy = rng.below(5) == 0;
         let op = rng.below(12);
+        // A stamped map's clock stands still for some steps, so that stamps match and prune.
+        if rng.below(3) == 0 {
+            time.fetch_add(1, Ordering::Relaxed);
+        }
+        let colours: Vec<(OcTreeKey, [u8; 3], ColorOp)> = (0..rng.below(40))
+            .map(|_| {
+                let c = |rng: &mut Rng| lo + rng.below(side as u64) as u16;
+                let key = OcTreeKey::new(c(&mut rng), c(&mut rng), c(&mut rng));
+                let rgb = [0; 3].map(|_| [0, 17, 255][rng.below(3) as usize]);
+                let op =
+                    [ColorOp::Set, ColorOp::Average, ColorOp::Integrate][rng.below(3) as usize];
+                (key, rgb, op)
+            })
+            .collect();
         for (i, (_, m)) in maps.iter_mut().enumerate() {
-            if i == 0 {
+            if i == 0 && kind == MapKind::ColorOcTree {
+                reference_apply_merged(m, &free, &occ, lazy);
+            } else if i == 0 {
                 reference_apply(m, &free, &occ, lazy);
             } else {
                 let mode = if lazy { Mode::Lazy } else { Mode::Deferred };
@@ -248,15 +296,35 @@ fn run_sequence(seed: u64, lo: u16, side: u16, steps: usize) {
                 3 if step % 7 == 3 => m.reset_change_detection(),
                 _ => {}
             }
+            if kind == MapKind::ColorOcTree {
+                for &(key, rgb, op) in &colours {
+                    m.color_node(key, rgb, op).unwrap();
+                }
+            }
         }
         for (name, m) in &maps[1..] {
             check_same(&format!("seed {seed} step {step} {name}"), &maps[0].1, m);
         }
     }
+    // (A colour map applies serially: see `data`.)
+    let expect = if kind.prunes_at_once() {
+        0
+    } else {
+        steps / 2 + 1
+    };
     assert!(
-        parallel_runs[2..].iter().all(|&n| n > steps / 2),
+        parallel_runs[2..].iter().all(|&n| n >= expect),
         "{parallel_runs:?}"
     );
+}
+
+#[test]
+#[cfg_attr(miri, ignore)]
+fn colour_and_stamped_batches_equal_the_key_by_key_reference() {
+    for kind in [MapKind::ColorOcTree, MapKind::OcTreeStamped] {
+        run_sequence_of(4, 32768 - 6, 12, 40, kind);
+        run_sequence_of(5, 1020, 8, 60, kind);
+    }
 }
 
 #[test]
@@ -477,7 +545,7 @@ fn every_change_of_the_map_makes_handles_stale() {
             m.delete_node(OcTreeKey::new(5, 5, 5), 0);
         }),
         ("set_resolution", |m| m.set_resolution(0.2).unwrap()),
-        ("swap_content", |m| m.swap_content(&mut map(1))),
+        ("swap_content", |m| m.swap_content(&mut map(1)).unwrap()),
         ("read_binary", |m| {
             let bytes = m.binary_bytes();
             m.read_binary(&bytes).unwrap()
@@ -532,5 +600,31 @@ fn point_cloud_rays_equal_ray_after_ray_updates() {
         a.insert_point_cloud_rays(&points, origin, lazy);
         reference_rays(&mut b, &points, origin, lazy);
         check_same(&format!("round {round}"), &b, &a);
+    }
+}
+
+#[test]
+fn a_colour_map_prunes_after_each_update_as_octomap() {
+    // Eight sibling cells, seven missed twice and the first once, each of its own colour. A
+    // batch that misses the first two: after the first, OctoMap's updateNode prunes the eight
+    // (the average colour), and the second expands them again, all in that colour.
+    let mut m = Map::with_kind(0.1, Options::default(), MapKind::ColorOcTree).unwrap();
+    let cells: Vec<OcTreeKey> = (0..8u16)
+        .map(|i| OcTreeKey::new(100 + (i & 1), 100 + (i >> 1 & 1), 100 + (i >> 2)))
+        .collect();
+    for (i, &k) in cells.iter().enumerate() {
+        m.update_node_occupied(k, false, false);
+        if i > 0 {
+            m.update_node_occupied(k, false, false);
+        }
+        m.color_node(k, [10 * i as u8, 0, 0], ColorOp::Set).unwrap();
+    }
+    let mut reference = m.clone();
+    reference_apply_merged(&mut reference, &cells[..2], &[], false);
+    m.apply_keys(&cells[..2], &[], Mode::Deferred);
+    check_same("prune, then expand", &reference, &m);
+    let average = Rgb([((0..8).map(|i| 10 * i).sum::<u32>() / 8) as u8, 0, 0]);
+    for &k in &cells {
+        assert_eq!(m.node_color(k, 0).unwrap(), Some(average));
     }
 }

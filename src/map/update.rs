@@ -17,7 +17,7 @@
 
 use std::collections::HashMap;
 
-use super::store::{Block, Store, EMPTY, LEAF};
+use super::store::{Block, Payload, Store, EMPTY, LEAF};
 use crate::key::{OcTreeKey, TREE_DEPTH};
 
 /// The occupancy thresholds that an update needs.
@@ -89,26 +89,45 @@ pub(crate) fn child_index(morton: u64, depth: u32) -> usize {
     ((morton >> (3 * (TREE_DEPTH - 1 - depth))) & 7) as usize
 }
 
-/// Finalizes the node in `(block, slot)`: prunes it when its eight children are equal leaves,
-/// otherwise sets it to the largest child. Returns the change in node count.
+/// Finalizes the node in `(block, slot)` at time `now`: prunes it when its eight children are
+/// equal leaves, otherwise sets it to the largest child (OctoMap's `updateOccupancyChildren`).
+/// Returns the change in node count.
 #[inline]
-pub(crate) fn finalize<S: Store>(store: &mut S, block: u32, slot: usize) -> i64 {
+pub(crate) fn finalize<S: Store>(store: &mut S, block: u32, slot: usize, now: u32) -> i64 {
+    if prune(store, block, slot) {
+        return -8;
+    }
     let c = store.block(block).child[slot];
-    if c >= LEAF {
-        return 0;
+    if c < LEAF {
+        store.block_mut(block).value[slot] = store.block(c).max_child();
+        store.map_data(block, slot, |d| d.inner(now));
     }
-    let kids: Block = *store.block(c);
-    if kids.collapsible() {
-        store.block_mut(block).value[slot] = kids.value[0];
-        store.release(c);
-        store.link(block, slot, LEAF);
-        -8
-    } else {
-        store.block_mut(block).value[slot] = kids.max_child();
-        0
-    }
+    0
 }
 
+/// OctoMap's `pruneNode` for the node in `(block, slot)`: where its eight children are equal
+/// leaves (for the node type), it takes their log-odds and data and loses them. Returns whether
+/// it did.
+#[inline]
+pub(crate) fn prune<S: Store>(store: &mut S, block: u32, slot: usize) -> bool {
+    let c = store.block(block).child[slot];
+    if c >= LEAF {
+        return false;
+    }
+    let kids: Block = *store.block(c);
+    if !kids.collapsible() {
+        return false;
+    }
+    let data = store.data(c);
+    if !S::P::collapsible(&data) {
+        return false;
+    }
+    store.block_mut(block).value[slot] = kids.value[0];
+    store.set_data(block, slot, S::P::pruned(&data));
+    store.release(c);
+    store.link(block, slot, LEAF);
+    true
+}
 /// What a walk does to its leaf.
 #[derive(Clone, Copy)]
 enum Change {
@@ -138,6 +157,8 @@ pub(crate) struct Walker<'a, S: Store> {
     pub size_delta: i64,
     /// Whether any key walked (did not return early).
     pub walked: bool,
+    /// The time of the updates, for node data that keep it (a stamped map's).
+    pub now: u32,
     root: (u32, u8),
     base: u32,
     /// The root was just created and has not received a key yet.
@@ -168,6 +189,7 @@ impl<'a, S: Store> Walker<'a, S> {
             records: Vec::new(),
             size_delta: 0,
             walked: false,
+            now: 0,
             root,
             base,
             fresh,
@@ -215,6 +237,7 @@ impl<'a, S: Store> Walker<'a, S> {
                 let blk = self.store.block_mut(b);
                 blk.value[s as usize] = 0.0;
                 self.store.link(b, s as usize, LEAF);
+                self.store.set_data(b, s as usize, S::P::NEW);
                 self.size_delta += 1;
                 self.fresh = true;
             }
@@ -243,7 +266,7 @@ impl<'a, S: Store> Walker<'a, S> {
             self.len -= 1;
             let l = self.path[self.len];
             if l.dirty {
-                self.size_delta += finalize(self.store, l.block, l.slot as usize);
+                self.size_delta += finalize(self.store, l.block, l.slot as usize, self.now);
             }
         }
     }
@@ -300,20 +323,22 @@ impl<'a, S: Store> Walker<'a, S> {
             let c = self.store.block(b).child[s];
             let pos = child_index(morton, depth);
             let kids = if c == LEAF {
-                let blk = if created {
+                let (blk, data) = if created {
                     self.size_delta += 1;
-                    Block::with_new_child(pos)
+                    (Block::with_new_child(pos), [S::P::NEW; 8])
                 } else {
                     self.size_delta += 8;
-                    Block::filled(self.store.block(b).value[s])
+                    let d = self.store.data(b)[s];
+                    (Block::filled(self.store.block(b).value[s]), [d; 8])
                 };
-                let k = self.store.alloc(blk);
+                let k = self.store.alloc(blk, data);
                 self.store.link(b, s, k);
                 k
             } else {
                 if self.store.block(c).child[pos] == EMPTY {
                     self.store.block_mut(c).value[pos] = 0.0;
                     self.store.link(c, pos, LEAF);
+                    self.store.set_data(c, pos, S::P::NEW);
                     self.size_delta += 1;
                     created = true;
                 } else {
@@ -340,12 +365,32 @@ impl<'a, S: Store> Walker<'a, S> {
             Change::Set(value) => value,
         };
         blk.value[node.slot as usize] = v;
+        if let Change::Add(_) = change {
+            let now = self.now;
+            (self.store).map_data(node.block, node.slot as usize, |d| d.updated(now));
+        }
         if self.detect.is_some()
             && (created || (before >= self.bounds.occupied) != (v >= self.bounds.occupied))
         {
             self.records.push((OcTreeKey::from_morton(morton), created));
         }
+        if S::P::PRUNE_AT_ONCE && self.mode == Mode::Deferred {
+            self.prune_up();
+        }
         v
+    }
+
+    /// OctoMap's pruning after an update: the leaf's parent, then each node above, while they
+    /// collapse. The path ends at the last node pruned.
+    fn prune_up(&mut self) {
+        while self.len >= 2 {
+            let parent = self.path[self.len - 2];
+            if !prune(self.store, parent.block, parent.slot as usize) {
+                break;
+            }
+            self.size_delta -= 8;
+            self.len -= 1;
+        }
     }
 }
 
