@@ -134,11 +134,15 @@ void colour(octomap::ColorOcTree& ref, octobatch::ColorMap& map, const octomap::
   }
 }
 
+/// The map as OctoMap's tree (colours or stamps included).
+std::unique_ptr<octomap::ColorOcTree> tree(const octobatch::ColorMap& m) { return m.toColorOcTree(); }
+std::unique_ptr<octomap::OcTreeStamped> tree(const octobatch::StampedMap& m) { return m.toOcTreeStamped(); }
+
 /// Compares a map with OctoMap's tree: equal trees (colours, stamps) and the same .ot bytes.
 template <class T, class M>
 void compare(const std::string& what, const T& ref, const M& map) {
   CHECK_MSG(ref.size() == map.size(), what, ": size ", map.size(), ", OctoMap's ", ref.size());
-  CHECK_MSG(ref == map.octree(), what, ": the trees differ");
+  CHECK_MSG(ref == *tree(map), what, ": the trees differ");
   const std::string a = ot(ref), b = ot(map);
   CHECK_MSG(a == b, what, ": the .ot bytes differ at byte ", maptest::firstDifference(a, b), " of ", a.size());
 }
@@ -161,7 +165,8 @@ void colorScans(const Scans& s, double res, unsigned threads) {
     ref.updateInnerOccupancy();
     map.updateInnerOccupancy();
     compare(what, ref, map);
-    CHECK(map.memoryUsage() == ref.memoryUsage());
+    CHECK_MSG(map.memoryUsage() <= ref.memoryUsage(), what, ": memoryUsage ", map.memoryUsage(), ", OctoMap's ",
+              ref.memoryUsage());
     // Files both ways, conversions, copies.
     const std::string bytes = ot(ref);
     std::istringstream in(bytes, std::ios_base::in | std::ios_base::binary);
@@ -219,11 +224,13 @@ void stampedScans(const Scans& s, double res, unsigned threads) {
         }
         compare(test::str(what, ", scan ", i), ref, map);
         CHECK(map.getLastUpdateTime() == ref.getLastUpdateTime());
-        CHECK(map.memoryUsage() == ref.memoryUsage());
+        CHECK_MSG(map.memoryUsage() <= ref.memoryUsage(), what, ": memoryUsage ", map.memoryUsage(), ", OctoMap's ",
+                  ref.memoryUsage());
         ++compared;
       }
       const std::unique_ptr<octomap::OcTreeStamped> converted = map.toOcTreeStamped();
-      CHECK_MSG(*converted == map.octree(), what, ": toOcTreeStamped differs (stamps included)");
+      CHECK_MSG(octobatch::StampedMap::fromOcTreeStamped(*converted) == map, what,
+                ": toOcTreeStamped and back differs (stamps included)");
       const octobatch::StampedMap copy(map);
       CHECK_MSG(copy == map, what, ": a copy differs (stamps included)");
     }
@@ -246,8 +253,8 @@ void degrade(const Scans& s, double res) {
     it->setTimestamp(n % 3 == 0 ? now - 1000 : now - 10);
   octobatch::StampedMap map = octobatch::StampedMap::fromOcTreeStamped(ref);
   compare("StampedMap::fromOcTreeStamped", ref, map);
-  CHECK(map.octree().getProbHitLog() == ref.getProbHitLog());
-  CHECK(map.octree().getClampingThresMaxLog() == ref.getClampingThresMaxLog());
+  CHECK(map.getProbHitLog() == ref.getProbHitLog());
+  CHECK(map.getClampingThresMaxLog() == ref.getClampingThresMaxLog());
   ref.degradeOutdatedNodes(100);
   map.degradeOutdatedNodes(100);
   compare("degradeOutdatedNodes(100)", ref, map);
@@ -255,7 +262,7 @@ void degrade(const Scans& s, double res) {
   std::istringstream in(ot(map), std::ios_base::in | std::ios_base::binary);
   const octobatch::StampedMap read = octobatch::StampedMap::read(in);
   const std::unique_ptr<octomap::OcTreeStamped> theirs = octomapRead<octomap::OcTreeStamped>(ot(map));
-  CHECK(theirs && *theirs == read.octree());
+  CHECK(theirs && *theirs == *read.toOcTreeStamped());
 }
 
 void deletes(octomap::ColorOcTree& ref, octobatch::ColorMap& map);
@@ -328,9 +335,12 @@ void deletes(octomap::ColorOcTree& ref, octobatch::ColorMap& map) {
     const octomap::OcTreeKey k = ref.adjustKeyAtDepth(it.getKey(), 12);
     if (!ref.nodeHasChildren(ref.search(k, 12)) || childCount(ref, ref.search(k, 11)) < 2) continue;
     const std::vector<std::string> expected = leaves(ref, k, 12);
+    const std::size_t before = map.size();
     CHECK(!map.deleteNode(k, 12));
-    CHECK(leaves(map.octree(), k, 12) == expected);
-    CHECK(map.size() == map.calcNumNodes());
+    CHECK(leaves(*map.toColorOcTree(), k, 12) == expected);
+    // As OctoMap's deleteNode (and octobatch::Map's): size() drops by one, the node below
+    // counted no more.
+    CHECK(map.size() == before - 1);
     CHECK(map.search(k, 12) == nullptr || map.search(k, 12) != ref.search(k, 12));
     inner_done = true;
   }

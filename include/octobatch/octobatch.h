@@ -162,6 +162,16 @@ typedef struct ob_options {
   bool strict;
 } ob_options;
 
+/// The tree type of a map (see `ob_map_new_kind`).
+typedef uint32_t ob_map_kind;
+
+/// How `ob_map_color_node` changes a colour.
+typedef uint32_t ob_color_op;
+
+/// A stamped map's clock: returns the time in seconds, called with the `user` pointer given to
+/// `ob_map_set_clock`.
+typedef uint32_t (*ob_clock)(void *user);
+
 /// OctoMap's occupancy parameters as the tree uses them: float log-odds (the C ABI's
 /// `ob_occupancy`).
 typedef struct ob_occupancy {
@@ -326,6 +336,24 @@ typedef struct ob_thread_share {
   uint64_t workload;
 } ob_thread_share;
 
+/// OctoMap's `OcTree`: log-odds only (what `ob_map_new` makes).
+#define OB_MAP_OCTREE 0
+
+/// OctoMap's `ColorOcTree`: log-odds and an RGB colour per node (white until set).
+#define OB_MAP_COLOR_OCTREE 1
+
+/// OctoMap's `OcTreeStamped`: log-odds and the time of the node's last update per node.
+#define OB_MAP_OCTREE_STAMPED 2
+
+/// OctoMap's `setNodeColor`.
+#define OB_COLOR_SET 0
+
+/// OctoMap's `averageNodeColor`: the mean of the node's colour (where set) and the new one.
+#define OB_COLOR_AVERAGE 1
+
+/// OctoMap's `integrateNodeColor`: the colours weighted by the node's occupancy (where set).
+#define OB_COLOR_INTEGRATE 2
+
 /// `Method::Serial`: one thread, the reference.
 #define OB_METHOD_SERIAL 0
 
@@ -413,6 +441,111 @@ enum ob_status ob_batch_resolution(const struct ob_batch *batch, double *out);
 enum ob_status ob_batch_thread_stats(const struct ob_batch *batch,
                                      const struct ob_thread_stats **data,
                                      size_t *n);
+
+/// Creates an empty map of tree type `kind` (`OB_MAP_*`), otherwise as `ob_map_new`.
+/// `OB_INVALID_ARGUMENT` also for an unknown kind.
+///
+/// # Safety
+/// `options` NULL or readable; `out` NULL or writable.
+enum ob_status ob_map_new_kind(double resolution,
+                               const struct ob_options *options,
+                               ob_map_kind kind,
+                               struct ob_map **out);
+
+/// The map's tree type (`OB_MAP_*`), to `*out`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_get_kind(const struct ob_map *map, ob_map_kind *out);
+
+/// As `ob_map_read_buffer` for a map of tree type `kind`: the `.ot`'s id must be the kind's
+/// (`OcTree`, `ColorOcTree`, `OcTreeStamped`), else `OB_FORMAT`. A `ColorOcTree`'s file holds
+/// its colours; an `OcTreeStamped`'s holds no stamps (they read as 0), as OctoMap writes it.
+///
+/// # Safety
+/// `data` valid for `n` bytes (NULL when `n` is 0); `options` NULL or readable; `out` NULL or
+/// writable.
+enum ob_status ob_map_read_kind_buffer(const uint8_t *data,
+                                       size_t n,
+                                       const struct ob_options *options,
+                                       ob_map_kind kind,
+                                       struct ob_map **out);
+
+/// Changes the colour of the node that `search(*key)` finds (a pruned node above the cell
+/// included) as `op` says (`OB_COLOR_*`: OctoMap's `setNodeColor`, `averageNodeColor`,
+/// `integrateNodeColor`); `*found` (may be NULL) tells whether there was one (OctoMap returns
+/// NULL where not; nothing changes then). `OB_INVALID_ARGUMENT` unless the map is a colour map,
+/// or for an unknown `op`.
+///
+/// # Safety
+/// `map` NULL or live; `key` NULL or readable; `found` NULL or writable.
+enum ob_status ob_map_color_node(struct ob_map *map,
+                                 const struct ob_key *key,
+                                 uint8_t r,
+                                 uint8_t g,
+                                 uint8_t b,
+                                 ob_color_op op,
+                                 bool *found);
+
+/// The data beside the log-odds of the node `search(*key, depth)` finds (a colour map's colour
+/// as `r | g << 8 | b << 16`, a stamped map's time stamp, 0 for an `OcTree`) to `*out`, and
+/// whether there is one to `*found` (`*out` is left alone in unknown space).
+/// `OB_INVALID_ARGUMENT` for a depth above 16.
+///
+/// # Safety
+/// `map` NULL or live; `key` NULL or readable; `found` and `out` NULL or writable.
+enum ob_status ob_map_search_data(const struct ob_map *map,
+                                  const struct ob_key *key,
+                                  unsigned int depth,
+                                  bool *found,
+                                  uint32_t *out);
+
+/// OctoMap's `OcTreeStamped::getLastUpdateTime()`: the root's time stamp (0 for an empty map),
+/// to `*out`. `OB_INVALID_ARGUMENT` unless the map is a stamped map.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_last_update_time(const struct ob_map *map, uint32_t *out);
+
+/// OctoMap's `OcTreeStamped::degradeOutdatedNodes(time_thres)`: every occupied leaf stamped more
+/// than `time_thres` seconds before the clock's time gets one miss. `OB_INVALID_ARGUMENT` unless
+/// the map is a stamped map.
+///
+/// # Safety
+/// `map` NULL or live.
+enum ob_status ob_map_degrade_outdated_nodes(struct ob_map *map, uint32_t time_thres);
+
+/// Sets where a stamped map's time (seconds) comes from: `clock(user)`, read once per operation
+/// (an insert, an update, `degradeOutdatedNodes`), on the thread that calls the map; NULL for
+/// the system clock (OctoMap's `time(NULL)`). A copy of the map shares the clock. Any kind of
+/// map takes one; only a stamped map reads it.
+///
+/// # Safety
+/// `map` NULL or live; `clock` NULL or a function that may be called with `user` whenever the map
+/// is used, from whichever thread uses it, as long as the map (or a copy) lives. It must not use
+/// the map.
+enum ob_status ob_map_set_clock(struct ob_map *map, ob_clock clock, void *user);
+
+/// Every node's data beside its log-odds (as `ob_map_search_data` gives them) in OctoMap's
+/// `tree_iterator` order (depth first, children 0..7): `*count` (may not be NULL) gets the number
+/// of nodes with data (0 for an `OcTree`), and the words go to `out` unless it is NULL (a first
+/// call with NULL asks for the count); `OB_INVALID_ARGUMENT` where `capacity` is below the count
+/// (`*count` is written anyway).
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or valid for writing `capacity` words; `count` NULL or writable.
+enum ob_status ob_map_get_data(const struct ob_map *map,
+                               uint32_t *out,
+                               size_t capacity,
+                               size_t *count);
+
+/// Sets every node's data from the `n` words at `data`, in `ob_map_get_data`'s order.
+/// `OB_INVALID_ARGUMENT`, the map unchanged, unless `n` is the number of nodes (0 for an
+/// `OcTree`).
+///
+/// # Safety
+/// `map` NULL or live; `data` valid for reading `n` words (NULL when `n` is 0).
+enum ob_status ob_map_set_data(struct ob_map *map, const uint32_t *data, size_t n);
 
 /// Creates an empty map with cells of `resolution` metres and OctoMap's default parameters in
 /// `*out` (free it with `ob_map_free`). `options` (may be NULL for the defaults) sets the
@@ -1070,6 +1203,24 @@ enum ob_status ob_map_node_to_max_likelihood(struct ob_map *map, struct ob_node_
 /// `map` NULL or live; `node` NULL or readable and writable.
 enum ob_status ob_map_update_occupancy_children(struct ob_map *map, struct ob_node_handle *node);
 
+/// The data beside the node's log-odds, to `*out`: a colour map's colour as
+/// `r | g << 8 | b << 16` (ColorOcTreeNode's `getColor`), a stamped map's time stamp
+/// (OcTreeNodeStamped's `getTimestamp`), 0 for an `OcTree`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+enum ob_status ob_map_node_data(const struct ob_map *map,
+                                struct ob_node_handle node,
+                                uint32_t *out);
+
+/// Sets the data beside the node's log-odds (ColorOcTreeNode's `setColor`, as
+/// `r | g << 8 | b << 16`; OcTreeNodeStamped's `setTimestamp`); refreshes `*node`.
+/// `OB_INVALID_ARGUMENT` for an `OcTree`, whose nodes hold none.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+enum ob_status ob_map_set_node_data(struct ob_map *map, struct ob_node_handle *node, uint32_t data);
+
 /// Creates an empty key ray in `*out`; free it with `ob_key_ray_free`.
 ///
 /// # Safety
@@ -1175,7 +1326,7 @@ enum ob_status ob_map_set_resolution(struct ob_map *map, double resolution);
 
 /// OctoMap's `swapContent(other)`: the two maps swap their nodes (and node counts); everything
 /// else (resolution, parameters, bounding box, change detection) stays with each map. `a` and `b`
-/// may be the same map.
+/// may be the same map. `OB_INVALID_ARGUMENT`, both unchanged, for maps of different kinds.
 ///
 /// # Safety
 /// `a` and `b` NULL or live.

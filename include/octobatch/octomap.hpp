@@ -692,11 +692,12 @@ inline Leaves Map::leavesBBX(const octomap::point3d& min, const octomap::point3d
 
 /// Copies an octomap::OcTree: its nodes through an in-memory .ot, its log-odds parameters
 /// exactly, its bounding box and its change-detection switch (not its changed keys).
-inline Map Map::fromOcTree(const octomap::OcTree& tree, const Options& options) {
-  std::ostringstream s(std::ios_base::out | std::ios_base::binary);
-  tree.write(s);
-  const std::string b = s.str();
-  Map map = readBuffer(b.data(), b.size(), options);
+namespace detail {
+
+/// Gives `map` the log-odds parameters, the bounding box and the change-detection switch of
+/// `tree`.
+template <class TREE>
+void takeParameters(Map& map, const TREE& tree) {
   ob_occupancy o;
   o.prob_hit_log = tree.getProbHitLog();
   o.prob_miss_log = tree.getProbMissLog();
@@ -705,561 +706,334 @@ inline Map Map::fromOcTree(const octomap::OcTree& tree, const Options& options) 
   o.clamping_thres_max_log = tree.getClampingThresMaxLog();
   map.setOccupancy(o);
   Key k;
-  if (map.coordToKeyChecked(detail::Xyz(tree.getBBXMin()).v, k)) map.setBBXMin(tree.getBBXMin());
-  if (map.coordToKeyChecked(detail::Xyz(tree.getBBXMax()).v, k)) map.setBBXMax(tree.getBBXMax());
+  if (map.coordToKeyChecked(Xyz(tree.getBBXMin()).v, k)) map.setBBXMin(tree.getBBXMin());
+  if (map.coordToKeyChecked(Xyz(tree.getBBXMax()).v, k)) map.setBBXMax(tree.getBBXMax());
   map.useBBXLimit(tree.bbxSet());
   map.enableChangeDetection(tree.isChangeDetectionEnabled());
-  return map;
 }
 
-/// A copy as an octomap::OcTree: the nodes through an in-memory .ot (log-odds bit for bit), the
-/// parameters as last set (setProbHit(p), ...), the bounding box and the change-detection switch.
-inline std::unique_ptr<octomap::OcTree> Map::toOcTree() const {
-  std::unique_ptr<octomap::OcTree> tree;
-  if (size() == 0) {
-    tree.reset(new octomap::OcTree(getResolution()));
-  } else {
-    // The nodes follow the .ot header's "data" line. OcTree::readData reads them silently,
-    // where AbstractOcTree::read would print "Reading octree type ..." to stderr.
-    const Bytes b = writeToBuffer();
+/// A new OctoMap tree of type TREE with `map`'s nodes, read from its in-memory .ot (log-odds
+/// and a ColorOcTree's colours bit for bit), its parameters as last set (setProbHit(p), ...), its
+/// bounding box and its change-detection switch.
+template <class TREE>
+std::unique_ptr<TREE> treeOf(const Map& map) {
+  std::unique_ptr<TREE> tree(new TREE(map.getResolution()));
+  if (map.size() != 0) {
+    // The nodes follow the .ot header's "data" line. readData reads them silently, where
+    // AbstractOcTree::read would print "Reading octree type ..." to stderr.
+    const Bytes b = map.writeToBuffer();
     const char* begin = reinterpret_cast<const char*>(b.data());
     const char* end = begin + b.size();
     static const char kData[] = "\ndata\n";
     const char* at = std::search(begin, end, kData, kData + 6);
     if (at == end) throw Error(OB_FORMAT, "the map's .ot stream has no data line");
-    detail::ReadBuffer buffer(at + 6, end);
+    ReadBuffer buffer(at + 6, end);
     std::istream s(&buffer);
-    tree.reset(new octomap::OcTree(getResolution()));
     tree->readData(s);
-    if (!s || tree->size() != size()) throw Error(OB_FORMAT, "OctoMap could not read the map's .ot stream");
+    // (After deleteNode, size() can count more nodes than there are, as OctoMap's does.)
+    if (!s || tree->size() != map.calcNumNodes()) throw Error(OB_FORMAT, "OctoMap could not read the map's .ot stream");
   }
-  const ob_probabilities p = probabilities();
+  const ob_probabilities p = map.probabilities();
   tree->setProbHit(p.hit);
   tree->setProbMiss(p.miss);
   tree->setOccupancyThres(p.occupancy);
   tree->setClampingThresMin(p.clamping_min);
   tree->setClampingThresMax(p.clamping_max);
   float a[3], c[3];
-  getBBX(a, c);
+  map.getBBX(a, c);
   octomap::point3d min(a[0], a[1], a[2]), max(c[0], c[1], c[2]);
   tree->setBBXMin(min);
   tree->setBBXMax(max);
-  tree->useBBXLimit(bbxSet());
-  tree->enableChangeDetection(isChangeDetectionEnabled());
+  tree->useBBXLimit(map.bbxSet());
+  tree->enableChangeDetection(map.isChangeDetectionEnabled());
   return tree;
 }
+
+}  // namespace detail
+
+inline Map Map::fromOcTree(const octomap::OcTree& tree, const Options& options) {
+  std::ostringstream s(std::ios_base::out | std::ios_base::binary);
+  tree.write(s);
+  const std::string b = s.str();
+  Map map = readBuffer(b.data(), b.size(), options);
+  detail::takeParameters(map, tree);
+  return map;
+}
+
+/// A copy as an octomap::OcTree: the nodes through an in-memory .ot (log-odds bit for bit), the
+/// parameters as last set (setProbHit(p), ...), the bounding box and the change-detection switch.
+inline std::unique_ptr<octomap::OcTree> Map::toOcTree() const { return detail::treeOf<octomap::OcTree>(*this); }
 
 // ============================================================================================
 // end of octobatch::Map with OctoMap types
 // ============================================================================================
 
 // ============================================================================================
-// octobatch::ColorMap and octobatch::StampedMap: OctoMap's ColorOcTree and OcTreeStamped,
-// owned by the map and updated by octobatch's batching and one-walk apply.
+// octobatch::ColorMap and octobatch::StampedMap: OctoMap's ColorOcTree and OcTreeStamped on the
+// Map's own engine (a colour or a time stamp per node, kept by OctoMap's node rules).
 // ============================================================================================
 
 namespace detail {
-
-/// Checks the node data of a .ot stream, `b[at ..)`, whose nodes carry `node_bytes` of data
-/// each, before OctoMap reads them (OctoMap's reader trusts them: a truncated or deep stream
-/// reads past its end): every node present, none below depth 16. Adds the nodes to `nodes`;
-/// throws Error (OB_FORMAT).
-inline void checkOtNodes(const std::string& b, std::size_t& at, std::size_t node_bytes, unsigned depth,
-                         std::size_t& nodes) {
-  if (b.size() - at < node_bytes + 1)
-    throw Error(OB_FORMAT, "the .ot data end inside a node, at byte " + std::to_string(b.size()));
-  at += node_bytes;
-  const unsigned children = static_cast<unsigned char>(b[at++]);
-  ++nodes;
-  if (children != 0 && depth == OB_TREE_DEPTH)
-    throw Error(OB_FORMAT, "the .ot data give a leaf of depth 16 children, at byte " + std::to_string(at - 1));
-  for (unsigned i = 0; i < 8; ++i)
-    if ((children >> i) & 1u) checkOtNodes(b, at, node_bytes, depth + 1, nodes);
-}
-
-/// Reads a .ot header after its first line as OctoMap does: `id`, `size` and `res` lines,
-/// comments and unknown keywords skipped, up to and with the `data` line; false where the
-/// stream fails or ends before it.
-inline bool readOtHeader(std::istream& s, std::string& id, unsigned& size, double& res) {
-  std::string token;
-  while (s >> token) {
-    if (token == "id") {
-      s >> id;
-    } else if (token == "size") {
-      s >> size;
-    } else if (token == "res") {
-      s >> res;
-    } else {
-      s.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
-      if (token == "data") return true;
-    }
-  }
-  return false;
-}
 
 /// Throws Error (OB_INVALID_ARGUMENT) for a depth above 16.
 inline void checkDepth(unsigned depth) {
   if (depth > OB_TREE_DEPTH) throw Error(OB_INVALID_ARGUMENT, "depth " + std::to_string(depth) + " is above 16");
 }
 
-/// Copies the nodes below `from` (of `source`) to below `to` (of `target`), data and all.
+/// The .ot bytes of an OctoMap tree (its write()).
 template <class TREE>
-void copyChildren(const TREE& source, const typename TREE::NodeType* from, TREE& target,
-                  typename TREE::NodeType* to) {
-  for (unsigned i = 0; i < 8; ++i) {
-    if (!source.nodeChildExists(from, i)) continue;
-    const typename TREE::NodeType* child = source.getNodeChild(from, i);
-    typename TREE::NodeType* copy = target.createNodeChild(to, i);
-    copy->copyData(*child);
-    copyChildren(source, child, target, copy);
-  }
+std::string otOf(const TREE& tree) {
+  std::ostringstream s(std::ios_base::out | std::ios_base::binary);
+  tree.write(s);
+  return s.str();
 }
 
-/// A deep copy of an OctoMap tree: its nodes with all their data (log-odds, colours, time
-/// stamps), its log-odds parameters, its bounding box and its change-detection switch (not its
-/// changed keys). OctoMap 1.9's own copy constructor cannot be used: it copies every node below
-/// the root as a plain OcTreeDataNode, without a ColorOcTreeNode's colour or an
-/// OcTreeNodeStamped's stamp, into objects too small for them.
-template <class TREE>
-std::unique_ptr<TREE> copyTree(const TREE& source) {
-  std::unique_ptr<TREE> t(new TREE(source.getResolution()));
-  t->setProbHit(source.getProbHit());
-  t->setProbMiss(source.getProbMiss());
-  t->setOccupancyThres(source.getOccupancyThres());
-  t->setClampingThresMin(source.getClampingThresMin());
-  t->setClampingThresMax(source.getClampingThresMax());
-  // (A box never set stays unset: setting the default corners would give them keys.)
-  octomap::point3d min = source.getBBXMin(), max = source.getBBXMax();
-  if (!(min == octomap::point3d())) t->setBBXMin(min);
-  if (!(max == octomap::point3d())) t->setBBXMax(max);
-  t->useBBXLimit(source.bbxSet());
-  t->enableChangeDetection(source.isChangeDetectionEnabled());
-  if (const typename TREE::NodeType* root = source.getRoot()) {
-    // OctoMap makes a root only as it reads or updates: read one of no children.
-    std::ostringstream o(std::ios_base::out | std::ios_base::binary);
-    root->writeData(o);
-    o.put(0);
-    std::istringstream i(o.str(), std::ios_base::in | std::ios_base::binary);
-    t->readData(i);
-    t->getRoot()->copyData(*root);
-    copyChildren(source, root, *t, t->getRoot());
-  }
-  return t;
+/// Every node's data word of `map` in tree_iterator order (ob_map_get_data).
+inline std::vector<std::uint32_t> dataOf(const Map& map) {
+  std::size_t n = 0;
+  check(ob_map_get_data(map.handle(), nullptr, 0, &n));
+  std::vector<std::uint32_t> words(n);
+  if (n != 0) check(ob_map_get_data(map.handle(), words.data(), n, &n));
+  return words;
 }
 
-/// What ColorMap and StampedMap share: an OctoMap tree of type TREE (ColorOcTree,
-/// OcTreeStamped) that the map owns, updated as OctoMap updates it (insertPointCloud bit for bit,
-/// through an Updater's batch and applyBatch), with OctoMap's names.
-template <class TREE>
-class TreeMap {
+}  // namespace detail
+
+/// What ColorMap and StampedMap share beside Map: made of one kind (OB_MAP_*), read and copied
+/// as that kind, and a node snapshot for the calls that return OctoMap's `const NODE*`.
+template <class TREE, ob_map_kind KIND>
+class KindMap : public Map {
  public:
   /// OctoMap's tree type.
   typedef TREE Tree;
   /// Its node type.
   typedef typename TREE::NodeType NodeType;
 
-  /// OctoMap's insertPointCloud(scan, sensor_origin, maxrange, lazy_eval, discretize), bit for
-  /// bit, with the map's bounding-box limit.
-  void insertPointCloud(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
-                        double maxrange = -1., bool lazy_eval = false, bool discretize = false) {
-    updater_.insertPointCloud(*tree_, scan, sensor_origin, maxrange, lazy_eval, discretize);
-  }
-  /// OctoMap's insertPointCloud(scan, sensor_origin, frame_origin, maxrange, lazy_eval,
-  /// discretize): `scan` in the frame of `frame_origin`.
-  void insertPointCloud(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
-                        const octomap::pose6d& frame_origin, double maxrange = -1., bool lazy_eval = false,
-                        bool discretize = false) {
-    updater_.insertPointCloud(*tree_, scan, sensor_origin, frame_origin, maxrange, lazy_eval, discretize);
-  }
-  /// OctoMap's insertPointCloud(const ScanNode&, maxrange, lazy_eval, discretize).
-  void insertPointCloud(const octomap::ScanNode& scan, double maxrange = -1., bool lazy_eval = false,
-                        bool discretize = false) {
-    const octomap::pose6d& frame_origin = scan.pose;
-    const octomap::point3d sensor_origin = frame_origin.inv().transform(scan.pose.trans());
-    insertPointCloud(*scan.scan, sensor_origin, frame_origin, maxrange, lazy_eval, discretize);
-  }
-  /// OctoMap 1.9's insertPointCloudRays(scan, sensor_origin, maxrange, lazy_eval): ray after ray
-  /// (`maxrange` ignored, as 1.9 ignores it).
-  void insertPointCloudRays(const octomap::Pointcloud& scan, const octomap::point3d& sensor_origin,
-                            double maxrange = -1., bool lazy_eval = false) {
-    updater_.insertPointCloudRays(*tree_, scan, sensor_origin, maxrange, lazy_eval);
-  }
-  /// OctoMap's insertRay(origin, end, maxrange, lazy_eval).
-  bool insertRay(const octomap::point3d& origin, const octomap::point3d& end, double maxrange = -1.,
-                 bool lazy_eval = false) {
-    return updater_.insertRay(*tree_, origin, end, maxrange, lazy_eval);
-  }
-
-  /// OctoMap's updateNode(key, occupied, lazy_eval): the updated node, valid until the next
-  /// change of the map.
-  const NodeType* updateNode(const octomap::OcTreeKey& key, bool occupied, bool lazy_eval = false) {
-    return tree_->updateNode(key, occupied, lazy_eval);
-  }
-  /// OctoMap's updateNode(key, log_odds_update, lazy_eval).
-  const NodeType* updateNode(const octomap::OcTreeKey& key, float log_odds_update, bool lazy_eval = false) {
-    return tree_->updateNode(key, log_odds_update, lazy_eval);
-  }
-  /// OctoMap's updateNode(point, occupied, lazy_eval): nullptr outside the key range.
-  const NodeType* updateNode(const octomap::point3d& p, bool occupied, bool lazy_eval = false) {
-    return tree_->updateNode(p, occupied, lazy_eval);
-  }
-  /// OctoMap's updateNode(point, log_odds_update, lazy_eval): nullptr outside the key range.
-  const NodeType* updateNode(const octomap::point3d& p, float log_odds_update, bool lazy_eval = false) {
-    return tree_->updateNode(p, log_odds_update, lazy_eval);
-  }
-  /// OctoMap's updateNode(x, y, z, occupied, lazy_eval): nullptr outside the key range.
-  const NodeType* updateNode(double x, double y, double z, bool occupied, bool lazy_eval = false) {
-    return tree_->updateNode(x, y, z, occupied, lazy_eval);
-  }
-  /// OctoMap's updateNode(x, y, z, log_odds_update, lazy_eval): nullptr outside the key range.
-  const NodeType* updateNode(double x, double y, double z, float log_odds_update, bool lazy_eval = false) {
-    return tree_->updateNode(x, y, z, log_odds_update, lazy_eval);
-  }
-  /// OctoMap's setNodeValue(key, log_odds_value, lazy_eval).
-  const NodeType* setNodeValue(const octomap::OcTreeKey& key, float log_odds_value, bool lazy_eval = false) {
-    return tree_->setNodeValue(key, log_odds_value, lazy_eval);
-  }
-  /// OctoMap's setNodeValue(point, log_odds_value, lazy_eval): nullptr outside the key range.
-  const NodeType* setNodeValue(const octomap::point3d& p, float log_odds_value, bool lazy_eval = false) {
-    return tree_->setNodeValue(p, log_odds_value, lazy_eval);
-  }
-  /// OctoMap's updateInnerOccupancy() (a ColorMap's inner colours too).
-  void updateInnerOccupancy() { tree_->updateInnerOccupancy(); }
-  /// OctoMap's prune().
-  void prune() { tree_->prune(); }
-  /// OctoMap's expand().
-  void expand() { tree_->expand(); }
-  /// OctoMap's clear(): no nodes.
-  void clear() { tree_->clear(); }
-  /// OctoMap's deleteNode(key, depth) (`depth` 0 = 16): deletes the node holding `key` at
-  /// `depth` with everything below it, expanding pruned nodes on the way down; a parent that
-  /// loses its last child goes too, and one that keeps children is re-evaluated. Returns
-  /// OctoMap's value: true when the map was empty or the root lost its last child. Where Debian's
-  /// OctoMap aborts (its assertion on deleting a node that has or had children), the nodes below
-  /// go first, so size() stays the count of nodes. Throws Error (OB_INVALID_ARGUMENT) for a depth
-  /// above 16.
-  bool deleteNode(const octomap::OcTreeKey& key, unsigned depth = 0) {
-    checkDepth(depth);
-    NodeType* root = tree_->getRoot();
-    return root == nullptr || deleteBelow(root, 0, depth == 0 ? OB_TREE_DEPTH : depth, key);
-  }
-  /// deleteNode(key, depth) on the cell of a point: false, and nothing deleted, outside the key
-  /// range.
-  bool deleteNode(const octomap::point3d& p, unsigned depth = 0) {
-    checkDepth(depth);
-    octomap::OcTreeKey key;
-    return tree_->coordToKeyChecked(p, key) && deleteNode(key, depth);
-  }
-
-  /// OctoMap's search(key, depth): the node, nullptr where none; valid until the next change of
-  /// the map. Throws Error (OB_INVALID_ARGUMENT) for a depth above 16.
+  /// OctoMap's search(key, depth): a copy of the node (log-odds and data, no children), nullptr
+  /// in unknown space; valid until the next call on the map that returns one. Throws Error
+  /// (OB_INVALID_ARGUMENT) for a depth above 16.
   const NodeType* search(const octomap::OcTreeKey& key, unsigned depth = 0) const {
-    checkDepth(depth);
-    return tree_->search(key, depth);
+    detail::checkDepth(depth);
+    const Key k = fromOcTreeKey(key);
+    bool found = false;
+    std::uint32_t word = 0;
+    check(ob_map_search_data(handle(), &k, depth, &found, &word));
+    if (!found) return nullptr;
+    snapshot_.setLogOdds(Map::search(key, depth).getLogOdds());
+    KindMap::setWord(snapshot_, word);
+    return &snapshot_;
   }
-  /// OctoMap's search(point, depth).
+  /// OctoMap's search(point, depth): nullptr also outside the key range.
   const NodeType* search(const octomap::point3d& p, unsigned depth = 0) const {
-    checkDepth(depth);
-    return tree_->search(p, depth);
+    octomap::OcTreeKey key;
+    return coordToKeyChecked(p, key) ? search(key, depth) : nullptr;
   }
-  /// OctoMap's isNodeOccupied(node).
-  bool isNodeOccupied(const NodeType& node) const { return tree_->isNodeOccupied(node); }
-
-  /// The cell size in metres.
-  double getResolution() const { return tree_->getResolution(); }
-  /// OctoMap's size(): the number of nodes.
-  std::size_t size() const { return tree_->size(); }
-  /// OctoMap's getNumLeafNodes().
-  std::size_t getNumLeafNodes() const { return tree_->getNumLeafNodes(); }
-  /// OctoMap's calcNumNodes().
-  std::size_t calcNumNodes() const { return tree_->calcNumNodes(); }
-  /// OctoMap's memoryUsage() of the tree (the map's own part, one Updater, is not counted).
-  std::size_t memoryUsage() const { return tree_->memoryUsage(); }
-  /// OctoMap's memoryFullGrid().
-  std::size_t memoryFullGrid() const { return tree_->memoryFullGrid(); }
-  /// OctoMap's coordToKey(point).
-  octomap::OcTreeKey coordToKey(const octomap::point3d& p) const { return tree_->coordToKey(p); }
-  /// OctoMap's coordToKeyChecked(point, key): false outside the key range.
-  bool coordToKeyChecked(const octomap::point3d& p, octomap::OcTreeKey& key) const {
-    return tree_->coordToKeyChecked(p, key);
+  /// OctoMap's search(x, y, z, depth).
+  const NodeType* search(double x, double y, double z, unsigned depth = 0) const {
+    return search(octomap::point3d(float(x), float(y), float(z)), depth);
   }
-  /// OctoMap's keyToCoord(key).
-  octomap::point3d keyToCoord(const octomap::OcTreeKey& key) const { return tree_->keyToCoord(key); }
+  /// OctoMap's isNodeOccupied(node) on a node search() returned.
+  bool isNodeOccupied(const NodeType& node) const { return node.getLogOdds() >= getOccupancyThresLog(); }
+  using Map::isNodeOccupied;
 
-  /// OctoMap's setProbHit(p).
-  void setProbHit(double p) { tree_->setProbHit(p); }
-  /// OctoMap's setProbMiss(p).
-  void setProbMiss(double p) { tree_->setProbMiss(p); }
-  /// OctoMap's setOccupancyThres(p).
-  void setOccupancyThres(double p) { tree_->setOccupancyThres(p); }
-  /// OctoMap's setClampingThresMin(p).
-  void setClampingThresMin(double p) { tree_->setClampingThresMin(p); }
-  /// OctoMap's setClampingThresMax(p).
-  void setClampingThresMax(double p) { tree_->setClampingThresMax(p); }
-  /// OctoMap's setBBXMin(min).
-  void setBBXMin(const octomap::point3d& min) {
-    octomap::point3d p(min);  // OctoMap's setter takes a non-const reference
-    tree_->setBBXMin(p);
+  /// The data word of a node (ob_map_node_data): a colour as r | g << 8 | b << 16, a stamp.
+  std::uint32_t getNodeData(const NodeHandle& n) const {
+    std::uint32_t w = 0;
+    check(ob_map_node_data(handle(), n.c(), &w));
+    return w;
   }
-  /// OctoMap's setBBXMax(max).
-  void setBBXMax(const octomap::point3d& max) {
-    octomap::point3d p(max);
-    tree_->setBBXMax(p);
-  }
-  /// OctoMap's useBBXLimit(enable): insertPointCloud then updates only cells in the box.
-  void useBBXLimit(bool enable) { tree_->useBBXLimit(enable); }
-  /// OctoMap's bbxSet().
-  bool bbxSet() const { return tree_->bbxSet(); }
-  /// OctoMap's enableChangeDetection(enable).
-  void enableChangeDetection(bool enable) { tree_->enableChangeDetection(enable); }
-  /// OctoMap's isChangeDetectionEnabled().
-  bool isChangeDetectionEnabled() const { return tree_->isChangeDetectionEnabled(); }
-  /// OctoMap's resetChangeDetection().
-  void resetChangeDetection() { tree_->resetChangeDetection(); }
-  /// OctoMap's numChangesDetected().
-  std::size_t numChangesDetected() const { return tree_->numChangesDetected(); }
-
-  /// OctoMap's write(stream): the tree's .ot bytes.
-  bool write(std::ostream& s) const { return tree_->write(s); }
-  /// OctoMap's write(filename).
-  bool write(const std::string& filename) const { return tree_->write(filename); }
-  /// OctoMap's writeBinaryConst(stream): the occupancy as a .bt (colours or stamps not kept).
-  bool writeBinaryConst(std::ostream& s) const { return tree_->writeBinaryConst(s); }
-  /// OctoMap's writeBinary(stream): toMaxLikelihood(), prune(), then the .bt.
-  bool writeBinary(std::ostream& s) { return tree_->writeBinary(s); }
-  /// OctoMap's toMaxLikelihood(): every node clamped to the bound on its side of the threshold.
-  void toMaxLikelihood() { tree_->toMaxLikelihood(); }
-
-  /// OctoMap's tree equality: the same structure, and nodes equal as the node type compares them
-  /// (log-odds and colour, log-odds and time stamp).
-  bool operator==(const TreeMap& other) const { return *tree_ == *other.tree_; }
-  /// Not operator==.
-  bool operator!=(const TreeMap& other) const { return !(*this == other); }
-
-  /// OctoMap's tree itself, read only, for everything else OctoMap offers (iterators, queries).
-  const TREE& octree() const { return *tree_; }
 
  protected:
   /// An empty map of `resolution`; throws Error (OB_INVALID_ARGUMENT) on a bad resolution.
-  TreeMap(double resolution, const Options& options)
-      : options_(options), updater_(resolution, options), tree_(new TREE(resolution)) {}
-  /// A copy: the same tree (OctoMap's copy constructor), its own Updater.
-  TreeMap(const TreeMap& other)
-      : options_(other.options_), updater_(other.getResolution(), other.options_), tree_(copyTree(*other.tree_)) {}
-  /// Copies `other`.
-  TreeMap& operator=(const TreeMap& other) {
-    if (this != &other) {
-      TreeMap copy(other);
-      std::swap(options_, copy.options_);
-      std::swap(updater_, copy.updater_);
-      std::swap(tree_, copy.tree_);
-    }
-    return *this;
-  }
-  ~TreeMap() = default;
+  KindMap(double resolution, const Options& options) : Map(make(resolution, options)) {}
+  /// Takes ownership of a map handle of the kind.
+  explicit KindMap(ob_map* handle) : Map(handle) {}
 
-  /// Reads a .ot stream of tree type `id` into a MAP (nodes, resolution); throws Error
-  /// (OB_FORMAT) for anything else: another tree type, a .bt, a bad header, data that end early
-  /// or nest too deep.
-  template <class MAP>
-  static MAP readAs(std::istream& s, const char* id, std::size_t node_bytes, const Options& options) {
-    const std::string bytes((std::istreambuf_iterator<char>(s)), std::istreambuf_iterator<char>());
-    ReadBuffer all(bytes.data(), bytes.data() + bytes.size());
-    std::istream in(&all);
-    std::string line;
-    std::getline(in, line);
-    static const char kHeader[] = "# Octomap OcTree file";
-    if (line.compare(0, sizeof kHeader - 1, kHeader) != 0)
-      throw Error(OB_FORMAT, "not a .ot file (its first line is not \"# Octomap OcTree file\")");
-    std::string file_id;
-    unsigned size = 0;
-    double res = 0;
-    if (!readOtHeader(in, file_id, size, res)) throw Error(OB_FORMAT, "the .ot header ends before its data line");
-    if (file_id != id) throw Error(OB_FORMAT, "the file holds a " + file_id + ", not a " + id);
-    if (!(res > 0) || !std::isfinite(res)) throw Error(OB_FORMAT, "the .ot resolution is not finite and > 0");
-    const std::size_t begin = in ? all.position() : bytes.size();
-    std::size_t at = begin, nodes = 0;
-    if (at < bytes.size()) checkOtNodes(bytes, at, node_bytes, 0, nodes);
-    else if (size != 0) throw Error(OB_FORMAT, "the .ot header gives size " + std::to_string(size) + " but no data follow");
-    // (The header's size is not checked, as OctoMap does not: after deleteNode, OctoMap's own
-    // files can give a size above their nodes'.)
-    MAP map(res, options);
-    if (nodes != 0) {
-      ReadBuffer checked(bytes.data() + begin, bytes.data() + at);
-      std::istream data(&checked);
-      map.tree_->readData(data);
-    }
-    return map;
+  /// A map of the kind from the .ot bytes `b` (their id must be the kind's: OB_FORMAT).
+  static ob_map* readOt(const std::string& b, const Options& options) {
+    ob_map* m = nullptr;
+    check(ob_map_read_kind_buffer(reinterpret_cast<const std::uint8_t*>(b.data()), b.size(), &options.c(), KIND, &m));
+    return m;
   }
-
-  /// readAs() from a file; throws Error (OB_IO) where it cannot be opened.
-  template <class MAP>
-  static MAP readFileAs(const std::string& filename, const char* id, std::size_t node_bytes,
-                        const Options& options) {
+  /// readOt() of the rest of a stream.
+  static ob_map* readOt(std::istream& s, const Options& options) {
+    return readOt(std::string(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>()), options);
+  }
+  /// readOt() of a file; throws Error (OB_IO) where it cannot be opened.
+  static ob_map* readOtFile(const std::string& filename, const Options& options) {
     std::ifstream f(filename.c_str(), std::ios_base::in | std::ios_base::binary);
     if (!f) throw Error(OB_IO, "cannot open " + filename);
-    return readAs<MAP>(f, id, node_bytes, options);
+    return readOt(f, options);
   }
 
-  /// A MAP holding a copy of `tree`, parameters and all (see copyTree).
-  template <class MAP>
-  static MAP copyOf(const TREE& tree, const Options& options) {
-    MAP map(tree.getResolution(), options);
-    map.tree_ = copyTree(tree);
-    return map;
-  }
-
-  /// The map's tree, for the derived maps' own calls.
-  TREE& tree() { return *tree_; }
+  /// The node that the colour calls changed, or nullptr.
+  const NodeType* found(const octomap::OcTreeKey& key, bool there) const { return there ? search(key) : nullptr; }
 
  private:
-  /// OctoMap's deleteNodeRecurs(node, depth, max_depth, key), each node it deletes emptied first
-  /// (emptyNode).
-  bool deleteBelow(NodeType* node, unsigned depth, unsigned max_depth, const octomap::OcTreeKey& key) {
-    if (depth >= max_depth) return true;
-    const unsigned pos = octomap::computeChildIdx(key, int(OB_TREE_DEPTH - 1 - depth));
-    if (!tree_->nodeChildExists(node, pos)) {
-      if (tree_->nodeHasChildren(node) || node == tree_->getRoot()) return false;
-      tree_->expandNode(node);  // a pruned node
-    }
-    NodeType* child = tree_->getNodeChild(node, pos);
-    if (!deleteBelow(child, depth + 1, max_depth, key)) return false;
-    emptyNode(child);
-    tree_->deleteNodeChild(node, pos);
-    if (!tree_->nodeHasChildren(node)) {
-      // It goes too (but the root, which stays as a leaf): its children array first.
-      if (node != tree_->getRoot()) collapse(node);
-      return true;
-    }
-    node->updateOccupancyChildren();
-    return false;
+  static ob_map* make(double resolution, const Options& options) {
+    ob_map* m = nullptr;
+    check(ob_map_new_kind(resolution, &options.c(), KIND, &m));
+    return m;
   }
-
-  /// Deletes every node below `node`, which is deleted next, and their children arrays (Debian's
-  /// OctoMap aborts where it deletes a node that still has one).
-  void emptyNode(NodeType* node) {
-    // A node without children has no array (deleteBelow collapses a node that lost its last).
-    if (!tree_->nodeHasChildren(node)) return;
-    for (unsigned i = 0; i < 8; ++i)
-      if (tree_->nodeChildExists(node, i)) emptyNode(tree_->getNodeChild(node, i));
-    collapse(node);
+  static void setWord(octomap::ColorOcTreeNode& n, std::uint32_t w) {
+    n.setColor(std::uint8_t(w), std::uint8_t(w >> 8), std::uint8_t(w >> 16));
   }
+  static void setWord(octomap::OcTreeNodeStamped& n, std::uint32_t w) { n.setTimestamp(w); }
 
-  /// Frees the children array of `node`, whose children have none of their own: eight equal
-  /// leaves made of what is there, pruned by the tree's own pruneNode (the only call that frees
-  /// the array). Its own data change; it is deleted next.
-  void collapse(NodeType* node) {
-    for (unsigned i = 0; i < 8; ++i)
-      if (!tree_->nodeChildExists(node, i)) tree_->createNodeChild(node, i);
-    const NodeType* first = tree_->getNodeChild(node, 0);
-    for (unsigned i = 1; i < 8; ++i) tree_->getNodeChild(node, i)->copyData(*first);
-    tree_->pruneNode(node);  // always collapses: eight equal leaves
-  }
-
-  Options options_;
-  Updater updater_;
-  std::unique_ptr<TREE> tree_;
+  mutable NodeType snapshot_;
 };
 
-}  // namespace detail
-
-/// OctoMap's ColorOcTree as an octobatch map: the same nodes, colours and .ot bytes as a
-/// ColorOcTree given the same calls, its point clouds inserted through octobatch's batching
-/// and one-walk apply. Copyable; one map is used by one thread at a time.
-class ColorMap : public detail::TreeMap<octomap::ColorOcTree> {
+/// OctoMap's ColorOcTree as an octobatch map: a Map (every call, the same engine, batches and
+/// threads) whose nodes hold a colour by ColorOcTree's rules: new nodes are white, an expanded
+/// node's children take its colour, a pruned node takes the average of its children's set
+/// colours (where its first child's is set), updateInnerOccupancy() averages them into the inner
+/// nodes. Its .ot files are ColorOcTree's, byte for byte. A batch is applied as OctoMap's
+/// updateNode calls in the batch's (Morton) order, serially: a ColorOcTree's result depends on
+/// the order of distinct cells (OctoMap's own insertPointCloud takes its hash-set order).
+class ColorMap : public KindMap<octomap::ColorOcTree, OB_MAP_COLOR_OCTREE> {
  public:
   /// An empty map of `resolution` metres; throws Error (OB_INVALID_ARGUMENT) on a bad
   /// resolution or options.
-  explicit ColorMap(double resolution, const Options& options = Options()) : TreeMap(resolution, options) {}
+  explicit ColorMap(double resolution, const Options& options = Options()) : KindMap(resolution, options) {}
 
-  /// OctoMap's setNodeColor(key, r, g, b): the node, nullptr (and no change) where none.
+  /// OctoMap's setNodeColor(key, r, g, b) on the node search(key) finds: a copy of it after the
+  /// change (as search()), nullptr (and no change) where none.
   const octomap::ColorOcTreeNode* setNodeColor(const octomap::OcTreeKey& key, std::uint8_t r, std::uint8_t g,
                                                std::uint8_t b) {
-    return tree().setNodeColor(key, r, g, b);
+    return color(key, r, g, b, OB_COLOR_SET);
   }
-  /// OctoMap's setNodeColor(x, y, z, r, g, b).
+  /// OctoMap's setNodeColor(x, y, z, r, g, b): nullptr also outside the key range.
   const octomap::ColorOcTreeNode* setNodeColor(float x, float y, float z, std::uint8_t r, std::uint8_t g,
                                                std::uint8_t b) {
-    return tree().setNodeColor(x, y, z, r, g, b);
+    return color(x, y, z, r, g, b, OB_COLOR_SET);
   }
-  /// OctoMap's averageNodeColor(key, r, g, b): the mean of the node's colour and this one.
+  /// OctoMap's averageNodeColor(key, r, g, b): the mean of the node's colour (where set) and this.
   const octomap::ColorOcTreeNode* averageNodeColor(const octomap::OcTreeKey& key, std::uint8_t r, std::uint8_t g,
                                                    std::uint8_t b) {
-    return tree().averageNodeColor(key, r, g, b);
+    return color(key, r, g, b, OB_COLOR_AVERAGE);
   }
   /// OctoMap's averageNodeColor(x, y, z, r, g, b).
   const octomap::ColorOcTreeNode* averageNodeColor(float x, float y, float z, std::uint8_t r, std::uint8_t g,
                                                    std::uint8_t b) {
-    return tree().averageNodeColor(x, y, z, r, g, b);
+    return color(x, y, z, r, g, b, OB_COLOR_AVERAGE);
   }
-  /// OctoMap's integrateNodeColor(key, r, g, b): the colour weighted by the node's occupancy.
+  /// OctoMap's integrateNodeColor(key, r, g, b): the colours weighted by the node's occupancy.
   const octomap::ColorOcTreeNode* integrateNodeColor(const octomap::OcTreeKey& key, std::uint8_t r,
                                                      std::uint8_t g, std::uint8_t b) {
-    return tree().integrateNodeColor(key, r, g, b);
+    return color(key, r, g, b, OB_COLOR_INTEGRATE);
   }
   /// OctoMap's integrateNodeColor(x, y, z, r, g, b).
   const octomap::ColorOcTreeNode* integrateNodeColor(float x, float y, float z, std::uint8_t r, std::uint8_t g,
                                                      std::uint8_t b) {
-    return tree().integrateNodeColor(x, y, z, r, g, b);
+    return color(x, y, z, r, g, b, OB_COLOR_INTEGRATE);
+  }
+  /// ColorOcTreeNode's setColor on a node handle; refreshes `n`.
+  void setNodeColor(NodeHandle& n, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
+    check(ob_map_set_node_data(handle(), n.c_mut(), std::uint32_t(r) | std::uint32_t(g) << 8 | std::uint32_t(b) << 16));
+  }
+  /// ColorOcTreeNode's getColor of a node handle.
+  octomap::ColorOcTreeNode::Color getNodeColor(const NodeHandle& n) const {
+    const std::uint32_t w = getNodeData(n);
+    return octomap::ColorOcTreeNode::Color(std::uint8_t(w), std::uint8_t(w >> 8), std::uint8_t(w >> 16));
   }
 
   /// Reads a ColorOcTree's .ot stream (what ColorOcTree::write and write() give); throws Error
   /// (OB_FORMAT) for another tree type's file, a .bt or a corrupt or truncated stream.
-  static ColorMap read(std::istream& s, const Options& options = Options()) {
-    return readAs<ColorMap>(s, "ColorOcTree", kNodeBytes, options);
-  }
+  static ColorMap read(std::istream& s, const Options& options = Options()) { return ColorMap(readOt(s, options)); }
   /// read() from a file; throws Error (OB_IO) where it cannot be opened.
   static ColorMap read(const std::string& filename, const Options& options = Options()) {
-    return readFileAs<ColorMap>(filename, "ColorOcTree", kNodeBytes, options);
+    return ColorMap(readOtFile(filename, options));
   }
-  /// A copy of `tree`: its nodes, colours and parameters.
+  /// A copy of `tree`: its nodes, colours and parameters, bounding box and change-detection
+  /// switch.
   static ColorMap fromColorOcTree(const octomap::ColorOcTree& tree, const Options& options = Options()) {
-    return copyOf<ColorMap>(tree, options);
+    ColorMap map(readOt(detail::otOf(tree), options));
+    detail::takeParameters(map, tree);
+    return map;
   }
   /// A copy as an octomap::ColorOcTree: nodes, colours, parameters, bounding box.
-  std::unique_ptr<octomap::ColorOcTree> toColorOcTree() const {
-    return detail::copyTree(octree());
-  }
+  std::unique_ptr<octomap::ColorOcTree> toColorOcTree() const { return detail::treeOf<octomap::ColorOcTree>(*this); }
 
  private:
-  /// A ColorOcTree node's .ot data: its float log-odds and three colour bytes.
-  static const std::size_t kNodeBytes = sizeof(float) + 3;
+  explicit ColorMap(ob_map* handle) : KindMap(handle) {}
+  const octomap::ColorOcTreeNode* color(const octomap::OcTreeKey& key, std::uint8_t r, std::uint8_t g,
+                                        std::uint8_t b, ob_color_op op) {
+    const Key k = fromOcTreeKey(key);
+    bool there = false;
+    check(ob_map_color_node(handle(), &k, r, g, b, op, &there));
+    return found(key, there);
+  }
+  const octomap::ColorOcTreeNode* color(float x, float y, float z, std::uint8_t r, std::uint8_t g, std::uint8_t b,
+                                        ob_color_op op) {
+    octomap::OcTreeKey key;
+    return coordToKeyChecked(octomap::point3d(x, y, z), key) ? color(key, r, g, b, op) : nullptr;
+  }
 };
 
-/// OctoMap's OcTreeStamped as an octobatch map: the same nodes, time stamps and .ot bytes as an
-/// OcTreeStamped given the same calls, its point clouds inserted through octobatch's batching
-/// and one-walk apply. The stamps are OctoMap's own, time(NULL) when a node is updated. Copyable;
-/// one map is used by one thread at a time.
-class StampedMap : public detail::TreeMap<octomap::OcTreeStamped> {
+/// OctoMap's OcTreeStamped as an octobatch map: a Map whose nodes hold the time of their last
+/// update by OcTreeStamped's rules (an update and the re-evaluation of an inner node set it;
+/// only nodes of equal stamps are pruned). The time comes from setClock() (the system clock,
+/// OctoMap's time(NULL), by default), read once per operation: an insert stamps all its nodes
+/// alike, where OctoMap's would differ if the second changed during it. Its .ot files are
+/// OcTreeStamped's (which hold no stamps), byte for byte.
+class StampedMap : public KindMap<octomap::OcTreeStamped, OB_MAP_OCTREE_STAMPED> {
  public:
   /// An empty map of `resolution` metres; throws Error (OB_INVALID_ARGUMENT) on a bad
   /// resolution or options.
-  explicit StampedMap(double resolution, const Options& options = Options()) : TreeMap(resolution, options) {}
+  explicit StampedMap(double resolution, const Options& options = Options()) : KindMap(resolution, options) {}
 
-  /// OctoMap's getLastUpdateTime(): the root's time stamp, that of the last update (0 for an
-  /// empty map, where OctoMap's would read a null root).
-  unsigned int getLastUpdateTime() const { return size() == 0 ? 0 : octree().getRoot()->getTimestamp(); }
-  /// OctoMap's degradeOutdatedNodes(time_thres): every leaf not updated in the last
+  /// Where the time (seconds) comes from: `clock(user)`, called on the thread that uses the map,
+  /// once per operation; nullptr for the system clock. It must outlive the map and its copies,
+  /// and must not use the map.
+  void setClock(ob_clock clock, void* user = nullptr) { check(ob_map_set_clock(handle(), clock, user)); }
+
+  /// OctoMap's getLastUpdateTime(): the root's time stamp (0 for an empty map, where OctoMap's
+  /// would read a null root).
+  unsigned int getLastUpdateTime() const {
+    std::uint32_t t = 0;
+    check(ob_map_last_update_time(handle(), &t));
+    return t;
+  }
+  /// OctoMap's degradeOutdatedNodes(time_thres): every occupied leaf not updated in the last
   /// `time_thres` seconds gets one miss.
-  void degradeOutdatedNodes(unsigned int time_thres) { tree().degradeOutdatedNodes(time_thres); }
+  void degradeOutdatedNodes(unsigned int time_thres) { check(ob_map_degrade_outdated_nodes(handle(), time_thres)); }
+  /// OcTreeNodeStamped's getTimestamp of a node handle.
+  unsigned int getNodeTimestamp(const NodeHandle& n) const { return getNodeData(n); }
+  /// OcTreeNodeStamped's setTimestamp on a node handle; refreshes `n`.
+  void setNodeTimestamp(NodeHandle& n, unsigned int t) { check(ob_map_set_node_data(handle(), n.c_mut(), t)); }
 
   /// Reads an OcTreeStamped's .ot stream (log-odds only, as OctoMap writes it: the stamps read
   /// as 0); throws Error (OB_FORMAT) for another tree type's file, a .bt or a corrupt stream.
   static StampedMap read(std::istream& s, const Options& options = Options()) {
-    return readAs<StampedMap>(s, "OcTreeStamped", sizeof(float), options);
+    return StampedMap(readOt(s, options));
   }
   /// read() from a file; throws Error (OB_IO) where it cannot be opened.
   static StampedMap read(const std::string& filename, const Options& options = Options()) {
-    return readFileAs<StampedMap>(filename, "OcTreeStamped", sizeof(float), options);
+    return StampedMap(readOtFile(filename, options));
   }
-  /// A copy of `tree`: its nodes, stamps and parameters.
+  /// A copy of `tree`: its nodes, stamps and parameters, bounding box and change-detection
+  /// switch.
   static StampedMap fromOcTreeStamped(const octomap::OcTreeStamped& tree, const Options& options = Options()) {
-    return copyOf<StampedMap>(tree, options);
+    StampedMap map(readOt(detail::otOf(tree), options));
+    detail::takeParameters(map, tree);
+    std::vector<std::uint32_t> stamps;
+    stamps.reserve(tree.size());
+    for (auto it = tree.begin_tree(), end = tree.end_tree(); it != end; ++it) stamps.push_back(it->getTimestamp());
+    check(ob_map_set_data(map.handle(), stamps.data(), stamps.size()));
+    return map;
   }
   /// A copy as an octomap::OcTreeStamped: nodes, stamps, parameters, bounding box.
   std::unique_ptr<octomap::OcTreeStamped> toOcTreeStamped() const {
-    return detail::copyTree(octree());
+    std::unique_ptr<octomap::OcTreeStamped> tree = detail::treeOf<octomap::OcTreeStamped>(*this);
+    const std::vector<std::uint32_t> stamps = detail::dataOf(*this);
+    std::size_t i = 0;
+    for (auto it = tree->begin_tree(), end = tree->end_tree(); it != end && i < stamps.size(); ++it)
+      it->setTimestamp(stamps[i++]);
+    return tree;
   }
+
+ private:
+  explicit StampedMap(ob_map* handle) : KindMap(handle) {}
 };
 
 // ============================================================================================

@@ -20,6 +20,7 @@
 #![deny(unsafe_op_in_unsafe_fn, clippy::undocumented_unsafe_blocks)]
 
 mod batch;
+mod kinds;
 mod map;
 mod nodes;
 mod ray;
@@ -29,6 +30,7 @@ mod tree;
 mod updater;
 
 pub use batch::*;
+pub use kinds::*;
 pub use map::*;
 pub use nodes::*;
 pub use ray::*;

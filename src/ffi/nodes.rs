@@ -332,3 +332,39 @@ pub unsafe extern "C" fn ob_map_update_occupancy_children(
         )
     }
 }
+
+/// The data beside the node's log-odds, to `*out`: a colour map's colour as
+/// `r | g << 8 | b << 16` (ColorOcTreeNode's `getColor`), a stamped map's time stamp
+/// (OcTreeNodeStamped's `getTimestamp`), 0 for an `OcTree`.
+///
+/// # Safety
+/// `map` NULL or live; `out` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_node_data(
+    map: *const ob_map,
+    node: NodeHandle,
+    out: *mut u32,
+) -> ob_status {
+    // SAFETY: the pointers are as the caller promises.
+    unsafe { query(map, node, out, |m, h| m.node_data_word(h)) }
+}
+
+/// Sets the data beside the node's log-odds (ColorOcTreeNode's `setColor`, as
+/// `r | g << 8 | b << 16`; OcTreeNodeStamped's `setTimestamp`); refreshes `*node`.
+/// `OB_INVALID_ARGUMENT` for an `OcTree`, whose nodes hold none.
+///
+/// # Safety
+/// `map` NULL or live; `node` NULL or readable and writable.
+#[no_mangle]
+pub unsafe extern "C" fn ob_map_set_node_data(
+    map: *mut ob_map,
+    node: *mut NodeHandle,
+    data: u32,
+) -> ob_status {
+    // SAFETY: the pointers are as the caller promises.
+    unsafe {
+        change(map, node, std::ptr::null_mut::<()>(), |m, h| {
+            m.set_node_data_word(h, data)
+        })
+    }
+}

@@ -590,8 +590,11 @@ impl Map {
         Self::read(&read_file(path.as_ref())?, options)
     }
 
-    /// Reads the `.ot` node data at byte `start` of `data`, holding `size` nodes, into this
-    /// (new) map.
+    /// Reads the `.ot` node data at byte `start` of `data` into this (new) map, where the header's
+    /// `size` is not 0. As OctoMap's `AbstractOcTree::read`, the header's size is not checked
+    /// against the nodes (after `deleteNode`, OctoMap's and the map's own files can give a size
+    /// above the nodes'); the map's size becomes the nodes read, as OctoMap's `readData` counts
+    /// them.
     fn read_data(&mut self, data: &[u8], start: usize, size: u64) -> Result<()> {
         if size == 0 {
             return Ok(());
@@ -609,14 +612,9 @@ impl Map {
             (0, 0),
             0,
             &mut nodes,
-            size,
+            u64::MAX,
             &mut negative_zero
         ))?;
-        if nodes != size {
-            return Err(format_error(format!(
-                "tree size mismatch: the header says {size} nodes, the data holds {nodes}"
-            )));
-        }
         self.changed();
         self.arena = arena;
         self.data = node_data;

@@ -80,6 +80,15 @@ impl Data {
         }
     }
 
+    /// The bytes they hold.
+    pub fn bytes(&self) -> usize {
+        match self {
+            Data::Plain => 0,
+            Data::Color(v) => v.capacity() * std::mem::size_of::<[Rgb; 8]>(),
+            Data::Stamp(v) => v.capacity() * std::mem::size_of::<[Stamp; 8]>(),
+        }
+    }
+
     /// The map kind they belong to.
     pub fn kind(&self) -> MapKind {
         match self {

@@ -225,10 +225,11 @@ impl Map {
         }
     }
 
-    /// Bytes the map holds: the node store (blocks and free list, by capacity) and the `Map`
-    /// itself; not the scratch buffers of `insert_point_cloud` or the change-detection set.
+    /// Bytes the map holds: the node store (blocks, their colours or stamps, and the free list, by
+    /// capacity) and the `Map` itself; not the scratch buffers of `insert_point_cloud` or the
+    /// change-detection set.
     pub fn memory_usage(&self) -> usize {
-        std::mem::size_of::<Map>() + self.arena.bytes()
+        std::mem::size_of::<Map>() + self.arena.bytes() + self.data.bytes()
     }
 
     /// OctoMap's `getMetricMin` (the non-const version): the minimum corner over all leaves,

@@ -301,7 +301,7 @@ impl Arena {
                 let b = check_index(self.blocks.len());
                 if self.blocks.len() == self.blocks.capacity() {
                     // Grow by a quarter: memoryUsage stays close to what the tree needs.
-                    let more = (self.blocks.len() / 4).max(1024);
+                    let more = (self.blocks.len() / 4).max(64);
                     crate::memory::reserve_or_unwind(&mut self.blocks, more, "the map's nodes");
                 }
                 self.blocks.push(block);
@@ -342,7 +342,7 @@ pub(crate) fn put_data<P: Payload>(data: &mut Vec<[P; 8]>, b: u32, d: [P; 8]) {
         data[i] = d;
     } else {
         if data.len() == data.capacity() {
-            let more = (data.len() / 4).max(1024);
+            let more = (data.len() / 4).max(64);
             crate::memory::reserve_or_unwind(data, more, "the map's node data");
         }
         data.push(d);
