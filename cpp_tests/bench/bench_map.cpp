@@ -9,6 +9,7 @@
 //
 //   bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3] [--scans N]
 //             [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N] [--rays 0.1]
+//             [--kinds 0.1]
 //
 // --busy N runs N competing processes that spin for the whole run (0: one per core): the
 // "busy machine" mode, in which a robot's other work takes the cores.
@@ -27,6 +28,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "bench_util.hpp"
@@ -137,6 +139,59 @@ void printQueries(const char* what, const QueryTimes& q, size_t n) {
 
 }  // namespace
 
+/// A new OctoMap tree of `res`.
+template <class T>
+T* make(double res, std::true_type) {
+  return new T(res);
+}
+/// A new octobatch map of `res` on 1 thread.
+template <class T>
+T* make(double res, std::false_type) {
+  return new T(res, octobatch::Options().threads(1));
+}
+
+/// Seconds that inserting every scan into a new `T` of `res` takes, and the tree.
+template <class T>
+double insertAll(std::unique_ptr<T>& t, const std::vector<Scan>& scans, double res) {
+  t.reset(make<T>(res, std::is_base_of<octomap::AbstractOcTree, T>()));
+  const double t0 = now();
+  for (const Scan& s : scans) t->insertPointCloud(s.cloud, s.origin);
+  return now() - t0;
+}
+
+/// ColorMap and StampedMap beside Map (1 thread) and beside OctoMap's ColorOcTree and
+/// OcTreeStamped, on the same scans, all five in each round; the ratios are per round.
+void kinds(const std::vector<Scan>& scans, double res, unsigned rounds) {
+  std::vector<double> color_map, stamped_map, color_octomap, stamped_octomap;
+  bool color_equal = true, stamped_equal = true;
+  for (unsigned r = 0; r < rounds; ++r) {
+    std::unique_ptr<octobatch::Map> m;
+    std::unique_ptr<octobatch::ColorMap> c;
+    std::unique_ptr<octobatch::StampedMap> st;
+    std::unique_ptr<octomap::ColorOcTree> ct;
+    std::unique_ptr<octomap::OcTreeStamped> stt;
+    const double tm = insertAll(m, scans, res), tc = insertAll(c, scans, res), ts = insertAll(st, scans, res);
+    const double tct = insertAll(ct, scans, res), tst = insertAll(stt, scans, res);
+    color_map.push_back(tc / tm);
+    stamped_map.push_back(ts / tm);
+    color_octomap.push_back(tct / tc);
+    stamped_octomap.push_back(tst / ts);
+    // (OcTreeStamped's stamps are time(NULL) per node, so a scan across a second may prune
+    // otherwise: its .ot can differ by chance, and is reported, not fatal.)
+    color_equal = color_equal && c->writeToBuffer().str() == otBytes(*ct);
+    stamped_equal = stamped_equal && st->writeToBuffer().str() == otBytes(*stt);
+  }
+  std::printf("\ncorridor %.2f m, 1 thread, medians of %u rounds' ratios: ColorMap time / Map time %.2f "
+              "(%.2f-%.2f), StampedMap / Map %.2f (%.2f-%.2f); ColorMap %.2fx ColorOcTree, StampedMap %.2fx "
+              "OcTreeStamped%s%s\n",
+              res, rounds, median(color_map), *std::min_element(color_map.begin(), color_map.end()),
+              *std::max_element(color_map.begin(), color_map.end()), median(stamped_map),
+              *std::min_element(stamped_map.begin(), stamped_map.end()),
+              *std::max_element(stamped_map.begin(), stamped_map.end()), median(color_octomap),
+              median(stamped_octomap), color_equal ? "" : "  (ColorMap's .ot differed from ColorOcTree's)",
+              stamped_equal ? "" : "  (StampedMap's .ot differed from OcTreeStamped's)");
+}
+
 int main(int argc, char** argv) {
   std::map<std::string, std::string> opt = {{"resolutions", "0.05,0.1,0.2,0.6"},
                                             {"threads", "1,2"},
@@ -147,7 +202,8 @@ int main(int argc, char** argv) {
                                             {"graph", "corridor.graph"},
                                             {"data", OCTOMAP_DATA_DIR},
                                             {"busy", "off"},
-                                            {"rays", "0.1"}};
+                                            {"rays", "0.1"},
+                                            {"kinds", "0.1"}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a.rfind("--", 0) == 0 && i + 1 < argc && opt.count(a.substr(2))) {
@@ -157,7 +213,8 @@ int main(int argc, char** argv) {
                    "usage: bench_map [--resolutions 0.05,0.1,0.2,0.6] [--threads 1,2] [--repeats 3]\n"
                    "  [--octomap-repeats N (default: --repeats)] [--scans N]\n"
                    "  [--queries 200000] [--graph corridor.graph] [--data DIR] [--busy N (0: one per core)]\n"
-                   "  [--rays RES (insertPointCloudRays on scan.dat at RES, 0: off)]\n");
+                   "  [--rays RES (insertPointCloudRays on scan.dat at RES, 0: off)]\n"
+                   "  [--kinds RES (ColorMap and StampedMap beside Map on the corridor set at RES, 0: off)]\n");
       return 2;
     }
   }
@@ -275,6 +332,8 @@ int main(int argc, char** argv) {
                   rays_res, scan.size(), median(to), median(tm), median(ratio), ratio.size(), ratio.front(),
                   ratio.back());
     }
+    const double kinds_res = std::atof(opt["kinds"].c_str());
+    if (kinds_res > 0) kinds(scans, kinds_res, std::max(repeats, octomap_repeats));
     if (nq) {
       octomap::OcTree geb(0.1);
       if (!geb.readBinary(data + "/geb079.bt")) throw std::runtime_error("cannot read geb079.bt");

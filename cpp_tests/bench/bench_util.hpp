@@ -50,8 +50,9 @@ inline double now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-/// The .ot bytes of a tree (OcTree::write).
-inline std::string otBytes(const octomap::OcTree& t) {
+/// The .ot bytes of an OctoMap tree (its write()).
+template <class TREE>
+std::string otBytes(const TREE& t) {
   std::ostringstream s(std::ios_base::out | std::ios_base::binary);
   t.write(s);
   return s.str();

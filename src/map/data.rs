@@ -255,9 +255,10 @@ impl Map {
         }
         match &self.clock {
             Some(c) => c(),
-            None => std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_secs() as u32),
+            // OctoMap's own clock: C's time(), which reads a coarser clock than SystemTime::now
+            // (so the two can disagree for a few milliseconds after each second).
+            // SAFETY: time() with a null pointer only returns the time.
+            None => (unsafe { libc::time(std::ptr::null_mut()) }) as u32,
         }
     }
 

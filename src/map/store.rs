@@ -88,6 +88,9 @@ pub(crate) trait Payload:
 {
     /// A new node's data (the node type's constructor).
     const NEW: Self;
+    /// Whether updates change the data ([`Payload::updated`] and [`Payload::inner`] are not
+    /// the identity): only then are they called.
+    const TIMED: bool;
     /// Whether a node is pruned right after each update below it, as OctoMap's `updateNode`
     /// does, instead of once when a batch leaves it: where expanding a pruned node does not give
     /// back its children's own data (a colour map's averaged colours), the order shows.
@@ -108,6 +111,7 @@ pub(crate) trait Payload:
 /// `OcTreeNode`: no data.
 impl Payload for () {
     const NEW: Self = ();
+    const TIMED: bool = false;
     const PRUNE_AT_ONCE: bool = false;
     #[inline(always)]
     fn updated(self, _: u32) -> Self {}
@@ -156,6 +160,7 @@ impl Rgb {
 /// node takes its first child's colour, then (where that is set) the average of the set ones.
 impl Payload for Rgb {
     const NEW: Self = Rgb::WHITE;
+    const TIMED: bool = false;
     const PRUNE_AT_ONCE: bool = true;
     #[inline]
     fn updated(self, _: u32) -> Self {
@@ -190,6 +195,7 @@ pub struct Stamp(pub u32);
 
 impl Payload for Stamp {
     const NEW: Self = Stamp(0);
+    const TIMED: bool = true;
     const PRUNE_AT_ONCE: bool = false;
     #[inline]
     fn updated(self, now: u32) -> Self {

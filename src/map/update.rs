@@ -100,7 +100,9 @@ pub(crate) fn finalize<S: Store>(store: &mut S, block: u32, slot: usize, now: u3
     let c = store.block(block).child[slot];
     if c < LEAF {
         store.block_mut(block).value[slot] = store.block(c).max_child();
-        store.map_data(block, slot, |d| d.inner(now));
+        if S::P::TIMED {
+            store.map_data(block, slot, |d| d.inner(now));
+        }
     }
     0
 }
@@ -365,7 +367,7 @@ impl<'a, S: Store> Walker<'a, S> {
             Change::Set(value) => value,
         };
         blk.value[node.slot as usize] = v;
-        if let Change::Add(_) = change {
+        if let (Change::Add(_), true) = (change, S::P::TIMED) {
             let now = self.now;
             (self.store).map_data(node.block, node.slot as usize, |d| d.updated(now));
         }
