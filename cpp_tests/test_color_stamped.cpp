@@ -14,7 +14,8 @@
 // Files and copies: write/read both ways with OctoMap, writeBinary (with its toMaxLikelihood and
 // prune), toColorOcTree/fromColorOcTree and
 // toOcTreeStamped/fromOcTreeStamped keep nodes, colours, stamps and parameters; copies are equal
-// and independent.
+// and independent. The injectable clock stamps as OctoMap's time(NULL) would, and
+// degradeOutdatedNodes measures from it.
 //
 // Bad input: a file of another tree type, a .bt, every truncation of a small file, seeded byte
 // flips and a file nested below depth 16 give OB_FORMAT; a missing file OB_IO; bad
@@ -258,6 +259,12 @@ void degrade(const Scans& s, double res) {
   ref.degradeOutdatedNodes(100);
   map.degradeOutdatedNodes(100);
   compare("degradeOutdatedNodes(100)", ref, map);
+  // integrateMissNoTime on the root: one miss, its stamp kept.
+  ref.integrateMissNoTime(ref.getRoot());
+  octobatch::NodeHandle root = map.getRoot();
+  map.integrateMissNoTime(root);
+  compare("integrateMissNoTime", ref, map);
+  CHECK(map.getKind() == OB_MAP_OCTREE_STAMPED && octobatch::Map(0.1).getKind() == OB_MAP_OCTREE);
   // OcTreeStamped's .ot holds no stamps: read back, they are 0 as in OctoMap's reading.
   std::istringstream in(ot(map), std::ios_base::in | std::ios_base::binary);
   const octobatch::StampedMap read = octobatch::StampedMap::read(in);
@@ -266,6 +273,107 @@ void degrade(const Scans& s, double res) {
 }
 
 void deletes(octomap::ColorOcTree& ref, octobatch::ColorMap& map);
+
+bool straddled(std::time_t start);
+
+/// A stamped map's clock for the tests: the time in `*user`.
+std::uint32_t fixedClock(void* user) { return *static_cast<const std::uint32_t*>(user); }
+
+/// The injectable clock: one insert into an empty tree stamps every node with the clock's time,
+/// which is OctoMap's tree with its stamps (all of one second) set to it; degradeOutdatedNodes
+/// measures from the clock (one second past the threshold degrades, the threshold itself does
+/// not); copies share the clock.
+void clock(const octomap::Pointcloud& cloud, double res) {
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    octomap::OcTreeStamped ref(res);
+    octobatch::StampedMap map(res, octobatch::Options().threads(2));
+    std::uint32_t t = 1234;
+    map.setClock(fixedClock, &t);
+    const std::time_t start = std::time(nullptr);
+    {
+      maptest::QuietStderr quiet;
+      ref.insertPointCloud(cloud, point3d(0, 0, 0));
+    }
+    map.insertPointCloud(cloud, point3d(0, 0, 0));
+    if (straddled(start)) continue;  // OctoMap's stamps of two seconds: try again
+    for (auto it = ref.begin_tree(), end = ref.end_tree(); it != end; ++it) it->setTimestamp(1234);
+    compare("StampedMap with a clock", ref, map);
+    CHECK(map.getLastUpdateTime() == 1234);
+    // OctoMap degrades where time(NULL) - 1234 > 100, which holds today.
+    octomap::OcTreeStamped degraded(ref);
+    degraded.degradeOutdatedNodes(100);
+    octobatch::StampedMap copy(map);
+    t = 1334;
+    copy.degradeOutdatedNodes(100);
+    CHECK_MSG(copy == map, "degradeOutdatedNodes(100) at 100 s degraded");
+    t = 1335;
+    copy.degradeOutdatedNodes(100);
+    CHECK_MSG(ot(copy) == ot(degraded), "degradeOutdatedNodes(100) at 101 s differs from OctoMap's");
+    CHECK(copy.getLastUpdateTime() == 1234);
+    // A later insert takes the clock's new time.
+    t = 2000;
+    copy.updateNode(point3d(0.05f, 0.05f, 0.05f), true);
+    CHECK(copy.getLastUpdateTime() == 2000 && copy.search(point3d(0.05f, 0.05f, 0.05f))->getTimestamp() == 2000);
+    // Back to the system clock.
+    copy.setClock(nullptr);
+    copy.updateNode(point3d(0.05f, 0.05f, 0.05f), true);
+    CHECK(copy.getLastUpdateTime() + 1 >= unsigned(std::time(nullptr)));
+    return;
+  }
+  test::fail("every insert straddled a second, five times");
+}
+
+/// Calls of one kind on another, and the C ABI's checks: OB_INVALID_ARGUMENT or OB_FORMAT, the
+/// map unchanged.
+void kinds(const octomap::Pointcloud& cloud) {
+  octobatch::Map plain(0.1);
+  plain.insertPointCloud(cloud, point3d(0, 0, 0));
+  const std::string before = ot(plain);
+  const ob_key k = octobatch::fromOcTreeKey(plain.coordToKey(cloud[0]));
+  bool found = false;
+  std::uint32_t w = 0;
+  CHECK(ob_map_color_node(plain.handle(), &k, 1, 2, 3, OB_COLOR_SET, &found) == OB_INVALID_ARGUMENT);
+  CHECK(ob_map_last_update_time(plain.handle(), &w) == OB_INVALID_ARGUMENT);
+  CHECK(ob_map_degrade_outdated_nodes(plain.handle(), 1) == OB_INVALID_ARGUMENT);
+  CHECK(ob_map_search_data(plain.handle(), &k, 0, &found, &w) == OB_OK && found && w == 0);
+  CHECK(ob_map_search_data(plain.handle(), &k, 17, &found, &w) == OB_INVALID_ARGUMENT);
+  CHECK(ob_map_search_data(plain.handle(), nullptr, 0, &found, &w) == OB_NULL_ARGUMENT);
+  std::size_t n = 1;
+  CHECK(ob_map_get_data(plain.handle(), nullptr, 0, &n) == OB_OK && n == 0);
+  CHECK(ob_map_set_data(plain.handle(), nullptr, 0) == OB_OK);
+  octobatch::NodeHandle root = plain.getRoot();
+  CHECK(ob_map_set_node_data(plain.handle(), root.c_mut(), 5) == OB_INVALID_ARGUMENT);
+  CHECK(ot(plain) == before);
+
+  octobatch::ColorMap color(0.1);
+  color.insertPointCloud(cloud, point3d(0, 0, 0));
+  const std::string cbefore = ot(color);
+  CHECK(ob_map_color_node(color.handle(), &k, 1, 2, 3, 7, &found) == OB_INVALID_ARGUMENT);
+  CHECK(ob_map_color_node(color.handle(), nullptr, 1, 2, 3, OB_COLOR_SET, &found) == OB_NULL_ARGUMENT);
+  CHECK(ob_map_last_update_time(color.handle(), &w) == OB_INVALID_ARGUMENT);
+  CHECK(ob_map_get_data(color.handle(), &w, 1, &n) == OB_INVALID_ARGUMENT && n == color.calcNumNodes());
+  std::vector<std::uint32_t> words(n - 1, 0);
+  CHECK(ob_map_set_data(color.handle(), words.data(), words.size()) == OB_INVALID_ARGUMENT);
+  CHECK(ob_map_swap_content(color.handle(), plain.handle()) == OB_INVALID_ARGUMENT);
+  CHECK(ot(color) == cbefore && ot(plain) == before);
+  ob_map* m = nullptr;
+  CHECK(ob_map_new_kind(0.1, nullptr, 3, &m) == OB_INVALID_ARGUMENT && m == nullptr);
+  CHECK(ob_map_new_kind(-1, nullptr, OB_MAP_COLOR_OCTREE, &m) == OB_INVALID_ARGUMENT && m == nullptr);
+  ob_map_kind kind = 9;
+  CHECK(ob_map_get_kind(color.handle(), &kind) == OB_OK && kind == OB_MAP_COLOR_OCTREE);
+  // Files of one kind read as another: OB_FORMAT.
+  CHECK(statusOf([&] { octobatch::Map::readBuffer(cbefore.data(), cbefore.size()); }) == OB_FORMAT);
+  CHECK(ob_map_read_kind_buffer(reinterpret_cast<const std::uint8_t*>(before.data()), before.size(), nullptr,
+                                OB_MAP_OCTREE_STAMPED, &m) == OB_FORMAT &&
+        m == nullptr);
+  CHECK(ob_map_read_kind_buffer(reinterpret_cast<const std::uint8_t*>(cbefore.data()), cbefore.size(), nullptr, 5,
+                                &m) == OB_INVALID_ARGUMENT);
+  // The colour of a node handle.
+  octobatch::NodeHandle croot = color.getRoot();
+  color.setNodeColor(croot, 10, 20, 30);
+  const octomap::ColorOcTreeNode::Color c = color.getNodeColor(croot);
+  CHECK(c.r == 10 && c.g == 20 && c.b == 30);
+}
 
 void singleUpdates() {
   octomap::ColorOcTree ref(0.05);
@@ -480,6 +588,8 @@ int main() {
       }
       if (!test::light()) colorScans(dat, 0.05, 0);
       degrade(corridor, 0.1);
+      clock(dat.clouds[0], 0.1);
+      kinds(dat.clouds[0]);
       badInput(geb079);
     } else {
       test::fail("loading the example data failed");

@@ -163,7 +163,7 @@ double insertAll(std::unique_ptr<T>& t, const std::vector<Scan>& scans, double r
 /// OcTreeStamped, on the same scans, all five in each round; the ratios are per round.
 void kinds(const std::vector<Scan>& scans, double res, unsigned rounds) {
   std::vector<double> color_map, stamped_map, color_octomap, stamped_octomap;
-  bool color_equal = true, stamped_equal = true;
+  bool color_equal = true;
   for (unsigned r = 0; r < rounds; ++r) {
     std::unique_ptr<octobatch::Map> m;
     std::unique_ptr<octobatch::ColorMap> c;
@@ -176,20 +176,18 @@ void kinds(const std::vector<Scan>& scans, double res, unsigned rounds) {
     stamped_map.push_back(ts / tm);
     color_octomap.push_back(tct / tc);
     stamped_octomap.push_back(tst / ts);
-    // (OcTreeStamped's stamps are time(NULL) per node, so a scan across a second may prune
-    // otherwise: its .ot can differ by chance, and is reported, not fatal.)
+    // (The stamped trees are not compared: their stamps are the seconds of two different runs,
+    // and only equal stamps prune. test_color_stamped compares them scan by scan.)
     color_equal = color_equal && c->writeToBuffer().str() == otBytes(*ct);
-    stamped_equal = stamped_equal && st->writeToBuffer().str() == otBytes(*stt);
   }
   std::printf("\ncorridor %.2f m, 1 thread, medians of %u rounds' ratios: ColorMap time / Map time %.2f "
               "(%.2f-%.2f), StampedMap / Map %.2f (%.2f-%.2f); ColorMap %.2fx ColorOcTree, StampedMap %.2fx "
-              "OcTreeStamped%s%s\n",
+              "OcTreeStamped%s\n",
               res, rounds, median(color_map), *std::min_element(color_map.begin(), color_map.end()),
               *std::max_element(color_map.begin(), color_map.end()), median(stamped_map),
               *std::min_element(stamped_map.begin(), stamped_map.end()),
               *std::max_element(stamped_map.begin(), stamped_map.end()), median(color_octomap),
-              median(stamped_octomap), color_equal ? "" : "  (ColorMap's .ot differed from ColorOcTree's)",
-              stamped_equal ? "" : "  (StampedMap's .ot differed from OcTreeStamped's)");
+              median(stamped_octomap), color_equal ? "" : "  (ColorMap's .ot differed from ColorOcTree's)");
 }
 
 int main(int argc, char** argv) {

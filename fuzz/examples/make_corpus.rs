@@ -431,11 +431,22 @@ fn sequences(c: &mut Corpus, scan: &[Point3]) {
     nodes.extend_from_slice(&[25 | 0x80, 0xff, 0, 0, 4, 0]); // a second map
     nodes.extend_from_slice(&[92 | 0x80, 0xff, 1, 0, 0, 8]); // the first map's child on it
     seeds.push(("node-handles".to_string(), nodes));
+    // Map kinds: a colour map and a stamped map (ob_map_new_kind), a scan inserted into each,
+    // then every call of op 93 on a key near the scan (colours, data, stamps, the clock).
+    let mut kinds = Vec::new();
+    for kind in [1u8, 2] {
+        kinds.extend_from_slice(&[26, 0xff, 0, 0, 4, 0, kind]); // ob_map_new_kind(0.1, ...)
+        kinds.extend_from_slice(&abi_insert(&scan[2500..]));
+        for call in 0..8 {
+            kinds.extend_from_slice(&[93, 0xff, 1, 0x88, 0x08, call, 0, 0, 0, 0]);
+        }
+    }
+    seeds.push(("map-kinds".to_string(), kinds));
     // Every operation with valid pointers, on handles that hold something: two threads and the
     // k-d method (a distribution), a scan batched, applied and inserted with change detection
     // on, then the rest in order (each with the arguments that zeros decode to), the frees
-    // last; in two halves (the two codes of ob_map_new and ob_updater_new one in each), for the
-    // calls an execution makes at most.
+    // last; in two halves (ob_map_new and ob_map_new_kind, and the two codes of ob_updater_new,
+    // one in each), for the calls an execution makes at most.
     let frees = [3u8, 16, 23, 27, 71, 83, 88];
     let setup = [1u8, 2, 15, 22, 25, 26, 66, 5, 47, 43];
     let rest: Vec<u8> = (0..OPS)
@@ -450,7 +461,12 @@ fn sequences(c: &mut Corpus, scan: &[Point3]) {
             0,
             2,
             3,
-            0, // ob_map_new(0.1, 2 threads, kd balanced)
+            0, // ob_map_new(0.1, 2 threads, kd balanced); the second: ob_map_new_kind, a stamped map
+        ];
+        if i == 1 {
+            seed.push(2);
+        }
+        seed.extend_from_slice(&[
             66,
             0xff,
             1, // ob_map_enable_change_detection
@@ -464,7 +480,7 @@ fn sequences(c: &mut Corpus, scan: &[Point3]) {
             0xff, // ob_batch_new
             22,
             0xff, // ob_key_ray_new
-        ];
+        ]);
         seed.extend_from_slice(&abi_update(scan)); // ob_updater_compute_update
         seed.extend_from_slice(&[47, 0xff, 0, 0]); // ob_map_apply_batch
         seed.extend_from_slice(&abi_insert(&scan[2500..])); // ob_map_insert_point_cloud

@@ -18,7 +18,7 @@ pub const MAX_CALLS: usize = 64;
 
 /// The number of operations: an op byte picks operation `(byte & 127) % OPS` on slot
 /// `byte >> 7`.
-pub const OPS: u8 = 93;
+pub const OPS: u8 = 94;
 
 /// Resolutions handed to `ob_updater_new` and `ob_map_new` (valid and invalid ones).
 const RESOLUTIONS: [f64; 12] = [
@@ -71,6 +71,14 @@ const DOUBLES: [f64; 12] = [
 
 /// Depths (17 and more are invalid).
 const DEPTHS: [u32; 8] = [0, 16, 1, 15, 12, 8, 17, u32::MAX];
+/// Map kinds handed to `ob_map_new_kind` (the three and two that are none).
+const KINDS: [ob_map_kind; 5] = [
+    OB_MAP_OCTREE,
+    OB_MAP_COLOR_OCTREE,
+    OB_MAP_OCTREE_STAMPED,
+    3,
+    u32::MAX,
+];
 
 /// The expanded size above which `ob_map_expand` is not called on a map.
 const MAX_EXPANDED_LEAVES: f64 = 50_000.0;
@@ -78,6 +86,8 @@ const MAX_EXPANDED_LEAVES: f64 = 50_000.0;
 /// Output values that no call writes: a call that fails must leave them so.
 const SENTINEL_F64: f64 = -12345.5;
 const SENTINEL_USIZE: usize = 0xdead_beef;
+/// A `u32` that no call is expected to write.
+const SENTINEL_U32: u32 = 0xdead_beef;
 
 /// The view pointer that no call writes (dangling, never read): a failed view call must leave
 /// it so.
@@ -1001,7 +1011,7 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             }
         }
         // --- map: lifetime and parameters --------------------------------------------------
-        25 | 26 => {
+        25 => {
             let res = input.pick(&RESOLUTIONS);
             let o = options(input);
             let mut out = null_mut();
@@ -1009,6 +1019,26 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
                 ob_map_new(res, opt_const(v(1), &o), opt(v(2), &mut out)),
                 "ob_map_new",
             );
+            keep(ok, &mut h.maps[s], out, ob_map_free);
+        }
+        26 => {
+            // A map of a kind (OcTree, ColorOcTree, OcTreeStamped, or none such), on which
+            // every other operation then runs.
+            let res = input.pick(&RESOLUTIONS);
+            let o = options(input);
+            let kind = input.pick(&KINDS);
+            let mut out = null_mut();
+            let ok = check(
+                ob_map_new_kind(res, opt_const(v(1), &o), kind, opt(v(2), &mut out)),
+                "ob_map_new_kind",
+            );
+            if ok {
+                let mut k = 99;
+                assert!(check(ob_map_get_kind(out, &mut k), "ob_map_get_kind"));
+                assert_eq!(k, kind, "ob_map_get_kind");
+            } else {
+                assert!(out.is_null(), "ob_map_new_kind failed and wrote a map");
+            }
             keep(ok, &mut h.maps[s], out, ob_map_free);
         }
         27 => {
@@ -1754,6 +1784,7 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             }
         }
         92 => node_call(map, s, input, h, v),
+        93 => kind_call(map, s, input, h, v),
         _ => {
             // 90: ob_map_delete_node of a key, 91: ob_map_delete_node_point (a point out of the
             // key range deletes nothing); `out` NULL or not.
@@ -1801,6 +1832,180 @@ unsafe fn call(op: u8, s: usize, input: &mut Input, h: &mut Handles, paths: &[CS
             }
         }
     }
+}
+
+/// Op 93: a call of the map kinds (colours, data, stamps, the clock) on a map of any kind, with
+/// NULL or valid pointers: the status the kind and arguments call for (`OB_INVALID_ARGUMENT`
+/// also for a stale handle); a failure changes nothing.
+///
+/// # Safety
+/// `map` NULL or live.
+unsafe fn kind_call(
+    map: *mut ob_map,
+    s: usize,
+    input: &mut Input,
+    h: &mut Handles,
+    v: impl Fn(u32) -> bool,
+) {
+    let mut kind = 99;
+    if !map.is_null() {
+        assert!(check(ob_map_get_kind(map, &mut kind), "ob_map_get_kind"));
+        assert!(kind <= 2, "ob_map_get_kind: {kind}");
+    }
+    let before = (!map.is_null()).then(|| {
+        let mut copy = null_mut();
+        assert!(check(ob_map_clone(map, &mut copy), "ob_map_clone"));
+        copy
+    });
+    let k = key(input);
+    let nodes = if map.is_null() {
+        0
+    } else {
+        count(map, ob_map_calc_num_nodes, "ob_map_calc_num_nodes")
+    };
+    let (mut raw, mut word) = (0u8, SENTINEL_U32);
+    let found = bool_out(v(2), &mut raw);
+    let (status, what, expected) = match input.below(8) {
+        0 => {
+            let op = input.pick(&[OB_COLOR_SET, OB_COLOR_AVERAGE, OB_COLOR_INTEGRATE, 3]);
+            let st = ob_map_color_node(map, opt_const(v(1), &k), 1, 2, 3, op, found);
+            let e = if map.is_null() || !v(1) {
+                ob_status::OB_NULL_ARGUMENT
+            } else if kind != OB_MAP_COLOR_OCTREE || op > 2 {
+                ob_status::OB_INVALID_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            (st, "ob_map_color_node", e)
+        }
+        1 => {
+            let depth = input.pick(&DEPTHS);
+            let st =
+                ob_map_search_data(map, opt_const(v(1), &k), depth, found, opt(v(3), &mut word));
+            let e = if map.is_null() || !v(1) || !v(2) || !v(3) {
+                ob_status::OB_NULL_ARGUMENT
+            } else if depth > 16 {
+                ob_status::OB_INVALID_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            if st == ob_status::OB_OK && written_bool(raw, "ob_map_search_data") == Some(false) {
+                assert_eq!(
+                    word, SENTINEL_U32,
+                    "ob_map_search_data wrote data of no node"
+                );
+            }
+            (st, "ob_map_search_data", e)
+        }
+        2 => {
+            let st = ob_map_last_update_time(map, opt(v(1), &mut word));
+            let e = if map.is_null() || !v(1) {
+                ob_status::OB_NULL_ARGUMENT
+            } else if kind != OB_MAP_OCTREE_STAMPED {
+                ob_status::OB_INVALID_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            (st, "ob_map_last_update_time", e)
+        }
+        3 => {
+            let st = ob_map_degrade_outdated_nodes(map, input.u32());
+            let e = if map.is_null() {
+                ob_status::OB_NULL_ARGUMENT
+            } else if kind != OB_MAP_OCTREE_STAMPED {
+                ob_status::OB_INVALID_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            (st, "ob_map_degrade_outdated_nodes", e)
+        }
+        4 => {
+            let capacity = input.below(nodes + 3);
+            let mut buf = vec![SENTINEL_U32; capacity];
+            let mut n = SENTINEL_USIZE;
+            let out = if v(1) { buf.as_mut_ptr() } else { null_mut() };
+            let st = ob_map_get_data(map, out, capacity, opt(v(3), &mut n));
+            let words = if kind == OB_MAP_OCTREE { 0 } else { nodes };
+            let e = if map.is_null() || !v(3) {
+                ob_status::OB_NULL_ARGUMENT
+            } else if v(1) && words > 0 && capacity < words {
+                ob_status::OB_INVALID_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            if !map.is_null() && v(3) {
+                assert_eq!(n, words, "ob_map_get_data's count");
+            }
+            (st, "ob_map_get_data", e)
+        }
+        5 => {
+            let n = input.below(nodes + 2);
+            let words: Vec<u32> = (0..n).map(|_| input.u32()).collect();
+            let data = if v(1) { words.as_ptr() } else { null() };
+            let st = ob_map_set_data(map, data, n);
+            let expect_n = if kind == OB_MAP_OCTREE { 0 } else { nodes };
+            let e = if map.is_null() || (!v(1) && n > 0) {
+                ob_status::OB_NULL_ARGUMENT
+            } else if n != expect_n {
+                ob_status::OB_INVALID_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            (st, "ob_map_set_data", e)
+        }
+        6 => {
+            let mut node = h.nodes[s];
+            let st = ob_map_node_data(map, node, opt(v(1), &mut word));
+            let e = if map.is_null() || !v(1) {
+                ob_status::OB_NULL_ARGUMENT
+            } else {
+                st // a stale or foreign handle: OB_INVALID_ARGUMENT, checked below
+            };
+            let st2 = ob_map_set_node_data(map, opt(v(2), &mut node), input.u32());
+            if map.is_null() || !v(2) {
+                assert_eq!(st2, ob_status::OB_NULL_ARGUMENT, "ob_map_set_node_data");
+            } else if kind == OB_MAP_OCTREE {
+                assert_eq!(st2, ob_status::OB_INVALID_ARGUMENT, "ob_map_set_node_data");
+            }
+            if check(st2, "ob_map_set_node_data") {
+                h.nodes[s] = node;
+            }
+            (st, "ob_map_node_data", e)
+        }
+        _ => {
+            // A clock of the time the user pointer encodes, or the system clock.
+            let t = input.u32() as usize;
+            let clock: ob_clock = if v(1) { Some(fuzz_clock) } else { None };
+            let st = ob_map_set_clock(map, clock, t as *mut std::ffi::c_void);
+            let e = if map.is_null() {
+                ob_status::OB_NULL_ARGUMENT
+            } else {
+                ob_status::OB_OK
+            };
+            (st, "ob_map_set_clock", e)
+        }
+    };
+    let ok = check(status, what);
+    if status != expected {
+        assert_eq!(
+            status,
+            ob_status::OB_INVALID_ARGUMENT,
+            "{what}: {status:?}, expected {expected:?}"
+        );
+    }
+    if let Some(copy) = before {
+        if !ok && !holds_nan(map) {
+            assert!(equal(copy, map), "{what} failed and changed the map");
+        }
+        let (_, size, walked, _, _) = tree_summary(map);
+        assert!(walked <= size, "{what}: {walked} nodes walked, {size} kept");
+        ob_map_free(copy);
+    }
+}
+
+/// The fuzz's stamped clock: the time its user pointer encodes.
+unsafe extern "C" fn fuzz_clock(user: *mut std::ffi::c_void) -> u32 {
+    user as usize as u32
 }
 
 /// Op 92: a node-handle call (`ob_map_root`, the queries, the edits) with the slot's handle

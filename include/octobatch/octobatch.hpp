@@ -631,6 +631,9 @@ class Map {
   /// A copy as an octomap::OcTree with the same nodes and parameters (needs <octobatch/octomap.hpp>).
   inline std::unique_ptr<octomap::OcTree> toOcTree() const;
 
+  /// The map's tree type: OB_MAP_OCTREE, or OB_MAP_COLOR_OCTREE for a ColorMap,
+  /// OB_MAP_OCTREE_STAMPED for a StampedMap.
+  ob_map_kind getKind() const { return get<ob_map_kind>(ob_map_get_kind); }
   /// The cell size in metres.
   double getResolution() const { return get<double>(ob_map_resolution); }
   /// OctoMap's setResolution: the nodes stay at the new cell size (keys kept, coordinates

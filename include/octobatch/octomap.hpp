@@ -1001,6 +1001,13 @@ class StampedMap : public KindMap<octomap::OcTreeStamped, OB_MAP_OCTREE_STAMPED>
   unsigned int getNodeTimestamp(const NodeHandle& n) const { return getNodeData(n); }
   /// OcTreeNodeStamped's setTimestamp on a node handle; refreshes `n`.
   void setNodeTimestamp(NodeHandle& n, unsigned int t) { check(ob_map_set_node_data(handle(), n.c_mut(), t)); }
+  /// OctoMap's integrateMissNoTime(node): one miss, clamped, the node's stamp kept (as
+  /// degradeOutdatedNodes gives it); refreshes `n`.
+  void integrateMissNoTime(NodeHandle& n) {
+    const unsigned int stamp = getNodeTimestamp(n);
+    updateNodeLogOdds(n, getProbMissLog());
+    setNodeTimestamp(n, stamp);
+  }
 
   /// Reads an OcTreeStamped's .ot stream (log-odds only, as OctoMap writes it: the stamps read
   /// as 0); throws Error (OB_FORMAT) for another tree type's file, a .bt or a corrupt stream.

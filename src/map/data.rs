@@ -418,8 +418,8 @@ impl Map {
         Ok(())
     }
 
-    /// Every node's data word in `tree_iterator` order (see [`Map::word_at`]); empty for an
-    /// `OcTree`.
+    /// Every node's data word in `tree_iterator` order (a colour as `r | g << 8 | b << 16`, a
+    /// stamp as it is; see [`Map::node_data_word`]); empty for an `OcTree`.
     pub fn data_words(&self) -> Vec<u32> {
         match &self.data {
             Data::Plain => Vec::new(),
