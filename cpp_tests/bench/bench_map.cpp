@@ -310,25 +310,34 @@ int main(int argc, char** argv) {
       // between rounds more than between two calls in one round).
       const octomap::Pointcloud scan = text_scan::read(data + "/scan.dat.bz2");
       const octomap::point3d origin(0, 0, 0);
-      std::vector<double> to, tm, ratio;
+      std::vector<unsigned> counts;
+      for (const std::string& ts : split(opt["threads"])) counts.push_back(unsigned(std::atoi(ts.c_str())));
+      std::vector<double> to;
+      std::vector<std::vector<double>> tm(counts.size()), ratio(counts.size());
       for (unsigned r = 0; r < std::max(repeats, octomap_repeats); ++r) {
         octomap::OcTree t(rays_res);
         double t0 = now();
         t.insertPointCloudRays(scan, origin);
         to.push_back(now() - t0);
-        octobatch::Map m(rays_res, octobatch::Options().threads(1));
-        t0 = now();
-        m.insertPointCloudRays(scan, origin);
-        tm.push_back(now() - t0);
-        ratio.push_back(to.back() / tm.back());
-        if (m.writeToBuffer().str() != otBytes(t))
-          throw std::runtime_error("Map::insertPointCloudRays differs from OcTree's; its time is void");
+        for (size_t c = 0; c < counts.size(); ++c) {
+          octobatch::Map m(rays_res, octobatch::Options().threads(counts[c]));
+          t0 = now();
+          m.insertPointCloudRays(scan, origin);
+          tm[c].push_back(now() - t0);
+          ratio[c].push_back(to.back() / tm[c].back());
+          if (m.writeToBuffer().str() != otBytes(t))
+            throw std::runtime_error("Map::insertPointCloudRays differs from OcTree's; its time is void");
+        }
       }
-      std::sort(ratio.begin(), ratio.end());
-      std::printf("\nscan.dat %.2f m, %zu points: OcTree::insertPointCloudRays %.3f s, Map::insertPointCloudRays "
-                  "(1 thread) %.3f s: %.2fx OctoMap (median of %zu rounds' ratios; %.2fx to %.2fx)\n",
-                  rays_res, scan.size(), median(to), median(tm), median(ratio), ratio.size(), ratio.front(),
-                  ratio.back());
+      std::printf("\nscan.dat %.2f m, %zu points: OcTree::insertPointCloudRays %.3f s\n", rays_res, scan.size(),
+                  median(to));
+      for (size_t c = 0; c < counts.size(); ++c) {
+        std::vector<double>& q = ratio[c];
+        std::sort(q.begin(), q.end());
+        std::printf("  Map::insertPointCloudRays %2u thread%s %.3f s: %.2fx OctoMap (median of %zu rounds' ratios; "
+                    "%.2fx to %.2fx)\n",
+                    counts[c], counts[c] == 1 ? " " : "s", median(tm[c]), median(q), q.size(), q.front(), q.back());
+      }
     }
     const double kinds_res = std::atof(opt["kinds"].c_str());
     if (kinds_res > 0) kinds(scans, kinds_res, std::max(repeats, octomap_repeats));

@@ -30,7 +30,7 @@ mod edit;
 mod iter;
 mod nodes;
 mod ops;
-mod parallel;
+pub(crate) mod parallel;
 mod query;
 mod rays;
 pub(crate) mod store;
@@ -719,11 +719,13 @@ impl Map {
 
     /// Applies free and occupied keys (each ascending in Morton order, disjoint) in `mode`.
     pub(crate) fn apply_keys(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], mode: Mode) {
-        self.clear_on_unwind(|map| map.apply_keys_unguarded(free, occupied, mode))
+        let keys = parallel::Keys::Batch { free, occupied };
+        self.clear_on_unwind(|map| map.apply_unguarded(keys, mode))
     }
 
-    /// [`Map::apply_keys`] without the clearing on an unwinding.
-    fn apply_keys_unguarded(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], mode: Mode) {
+    /// Applies `keys` in `mode` (in parallel where the map's threads and the mode allow), as
+    /// [`Map::apply_keys`] does, without clearing the map on an unwinding.
+    pub(crate) fn apply_unguarded(&mut self, keys: parallel::Keys<'_>, mode: Mode) {
         let start = Instant::now();
         // The team of the updater (made here for a map that has batched nothing yet); where its
         // threads cannot be started, the apply runs serially.
@@ -731,8 +733,7 @@ impl Map {
             self.make_updater().ok();
         }
         let params = parallel::ApplyParams {
-            free,
-            occupied,
+            keys,
             miss: self.occ.prob_miss_log,
             hit: self.occ.prob_hit_log,
             bounds: self.bounds(),

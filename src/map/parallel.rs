@@ -32,46 +32,143 @@ pub(crate) const MIN_TASK_KEYS: usize = 2048;
 /// Tasks per thread to aim for: the team's members take them one at a time, which balances them.
 const TASKS_PER_THREAD: usize = 8;
 
-/// One subtree's share of a batch.
+/// The keys an apply writes.
+#[derive(Clone, Copy)]
+pub(crate) enum Keys<'k> {
+    /// Free keys (each a miss) and occupied keys (each a hit), each ascending in Morton order,
+    /// none in both: a batch.
+    Batch {
+        free: &'k [OcTreeKey],
+        occupied: &'k [OcTreeKey],
+    },
+    /// Updates `morton << 1 | hit`, stably sorted by Morton code (each cell's in their order):
+    /// `insertPointCloudRays`.
+    Updates(&'k [u64]),
+}
+
+impl Keys<'_> {
+    /// The two lists (for updates: the updates, then none).
+    fn lists(&self) -> [ListRef<'_>; 2] {
+        match *self {
+            Keys::Batch { free, occupied } => [ListRef::Keys(free), ListRef::Keys(occupied)],
+            Keys::Updates(u) => [ListRef::Updates(u), ListRef::Updates(&[])],
+        }
+    }
+}
+
+/// One of an apply's lists, for cutting it by Morton code.
+#[derive(Clone, Copy)]
+enum ListRef<'k> {
+    Keys(&'k [OcTreeKey]),
+    Updates(&'k [u64]),
+}
+
+impl ListRef<'_> {
+    fn len(&self) -> usize {
+        match self {
+            ListRef::Keys(k) => k.len(),
+            ListRef::Updates(u) => u.len(),
+        }
+    }
+
+    /// The Morton code of entry `i`.
+    fn morton(&self, i: usize) -> u64 {
+        match self {
+            ListRef::Keys(k) => k[i].morton(),
+            ListRef::Updates(u) => u[i] >> 1,
+        }
+    }
+
+    /// The end of the entries of `range` whose child index at depth `d` is at most `g` (they
+    /// come first: the list is in Morton order).
+    fn cut(&self, range: std::ops::Range<usize>, d: u32, g: usize) -> usize {
+        let (mut lo, mut hi) = (range.start, range.end);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if child_index(self.morton(mid), d) <= g {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
+}
+
+/// One subtree's share of the keys: a run of each list.
 #[derive(Clone, Debug)]
 struct Task {
     /// A Morton code of the subtree (any of its keys).
     prefix: u64,
     /// Depth of the subtree's root.
     depth: u32,
-    free: std::ops::Range<usize>,
-    occupied: std::ops::Range<usize>,
+    /// Its entries of the first and the second list.
+    runs: [std::ops::Range<usize>; 2],
+}
+
+impl Task {
+    fn len(&self) -> usize {
+        self.runs[0].len() + self.runs[1].len()
+    }
 }
 
 /// Cuts the keys below the node `task` into tasks of at most `target` keys, in Morton order.
-fn split(free: &[OcTreeKey], occ: &[OcTreeKey], task: Task, target: usize, out: &mut Vec<Task>) {
-    let n = task.free.len() + task.occupied.len();
-    if n <= target || task.depth >= MAX_SPLIT_DEPTH {
+fn split(lists: &[ListRef<'_>; 2], task: Task, target: usize, out: &mut Vec<Task>) {
+    if task.len() <= target || task.depth >= MAX_SPLIT_DEPTH {
         out.push(task);
         return;
     }
     let d = task.depth;
-    let (mut f, mut o) = (task.free.start, task.occupied.start);
+    let mut at = [task.runs[0].start, task.runs[1].start];
     for g in 0..8 {
-        let fe = f + free[f..task.free.end].partition_point(|k| child_index(k.morton(), d) <= g);
-        let oe = o + occ[o..task.occupied.end].partition_point(|k| child_index(k.morton(), d) <= g);
-        if fe > f || oe > o {
-            let prefix = if fe > f { free[f] } else { occ[o] }.morton();
-            split(
-                free,
-                occ,
-                Task {
-                    prefix,
-                    depth: d + 1,
-                    free: f..fe,
-                    occupied: o..oe,
-                },
-                target,
-                out,
+        let ends: [usize; 2] = std::array::from_fn(|l| lists[l].cut(at[l]..task.runs[l].end, d, g));
+        if let Some(l) = (0..2).find(|&l| ends[l] > at[l]) {
+            let sub = Task {
+                prefix: lists[l].morton(at[l]),
+                depth: d + 1,
+                runs: [at[0]..ends[0], at[1]..ends[1]],
+            };
+            split(lists, sub, target, out);
+        }
+        at = ends;
+    }
+}
+
+/// Writes the keys of `p` in `runs` (of its two lists) with `w`, and finishes the walk.
+fn write_keys<S: Store>(
+    w: &mut Walker<'_, S>,
+    p: &ApplyParams<'_>,
+    runs: [std::ops::Range<usize>; 2],
+) {
+    match p.keys {
+        Keys::Batch { free, occupied } => {
+            apply_keys(
+                w,
+                &free[runs[0].clone()],
+                &occupied[runs[1].clone()],
+                p.miss,
+                p.hit,
             );
         }
-        f = fe;
-        o = oe;
+        Keys::Updates(u) => {
+            for &x in &u[runs[0].clone()] {
+                w.update(x >> 1, if x & 1 == 1 { p.hit } else { p.miss });
+            }
+            w.finish();
+        }
+    }
+}
+
+/// Whether some key of `t` walks into a pruned leaf of log-odds `v` above its subtree, which
+/// OctoMap then expands (the first key that does not return early at the bound does; the keys
+/// before it change nothing).
+fn walks_at(p: &ApplyParams<'_>, t: &Task, v: f32) -> bool {
+    let (miss, hit) = (!p.bounds.at_bound(p.miss, v), !p.bounds.at_bound(p.hit, v));
+    match p.keys {
+        Keys::Batch { .. } => (!t.runs[0].is_empty() && miss) || (!t.runs[1].is_empty() && hit),
+        Keys::Updates(u) => u[t.runs[0].clone()]
+            .iter()
+            .any(|&x| if x & 1 == 1 { hit } else { miss }),
     }
 }
 
@@ -93,12 +190,11 @@ pub(crate) struct Target<'a, P> {
     pub changes: Option<&'a mut Changes>,
 }
 
-/// What an apply writes: the free keys (each a `miss`) and the occupied keys (each a `hit`),
-/// both in ascending Morton order, the clamping bounds and the mode.
+/// What an apply writes: the keys (misses with `miss`, hits with `hit`), the clamping bounds and
+/// the mode.
 #[derive(Clone, Copy)]
 pub(crate) struct ApplyParams<'k> {
-    pub free: &'k [OcTreeKey],
-    pub occupied: &'k [OcTreeKey],
+    pub keys: Keys<'k>,
     pub miss: f32,
     pub hit: f32,
     pub bounds: Bounds,
@@ -116,7 +212,8 @@ pub(crate) fn apply<P: Payload>(
     team: Option<&Team>,
     min_task: usize,
 ) -> usize {
-    let total = p.free.len() + p.occupied.len();
+    let lists = p.keys.lists();
+    let total = lists[0].len() + lists[1].len();
     let mut tasks = Vec::new();
     let team = team.filter(|team| team.threads() > 1 && p.mode != Mode::Eager && !P::PRUNE_AT_ONCE);
     if let Some(team) = team {
@@ -125,10 +222,9 @@ pub(crate) fn apply<P: Payload>(
             let all = Task {
                 prefix: 0,
                 depth: 0,
-                free: 0..p.free.len(),
-                occupied: 0..p.occupied.len(),
+                runs: [0..lists[0].len(), 0..lists[1].len()],
             };
-            split(p.free, p.occupied, all, target, &mut tasks);
+            split(&lists, all, target, &mut tasks);
         }
         if tasks.len() > 1 {
             let n = tasks.len();
@@ -152,7 +248,8 @@ fn apply_serial<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>) {
     let mut nodes = Nodes::new(arena, data);
     let mut w = Walker::new(&mut nodes, (0, 0), 0, false, p.bounds, p.mode, detect);
     w.now = p.now;
-    apply_keys(&mut w, p.free, p.occupied, p.miss, p.hit);
+    let lists = p.keys.lists();
+    write_keys(&mut w, &p, [0..lists[0].len(), 0..lists[1].len()]);
     let (delta, records) = (w.size_delta, std::mem::take(&mut w.records));
     *size = (*size as i64 + delta) as usize;
     if let Some(c) = changes {
@@ -168,9 +265,7 @@ fn prepare<P: Payload>(
     nodes: &mut Nodes<'_, P>,
     size: &mut usize,
     tasks: &[Task],
-    miss: f32,
-    hit: f32,
-    bounds: Bounds,
+    p: &ApplyParams<'_>,
 ) -> Vec<Option<Top>> {
     let mut root_fresh = false;
     if nodes.block(0).child[0] == EMPTY {
@@ -197,8 +292,7 @@ fn prepare<P: Payload>(
                     (Block::with_new_child(pos), [P::NEW; 8])
                 } else {
                     let v = nodes.block(b).value[s];
-                    let walks = (!t.free.is_empty() && !bounds.at_bound(miss, v))
-                        || (!t.occupied.is_empty() && !bounds.at_bound(hit, v));
+                    let walks = walks_at(p, t, v);
                     if !walks {
                         dropped = true;
                         break;
@@ -248,14 +342,7 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         size,
         changes,
     } = t;
-    let tops = prepare(
-        &mut Nodes::new(arena, data),
-        size,
-        &tasks,
-        p.miss,
-        p.hit,
-        p.bounds,
-    );
+    let tops = prepare(&mut Nodes::new(arena, data), size, &tasks, &p);
 
     // The subtrees, in parallel. Each task starts from a copy of its root's slot, written back
     // at the merge, and touches only the blocks below it.
@@ -275,14 +362,11 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         })
         .collect();
     // The arena's free blocks are shared out, in proportion to the tasks' keys.
-    let total: usize = jobs
-        .iter()
-        .map(|(t, ..)| t.free.len() + t.occupied.len())
-        .sum();
+    let total: usize = jobs.iter().map(|(t, ..)| t.len()).sum();
     let mut spare: Vec<Vec<u32>> = Vec::with_capacity(jobs.len());
     let avail = arena.free.len();
     for (t, ..) in &jobs {
-        let keys = t.free.len() + t.occupied.len();
+        let keys = t.len();
         let n = ((avail as u128 * keys as u128) / total.max(1) as u128) as usize;
         let n = n.min(arena.free.len());
         spare.push(arena.free.split_off(arena.free.len() - n));
@@ -296,7 +380,7 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         .map(|(job, spare)| (job, spare, None))
         .collect();
     team.for_each_mut(&mut work, |_, (&(task, top, root), spare, outcome)| {
-        let keys = task.free.len() + task.occupied.len();
+        let keys = task.len();
         let mut store = TaskStore::new(shared, root, std::mem::take(spare), keys / 8);
         let mut w = Walker::new(
             &mut store,
@@ -308,13 +392,7 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
             detect,
         );
         w.now = p.now;
-        apply_keys(
-            &mut w,
-            &p.free[task.free.clone()],
-            &p.occupied[task.occupied.clone()],
-            p.miss,
-            p.hit,
-        );
+        write_keys(&mut w, &p, task.runs.clone());
         let (size_delta, walked) = (w.size_delta, w.walked);
         let records = std::mem::take(&mut w.records);
         *outcome = Some(Outcome {

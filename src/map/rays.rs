@@ -72,7 +72,14 @@ impl Map {
             if mode != Mode::Eager {
                 sort_by_cell(&mut updates, &mut scratch);
             }
-            self.walk(mode, Updates(&updates, miss, hit));
+            if mode == Mode::Eager {
+                self.walk(mode, Updates(&updates, miss, hit));
+            } else {
+                // Sorted, the cells' update sequences go to the subtrees' tasks, in parallel
+                // where the map has threads (each cell's sequence stays in ray order).
+                let keys = super::parallel::Keys::Updates(&updates);
+                self.clear_on_unwind(|map| map.apply_unguarded(keys, mode));
+            }
         }
     }
 

@@ -579,6 +579,7 @@ fn reference_rays(m: &mut Map, points: &[Point3], origin: Point3, lazy: bool) {
 #[cfg_attr(miri, ignore = "safe code only, and slow under Miri")]
 fn point_cloud_rays_equal_ray_after_ray_updates() {
     let mut rng = Rng(11);
+    let mut split = 0;
     for round in 0..12 {
         let mut a = map(1);
         a.enable_change_detection(true);
@@ -590,6 +591,21 @@ fn point_cloud_rays_equal_ray_after_ray_updates() {
         }
         a.prune();
         let mut b = a.clone();
+        // The same on more threads, in small tasks: the cells' sequences split over subtrees.
+        let mut parallel: Vec<Map> = [(2, 1), (3, 7), (5, 64)]
+            .iter()
+            .map(|&(threads, min)| {
+                let mut m = map(threads);
+                m.enable_change_detection(true);
+                m.update_keys(&free, &occ, round % 3 == 0);
+                for _ in 0..6 {
+                    m.update_keys(&[], &occ[..occ.len() / 2], false);
+                }
+                m.prune();
+                m.min_task_keys = min;
+                m
+            })
+            .collect();
         let origin = [0.05 * rng.below(10) as f32, 0.0, -0.1];
         let mut points: Vec<Point3> = (0..40 + rng.below(200))
             .map(|_| [0, 1, 2].map(|_| rng.below(400) as f32 / 100.0 - 2.0))
@@ -600,7 +616,16 @@ fn point_cloud_rays_equal_ray_after_ray_updates() {
         a.insert_point_cloud_rays(&points, origin, lazy);
         reference_rays(&mut b, &points, origin, lazy);
         check_same(&format!("round {round}"), &b, &a);
+        for m in &mut parallel {
+            m.insert_point_cloud_rays(&points, origin, lazy);
+            check_same(&format!("round {round}, {} threads", m.threads()), &b, m);
+            split += usize::from(m.last_apply().tasks > 1);
+        }
     }
+    assert!(
+        split > 12,
+        "the updates were split into tasks {split} times"
+    );
 }
 
 #[test]
@@ -626,5 +651,65 @@ fn a_colour_map_prunes_after_each_update_as_octomap() {
     let average = Rgb([((0..8).map(|i| 10 * i).sum::<u32>() / 8) as u8, 0, 0]);
     for &k in &cells {
         assert_eq!(m.node_color(k, 0).unwrap(), Some(average));
+    }
+}
+
+#[test]
+#[cfg_attr(miri, ignore = "safe code only, and slow under Miri")]
+fn point_cloud_rays_leave_pruned_leaves_at_the_bound_alone_on_every_thread_count() {
+    // A 16^3 cube saturated with hits (one pruned leaf at depth 12), then rays from outside
+    // that end on its near face: their free cells lie outside it, so inside it every update is
+    // a hit at the bound, which OctoMap returns early from, leaving the leaf pruned.
+    let cube: Vec<OcTreeKey> = (0..16u16)
+        .flat_map(|x| (0..16u16).flat_map(move |y| (0..16u16).map(move |z| (x, y, z))))
+        .map(|(x, y, z)| OcTreeKey::new(32768 + x, 32768 + y, 32768 + z))
+        .collect();
+    let mut points: Vec<Point3> = Vec::new();
+    for j in 0..16 {
+        for k in 0..16 {
+            points.push([0.05, 0.05 + 0.1 * j as f32, 0.05 + 0.1 * k as f32]);
+        }
+    }
+    points.push([2.5, 0.5, 0.5]); // one ray through the cube, which does expand it
+    for through in [false, true] {
+        let n = if through {
+            points.len()
+        } else {
+            points.len() - 1
+        };
+        let mut reference = map(1);
+        for _ in 0..6 {
+            reference.update_keys(&[], &cube, false);
+        }
+        let pruned = reference.size();
+        let mut maps: Vec<Map> = [2, 4]
+            .map(|t| {
+                let mut m = map(t);
+                m.min_task_keys = 1;
+                m.update_keys(&[], &cube, false);
+                m.swap_content(&mut reference.clone()).unwrap();
+                m
+            })
+            .into();
+        reference_rays(&mut reference, &points[..n], [-2.0, 0.8, 0.8], false);
+        if !through {
+            assert!(
+                reference.size() > pruned,
+                "the rays' free cells outside the cube"
+            );
+            assert!(
+                reference.search(cube[0], 0).unwrap().depth == 12,
+                "the cube stays pruned"
+            );
+        }
+        for m in &mut maps {
+            m.insert_point_cloud_rays(&points[..n], [-2.0, 0.8, 0.8], false);
+            check_same(
+                &format!("through {through}, {} threads", m.threads()),
+                &reference,
+                m,
+            );
+            assert!(m.last_apply().tasks > 1);
+        }
     }
 }
