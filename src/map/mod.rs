@@ -25,6 +25,7 @@
 //! A `Map` is used by one thread at a time; it batches and applies on one team of threads, its
 //! [`Updater`]'s.
 
+mod cell_sort;
 pub(crate) mod data;
 mod edit;
 mod iter;

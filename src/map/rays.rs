@@ -51,26 +51,53 @@ impl Map {
             mode = Mode::Eager;
         }
         let keys = self.keys;
-        let mut ray = Vec::new();
-        // Each ray's updates, `morton << 1 | hit`, a chunk of rays at a time.
+        // A team casts and sorts where the apply may run on it too.
+        if self.threads() > 1 && mode != Mode::Eager {
+            self.make_updater().ok();
+        }
+        let threads = match &self.updater {
+            Some(u) if mode != Mode::Eager && !self.solo_now => u.team().threads(),
+            _ => 1,
+        };
+        // Each ray's updates, `morton << 1 | hit`, a chunk of rays at a time: on a team, each
+        // member casts a part of the chunk's rays (parts in ray order).
+        let mut parts: Vec<(Vec<u64>, Vec<OcTreeKey>, &[Point3])> = (0..2 * threads)
+            .map(|_| (Vec::new(), Vec::new(), &points[..0]))
+            .collect();
         let (mut updates, mut scratch) = (Vec::new(), Vec::new());
         let mut rest = points;
+        // Updates per point so far, to size the chunks of a team (one thread fills them); the
+        // first chunk, of a few points, measures it.
+        let mut per_point = CHUNK_UPDATES;
         while !rest.is_empty() {
-            updates.clear();
-            while let Some((&p, tail)) = rest.split_first() {
-                if updates.len() >= CHUNK_UPDATES {
-                    break;
+            if threads == 1 {
+                updates.clear();
+                let ray = &mut parts[0].1;
+                let used = cast_rays(&keys, sensor_origin, rest, CHUNK_UPDATES, &mut updates, ray);
+                rest = &rest[used..];
+                if mode != Mode::Eager {
+                    super::cell_sort::sort_by_cell(&mut updates, &mut scratch);
                 }
+            } else {
+                let n = (CHUNK_UPDATES / per_point).clamp(PROBE_POINTS.min(rest.len()), rest.len());
+                let (chunk, tail) = rest.split_at(n);
                 rest = tail;
-                if compute_ray_keys(&keys, sensor_origin, p, &mut ray).is_err() {
-                    continue; // an end outside the key range: OctoMap skips the point
+                let each = chunk.len().div_ceil(parts.len());
+                for (i, part) in parts.iter_mut().enumerate() {
+                    part.2 = &chunk[(i * each).min(n)..((i + 1) * each).min(n)];
                 }
-                updates.extend(ray.iter().map(|k| k.morton() << 1));
-                // In range: the ray's keys were computed.
-                updates.push(keys.point_to_key(p).morton() << 1 | 1);
-            }
-            if mode != Mode::Eager {
-                sort_by_cell(&mut updates, &mut scratch);
+                let team = self.updater.as_ref().expect("made above").team();
+                team.for_each_mut(&mut parts, |_, (buf, ray, pts)| {
+                    buf.clear();
+                    cast_rays(&keys, sensor_origin, pts, usize::MAX, buf, ray);
+                });
+                let bufs: Vec<Vec<u64>> =
+                    parts.iter_mut().map(|p| std::mem::take(&mut p.0)).collect();
+                super::cell_sort::sort_parts_by_cell(team, &bufs, &mut updates);
+                for (part, buf) in parts.iter_mut().zip(bufs) {
+                    part.0 = buf;
+                }
+                per_point = (updates.len() / n).max(1);
             }
             if mode == Mode::Eager {
                 self.walk(mode, Updates(&updates, miss, hit));
@@ -131,37 +158,35 @@ impl WalkOp for Updates<'_> {
     }
 }
 
+/// Appends the updates `morton << 1 | hit` of the rays from `origin` to the first of `points`
+/// (each ray's free cells, then its end cell; a point outside the key range is skipped, as
+/// OctoMap skips it) to `out` until it holds at least `budget` updates. Returns how many points
+/// it took.
+fn cast_rays(
+    keys: &crate::key::KeyMath,
+    origin: Point3,
+    points: &[Point3],
+    budget: usize,
+    out: &mut Vec<u64>,
+    ray: &mut Vec<OcTreeKey>,
+) -> usize {
+    for (i, &p) in points.iter().enumerate() {
+        if out.len() >= budget {
+            return i;
+        }
+        if compute_ray_keys(keys, origin, p, ray).is_err() {
+            continue; // an end outside the key range: OctoMap skips the point
+        }
+        out.extend(ray.iter().map(|k| k.morton() << 1));
+        // In range: the ray's keys were computed.
+        out.push(keys.point_to_key(p).morton() << 1 | 1);
+    }
+    points.len()
+}
+
+/// The points of a team's first chunk of rays, which measures their length.
+const PROBE_POINTS: usize = 256;
+
 /// The most updates sorted and applied at once (8 MiB of them, and as much scratch space; the
 /// unit tests take small chunks, to cover many).
 const CHUNK_UPDATES: usize = if cfg!(test) { 1 << 9 } else { 1 << 20 };
-
-/// Sorts updates `morton << 1 | hit` by Morton code, stably (so each cell's updates keep their
-/// order): an LSD radix sort, three passes of 16 bits over the 48-bit codes, through `scratch`.
-fn sort_by_cell(updates: &mut Vec<u64>, scratch: &mut Vec<u64>) {
-    const BITS: u32 = 16;
-    const MASK: u64 = (1 << BITS) - 1;
-    let mut counts = vec![[0u32; 1 << BITS]; (48 / BITS) as usize];
-    for &u in updates.iter() {
-        for (pass, c) in counts.iter_mut().enumerate() {
-            c[((u >> (1 + BITS * pass as u32)) & MASK) as usize] += 1;
-        }
-    }
-    scratch.clear();
-    scratch.resize(updates.len(), 0);
-    for (pass, c) in counts.iter_mut().enumerate() {
-        if c.iter().any(|&n| n as usize == updates.len()) {
-            continue; // one digit for all: the pass would change nothing
-        }
-        let mut start = 0u32;
-        for n in c.iter_mut() {
-            (*n, start) = (start, start + *n);
-        }
-        let shift = 1 + BITS * pass as u32;
-        for &u in updates.iter() {
-            let d = &mut c[((u >> shift) & MASK) as usize];
-            scratch[*d as usize] = u;
-            *d += 1;
-        }
-        std::mem::swap(updates, scratch);
-    }
-}
