@@ -319,8 +319,11 @@ fn run_sequence_of(seed: u64, lo: u16, side: u16, steps: usize, kind: MapKind) {
 }
 
 #[test]
-#[cfg_attr(miri, ignore)]
 fn colour_and_stamped_batches_equal_the_key_by_key_reference() {
+    if cfg!(miri) {
+        // Under Miri (scripts/sanitizers.sh): the stamps' shared data in a small parallel apply.
+        return run_sequence_of(1, 32768 - 2, 4, 2, MapKind::OcTreeStamped);
+    }
     for kind in [MapKind::ColorOcTree, MapKind::OcTreeStamped] {
         run_sequence_of(4, 32768 - 6, 12, 40, kind);
         run_sequence_of(5, 1020, 8, 60, kind);
