@@ -501,8 +501,8 @@ impl Map {
             let bounds = map.bounds();
             let detect = map.change_detection.then_some(&map.changes);
             let (r, delta, records) = with_data!(map.data, |data| {
-                let mut nodes = Nodes::new(&mut map.arena, data);
-                let mut w = update::Walker::new(&mut nodes, (0, 0), 0, false, bounds, mode, detect);
+                let nodes = Nodes::new(&mut map.arena, data);
+                let mut w = update::Walker::new(nodes, (0, 0), 0, false, bounds, mode, detect);
                 w.now = now;
                 let r = op.run(&mut w);
                 w.finish();

@@ -245,8 +245,8 @@ fn apply_serial<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>) {
         changes,
     } = t;
     let detect = changes.as_deref();
-    let mut nodes = Nodes::new(arena, data);
-    let mut w = Walker::new(&mut nodes, (0, 0), 0, false, p.bounds, p.mode, detect);
+    let nodes = Nodes::new(arena, data);
+    let mut w = Walker::new(nodes, (0, 0), 0, false, p.bounds, p.mode, detect);
     w.now = p.now;
     let lists = p.keys.lists();
     write_keys(&mut w, &p, [0..lists[0].len(), 0..lists[1].len()]);

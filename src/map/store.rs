@@ -248,6 +248,40 @@ pub(crate) trait Store {
     }
 }
 
+/// A store borrowed: the walker takes its store by value, so that the map's own [`Nodes`] (a
+/// pair of references) are reached without one more pointer, and a [`TaskStore`] by reference.
+impl<S: Store + ?Sized> Store for &mut S {
+    type P = S::P;
+    #[inline(always)]
+    fn block(&self, b: u32) -> &Block {
+        (**self).block(b)
+    }
+    #[inline(always)]
+    fn block_mut(&mut self, b: u32) -> &mut Block {
+        (**self).block_mut(b)
+    }
+    #[inline(always)]
+    fn alloc(&mut self, block: Block, data: [Self::P; 8]) -> u32 {
+        (**self).alloc(block, data)
+    }
+    #[inline(always)]
+    fn release(&mut self, b: u32) {
+        (**self).release(b)
+    }
+    #[inline(always)]
+    fn link(&mut self, b: u32, slot: usize, child: u32) {
+        (**self).link(b, slot, child)
+    }
+    #[inline(always)]
+    fn data(&self, b: u32) -> [Self::P; 8] {
+        (**self).data(b)
+    }
+    #[inline(always)]
+    fn set_data(&mut self, b: u32, slot: usize, p: Self::P) {
+        (**self).set_data(b, slot, p)
+    }
+}
+
 /// Whether a payload takes no room (`()`): then no data are stored or copied.
 #[inline(always)]
 pub(crate) const fn no_data<P>() -> bool {

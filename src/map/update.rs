@@ -94,15 +94,17 @@ pub(crate) fn child_index(morton: u64, depth: u32) -> usize {
 /// Returns the change in node count.
 #[inline]
 pub(crate) fn finalize<S: Store>(store: &mut S, block: u32, slot: usize, now: u32) -> i64 {
-    if prune(store, block, slot) {
+    let c = store.block(block).child[slot];
+    if c >= LEAF {
+        return 0;
+    }
+    let kids: Block = *store.block(c);
+    if collapse(store, (block, slot), c, &kids) {
         return -8;
     }
-    let c = store.block(block).child[slot];
-    if c < LEAF {
-        store.block_mut(block).value[slot] = store.block(c).max_child();
-        if S::P::TIMED {
-            store.map_data(block, slot, |d| d.inner(now));
-        }
+    store.block_mut(block).value[slot] = kids.max_child();
+    if S::P::TIMED {
+        store.map_data(block, slot, |d| d.inner(now));
     }
     0
 }
@@ -117,6 +119,12 @@ pub(crate) fn prune<S: Store>(store: &mut S, block: u32, slot: usize) -> bool {
         return false;
     }
     let kids: Block = *store.block(c);
+    collapse(store, (block, slot), c, &kids)
+}
+
+/// [`prune`] of the node `at`, whose children are block `c` holding `kids`.
+#[inline]
+fn collapse<S: Store>(store: &mut S, (block, slot): (u32, usize), c: u32, kids: &Block) -> bool {
     if !kids.collapsible() {
         return false;
     }
@@ -148,7 +156,7 @@ struct Level {
 
 /// Applies updates below one root node, keeping the path of the last key.
 pub(crate) struct Walker<'a, S: Store> {
-    pub store: &'a mut S,
+    store: S,
     bounds: Bounds,
     mode: Mode,
     /// Change detection: the map's changed keys (read) and this walk's records (written).
@@ -175,7 +183,7 @@ impl<'a, S: Store> Walker<'a, S> {
     /// that the node was just created (by the caller) for the first key. When `base` is 0 and
     /// the root slot is [`EMPTY`], the first key creates the root.
     pub fn new(
-        store: &'a mut S,
+        store: S,
         root: (u32, u8),
         base: u32,
         fresh: bool,
@@ -268,7 +276,7 @@ impl<'a, S: Store> Walker<'a, S> {
             self.len -= 1;
             let l = self.path[self.len];
             if l.dirty {
-                self.size_delta += finalize(self.store, l.block, l.slot as usize, self.now);
+                self.size_delta += finalize(&mut self.store, l.block, l.slot as usize, self.now);
             }
         }
     }
@@ -387,7 +395,7 @@ impl<'a, S: Store> Walker<'a, S> {
     fn prune_up(&mut self) {
         while self.len >= 2 {
             let parent = self.path[self.len - 2];
-            if !prune(self.store, parent.block, parent.slot as usize) {
+            if !prune(&mut self.store, parent.block, parent.slot as usize) {
                 break;
             }
             self.size_delta -= 8;
