@@ -420,15 +420,19 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
     );
     let need = next - arena.blocks.len();
     if arena.blocks.capacity() - arena.blocks.len() < need {
-        // Grow by at least a quarter, as the arena does itself.
-        let more = need.max(arena.blocks.len() / 4);
+        // Grow by at least an eighth, as the arena does itself.
+        let more = need.max(arena.blocks.len() / 8);
         crate::memory::reserve_or_unwind(&mut arena.blocks, more, "the map's nodes");
     }
     let old = arena.blocks.len();
     arena.blocks.resize(next, Block::NONE);
     if !no_data::<P>() {
         // The new blocks' data, in the same order (the data hold one entry per block).
-        crate::memory::reserve_or_unwind(data, next - old, "the map's node data");
+        if data.capacity() - data.len() < need {
+            // Grown as the blocks are.
+            let more = need.max(data.len() / 8);
+            crate::memory::reserve_or_unwind(data, more, "the map's node data");
+        }
         for o in &outcomes {
             data.extend_from_slice(&o.store.local_data[1..]);
         }

@@ -340,8 +340,9 @@ impl Arena {
             None => {
                 let b = check_index(self.blocks.len());
                 if self.blocks.len() == self.blocks.capacity() {
-                    // Grow by a quarter: memoryUsage stays close to what the tree needs.
-                    let more = (self.blocks.len() / 4).max(64);
+                    // Grow by an eighth: memoryUsage stays close to what the tree needs (a
+                    // growth is one realloc, rare enough at that rate).
+                    let more = (self.blocks.len() / 8).max(64);
                     crate::memory::reserve_or_unwind(&mut self.blocks, more, "the map's nodes");
                 }
                 self.blocks.push(block);
@@ -382,7 +383,7 @@ pub(crate) fn put_data<P: Payload>(data: &mut Vec<[P; 8]>, b: u32, d: [P; 8]) {
         data[i] = d;
     } else {
         if data.len() == data.capacity() {
-            let more = (data.len() / 4).max(64);
+            let more = (data.len() / 8).max(64);
             crate::memory::reserve_or_unwind(data, more, "the map's node data");
         }
         data.push(d);
