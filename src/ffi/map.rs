@@ -184,12 +184,7 @@ pub unsafe extern "C" fn ob_map_new(
     out: *mut *mut ob_map,
 ) -> ob_status {
     // SAFETY: the pointers are as the caller promises.
-    guard(|| unsafe {
-        if out.is_null() {
-            return Err(Failure::null("out is NULL"));
-        }
-        new_handle(Map::new(resolution, super::options(options)?)?, out)
-    })
+    unsafe { super::ob_map_new_kind(resolution, options, super::OB_MAP_OCTREE, out) }
 }
 
 /// Frees a map; NULL does nothing.
@@ -1229,13 +1224,7 @@ pub unsafe extern "C" fn ob_map_read_buffer(
     out: *mut *mut ob_map,
 ) -> ob_status {
     // SAFETY: the pointers are as the caller promises.
-    guard(|| unsafe {
-        if out.is_null() {
-            return Err(Failure::null("out is NULL"));
-        }
-        let m = Map::read(bytes(data, n)?, super::options(options)?)?;
-        new_handle(m, out)
-    })
+    unsafe { super::ob_map_read_kind_buffer(data, n, options, super::OB_MAP_OCTREE, out) }
 }
 
 /// A view of the bytes: `*data` (NULL when `*n` is 0) and `*n`, valid until `ob_bytes_free`.

@@ -208,11 +208,12 @@ impl Map {
         if c >= LEAF || !self.arena.blocks[c as usize].collapsible() {
             return Ok(false);
         }
-        // A stamped map's nodes compare their stamps too.
-        let stamps = |d: &[[super::Stamp; 8]]| Payload::collapsible(&d[c as usize]);
+        // The node type's rule beyond log-odds (a stamped map's nodes compare their stamps).
+        let c = c as usize;
         Ok(match &self.data {
-            super::data::Data::Stamp(d) => stamps(d),
-            _ => true,
+            super::data::Data::Plain => true,
+            super::data::Data::Color(d) => Payload::collapsible(&d[c]),
+            super::data::Data::Stamp(d) => Payload::collapsible(&d[c]),
         })
     }
 
