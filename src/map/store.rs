@@ -58,7 +58,10 @@ impl Block {
     #[inline]
     pub fn collapsible(&self) -> bool {
         let v = self.value[0];
-        self.child.iter().all(|&c| c == LEAF) && self.value.iter().all(|&x| x == v)
+        // Without branches: a finalize runs this on every node a walk leaves.
+        (0..8).fold(true, |ok, i| {
+            ok & (self.child[i] == LEAF) & (self.value[i] == v)
+        })
     }
 
     /// The largest log-odds of the existing children, `-f32::MAX` for none, NaN never winning
@@ -67,9 +70,13 @@ impl Block {
     pub fn max_child(&self) -> f32 {
         let mut max = -f32::MAX;
         for i in 0..8 {
-            if self.child[i] != EMPTY && self.value[i] > max {
-                max = self.value[i];
-            }
+            let v = if self.child[i] == EMPTY {
+                -f32::MAX
+            } else {
+                self.value[i]
+            };
+            // (`maxss`: the first of equal values stays, NaN never wins.)
+            max = if v > max { v } else { max };
         }
         max
     }
@@ -227,6 +234,22 @@ pub(crate) trait Store {
     fn block(&self, b: u32) -> &Block;
     /// Block `b`, mutably.
     fn block_mut(&mut self, b: u32) -> &mut Block;
+    /// Asks the CPU to bring block `b` into its cache, for a walk that reads it soon.
+    #[inline(always)]
+    fn prefetch(&self, b: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let p: *const Block = self.block(b);
+            // SAFETY: a prefetch reads nothing and never faults (`_mm_prefetch` is an unsafe
+            // function on the older compilers this crate supports).
+            #[allow(unused_unsafe)]
+            unsafe {
+                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(p.cast());
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = b;
+    }
     /// Stores `block` with `data` and returns its index.
     fn alloc(&mut self, block: Block, data: [Self::P; 8]) -> u32;
     /// Gives block `b` back for reuse.

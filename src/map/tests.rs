@@ -716,3 +716,65 @@ fn point_cloud_rays_leave_pruned_leaves_at_the_bound_alone_on_every_thread_count
         }
     }
 }
+
+#[test]
+#[cfg_attr(miri, ignore = "safe code only, and slow under Miri")]
+fn point_clouds_equal_their_batches_applied_key_by_key() {
+    // Scans of a small room from origins that move about, with repeated points, until much of
+    // it is clamped and pruned; a batch applies brick by brick (on several threads in tasks
+    // down to a brick's node), the reference applies the same batch key by key from the root.
+    let mut rng = Rng(29);
+    let mut reference = map(1);
+    let mut maps: Vec<Map> = [(1, 1), (2, 1), (3, 5), (5, 300)]
+        .iter()
+        .map(|&(threads, min)| {
+            let mut m = map(threads);
+            m.min_task_keys = min;
+            m
+        })
+        .collect();
+    for m in maps.iter_mut().chain([&mut reference]) {
+        m.enable_change_detection(true);
+    }
+    let mut split = 0;
+    for scan in 0..40 {
+        let origin = [0, 1, 2].map(|_| rng.below(60) as f32 / 100.0 - 0.3);
+        let mut points: Vec<Point3> = (0..300 + rng.below(600))
+            .map(|_| {
+                let wall = rng.below(3) as usize;
+                let mut p = [0, 1, 2].map(|_| rng.below(320) as f32 / 100.0 - 1.6);
+                p[wall] = if rng.below(2) == 0 { -1.6 } else { 1.6 };
+                p
+            })
+            .collect();
+        points.extend_from_within(..points.len() / 4);
+        let lazy = scan % 7 == 3;
+        let maxrange = if scan % 5 == 2 { 1.0 } else { -1.0 };
+        for m in &mut maps {
+            m.insert_point_cloud(&points, origin, maxrange, lazy, scan % 3 == 1)
+                .unwrap();
+        }
+        let batch = maps[0].last_batch().clone();
+        reference_apply(&mut reference, batch.free(), batch.occupied(), lazy);
+        if scan % 10 == 9 {
+            for m in maps.iter_mut().chain([&mut reference]) {
+                m.prune();
+            }
+        }
+        for m in &maps {
+            split += usize::from(m.last_apply().tasks > 1);
+            assert_eq!(m.last_batch().free(), batch.free(), "scan {scan}");
+            check_same(
+                &format!("scan {scan}, {} threads", m.threads()),
+                &reference,
+                m,
+            );
+        }
+    }
+    let pruned = reference
+        .tree_nodes(0)
+        .filter(|n| n.is_leaf && n.depth < 16)
+        .count();
+    assert!(pruned > 100, "pruned leaves above the cells: {pruned}");
+    assert!(split > 60, "batches applied in parallel tasks: {split}");
+}

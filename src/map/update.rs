@@ -15,7 +15,11 @@
 //! maps that can hold `-0.0` use [`Mode::Eager`].) Consecutive keys also share their path from
 //! the root, which saves most of the walk.
 
+mod brick;
+
 use std::collections::HashMap;
+
+pub(crate) use brick::{brick_cell, BrickKeys, BRICK_DEPTH};
 
 use super::store::{Block, Payload, Store, EMPTY, LEAF};
 use crate::key::{OcTreeKey, TREE_DEPTH};
@@ -81,6 +85,18 @@ pub(crate) fn record_change(changes: &mut Changes, key: OcTreeKey, created: bool
             Some(true) => {}
         }
     }
+}
+
+/// The indices of the set bits of `mask`, ascending.
+#[inline(always)]
+pub(crate) fn bits(mut mask: u8) -> impl Iterator<Item = usize> {
+    std::iter::from_fn(move || {
+        (mask != 0).then(|| {
+            let p = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            p
+        })
+    })
 }
 
 /// The child index of `morton`'s path at `depth` (OctoMap's `computeChildIdx`).
@@ -283,11 +299,36 @@ impl<'a, S: Store> Walker<'a, S> {
 
     #[inline(always)]
     fn walk(&mut self, morton: u64, change: Change) -> f32 {
-        // Search: follow existing nodes from the deepest kept level.
+        let leaf = (TREE_DEPTH - self.base) as usize;
+        let (lvl, node, found) = self.search(morton, leaf);
+        let created = self.fresh && lvl == 0;
+        if let (Change::Add(update), true, false) = (change, found, created) {
+            let v = self.store.block(node.block).value[node.slot as usize];
+            if self.bounds.at_bound(update, v) {
+                return v;
+            }
+        }
+        // Walk: create or expand down to the last level.
+        self.walked = true;
+        self.fresh = false;
+        self.mark_dirty(lvl);
+        let (node, created) = self.descend(lvl, node, created, morton, leaf);
+        let v = self.update_leaf(node.block, node.slot as usize, created, morton, change);
+        if S::P::PRUNE_AT_ONCE && self.mode == Mode::Deferred {
+            self.prune_up();
+        }
+        v
+    }
+
+    /// Follows existing nodes towards `morton` from the deepest kept level, down to level
+    /// `limit` at most; the path ends at the last node reached. Returns its level, the node, and
+    /// whether it was found: false where the next node on the way does not exist.
+    #[inline(always)]
+    fn search(&mut self, morton: u64, limit: usize) -> (usize, Level, bool) {
         let mut lvl = self.len - 1;
         let mut node = self.path[lvl];
         let mut found = true;
-        loop {
+        while lvl < limit {
             let c = self.store.block(node.block).child[node.slot as usize];
             if c == LEAF {
                 break;
@@ -306,58 +347,43 @@ impl<'a, S: Store> Walker<'a, S> {
             self.path[lvl] = node;
         }
         self.len = lvl + 1;
-        let mut created = self.fresh && lvl == 0;
-        if let (Change::Add(update), true, false) = (change, found, created) {
-            let v = self.store.block(node.block).value[node.slot as usize];
-            if self.bounds.at_bound(update, v) {
-                return v;
-            }
-        }
+        (lvl, node, found)
+    }
 
-        // Walk: create or expand down to the last level.
-        self.walked = true;
-        self.fresh = false;
-        let dirty = self.mode != Mode::Lazy;
-        if dirty {
-            // A dirty level's ancestors are dirty already.
-            for l in self.path[..=lvl].iter_mut().rev() {
-                if l.dirty {
-                    break;
-                }
-                l.dirty = true;
-            }
+    /// Marks the path's levels up to `lvl` dirty, to be finalized when the walk leaves them
+    /// (none in [`Mode::Lazy`]).
+    #[inline(always)]
+    fn mark_dirty(&mut self, lvl: usize) {
+        if self.mode == Mode::Lazy {
+            return;
         }
-        let mut depth = self.base + lvl as u32;
-        while depth < TREE_DEPTH {
-            let (b, s) = (node.block, node.slot as usize);
-            let c = self.store.block(b).child[s];
-            let pos = child_index(morton, depth);
-            let kids = if c == LEAF {
-                let (blk, data) = if created {
-                    self.size_delta += 1;
-                    (Block::with_new_child(pos), [S::P::NEW; 8])
-                } else {
-                    self.size_delta += 8;
-                    let d = self.store.data(b)[s];
-                    (Block::filled(self.store.block(b).value[s]), [d; 8])
-                };
-                let k = self.store.alloc(blk, data);
-                self.store.link(b, s, k);
-                k
-            } else {
-                if self.store.block(c).child[pos] == EMPTY {
-                    self.store.block_mut(c).value[pos] = 0.0;
-                    self.store.link(c, pos, LEAF);
-                    self.store.set_data(c, pos, S::P::NEW);
-                    self.size_delta += 1;
-                    created = true;
-                } else {
-                    created = false;
-                }
-                c
-            };
+        // A dirty level's ancestors are dirty already.
+        for l in self.path[..=lvl].iter_mut().rev() {
+            if l.dirty {
+                break;
+            }
+            l.dirty = true;
+        }
+    }
+
+    /// Creates or expands the nodes on `morton`'s way from level `lvl` (the path's end, `node`;
+    /// `created`: just created) down to level `limit`, as OctoMap's `updateNodeRecurs`. Returns
+    /// the node at `limit` and whether it was created.
+    #[inline(always)]
+    fn descend(
+        &mut self,
+        mut lvl: usize,
+        mut node: Level,
+        mut created: bool,
+        morton: u64,
+        limit: usize,
+    ) -> (Level, bool) {
+        let dirty = self.mode != Mode::Lazy;
+        while lvl < limit {
+            let pos = child_index(morton, self.base + lvl as u32);
+            let (kids, new) = self.kids(node.block, node.slot as usize, created, 1 << pos);
+            created = new != 0;
             lvl += 1;
-            depth += 1;
             node = Level {
                 block: kids,
                 slot: pos as u8,
@@ -366,26 +392,67 @@ impl<'a, S: Store> Walker<'a, S> {
             self.path[lvl] = node;
         }
         self.len = lvl + 1;
+        (node, created)
+    }
 
-        // The leaf: OctoMap's updateNodeLogOdds (or setLogOdds), then change detection.
-        let blk = self.store.block_mut(node.block);
-        let before = blk.value[node.slot as usize];
+    /// The block of the children of the node in `(b, s)` (`created`: just created), for
+    /// updates below its children in `present`: a new block of just those (a node just created,
+    /// OctoMap's `createNodeChild`), the node's expansion (a pruned leaf: eight copies of it,
+    /// `expandNode`), or its own block with those that are missing created. Returns the block
+    /// and the children created.
+    #[inline(always)]
+    fn kids(&mut self, b: u32, s: usize, created: bool, present: u8) -> (u32, u8) {
+        let c = self.store.block(b).child[s];
+        if c == LEAF {
+            let (blk, data, new) = if created {
+                let mut blk = Block::NONE;
+                for p in bits(present) {
+                    blk.child[p] = LEAF;
+                }
+                self.size_delta += present.count_ones() as i64;
+                (blk, [S::P::NEW; 8], present)
+            } else {
+                self.size_delta += 8;
+                let d = self.store.data(b)[s];
+                (Block::filled(self.store.block(b).value[s]), [d; 8], 0)
+            };
+            let k = self.store.alloc(blk, data);
+            self.store.link(b, s, k);
+            return (k, new);
+        }
+        let mut new = 0;
+        for p in bits(present) {
+            if self.store.block(c).child[p] == EMPTY {
+                self.store.block_mut(c).value[p] = 0.0;
+                self.store.link(c, p, LEAF);
+                self.store.set_data(c, p, S::P::NEW);
+                self.size_delta += 1;
+                new |= 1 << p;
+            }
+        }
+        (c, new)
+    }
+
+    /// The leaf in `(b, s)` (`created`: just created), of the key of Morton code `morton`:
+    /// OctoMap's `updateNodeLogOdds` (or `setLogOdds`), then change detection. Returns the new
+    /// log-odds.
+    #[inline(always)]
+    fn update_leaf(&mut self, b: u32, s: usize, created: bool, morton: u64, change: Change) -> f32 {
+        let blk = self.store.block_mut(b);
+        let before = blk.value[s];
         let v = match change {
             Change::Add(update) => self.bounds.add(before, update),
             Change::Set(value) => value,
         };
-        blk.value[node.slot as usize] = v;
+        blk.value[s] = v;
         if let (Change::Add(_), true) = (change, S::P::TIMED) {
             let now = self.now;
-            (self.store).map_data(node.block, node.slot as usize, |d| d.updated(now));
+            self.store.map_data(b, s, |d| d.updated(now));
         }
         if self.detect.is_some()
             && (created || (before >= self.bounds.occupied) != (v >= self.bounds.occupied))
         {
             self.records.push((OcTreeKey::from_morton(morton), created));
-        }
-        if S::P::PRUNE_AT_ONCE && self.mode == Mode::Deferred {
-            self.prune_up();
         }
         v
     }
@@ -404,9 +471,33 @@ impl<'a, S: Store> Walker<'a, S> {
     }
 }
 
+/// The Morton code of `keys[i]`, `u64::MAX` past the end (above every key's).
+#[inline(always)]
+fn morton_at(keys: &[OcTreeKey], i: usize) -> u64 {
+    keys.get(i).map_or(u64::MAX, |k| k.morton())
+}
+
+/// The keys of `keys` from `*i` on that lie in the brick of coordinates `brick` (the keys
+/// shifted right by 3), as the words of [`BrickKeys`]; moves `*i` past them.
+#[inline(always)]
+fn brick_words(keys: &[OcTreeKey], i: &mut usize, brick: [u16; 3]) -> [u64; 8] {
+    let mut words = [0u64; 8];
+    while let Some(k) = keys.get(*i) {
+        if k.k.map(|c| c >> 3) != brick {
+            break;
+        }
+        let m = brick_cell(*k);
+        words[m >> 6] |= 1 << (m & 63);
+        *i += 1;
+    }
+    words
+}
+
 /// Applies free keys (with `miss`) and occupied keys (with `hit`) below the walker's root: in
 /// [`Mode::Eager`] all free keys, then all occupied keys, as OctoMap's `insertPointCloud`; in the
-/// other modes both ascending Morton sequences merged into one. Finishes the walk.
+/// other modes both ascending Morton sequences merged into one, brick by brick
+/// ([`Walker::update_brick`]) where the walker's root and node data allow, else key by key.
+/// Finishes the walk.
 pub(crate) fn apply_keys<S: Store>(
     w: &mut Walker<'_, S>,
     free: &[OcTreeKey],
@@ -421,20 +512,31 @@ pub(crate) fn apply_keys<S: Store>(
         for &k in occupied {
             w.update(k.morton(), hit);
         }
-    } else {
+    } else if S::P::PRUNE_AT_ONCE || w.base > BRICK_DEPTH {
         let (mut i, mut j) = (0, 0);
-        let mut mf = free.first().map_or(u64::MAX, |k| k.morton());
-        let mut mo = occupied.first().map_or(u64::MAX, |k| k.morton());
+        let mut mf = morton_at(free, 0);
+        let mut mo = morton_at(occupied, 0);
         while i < free.len() || j < occupied.len() {
             if mf < mo {
                 w.update(mf, miss);
                 i += 1;
-                mf = free.get(i).map_or(u64::MAX, |k| k.morton());
+                mf = morton_at(free, i);
             } else {
                 w.update(mo, hit);
                 j += 1;
-                mo = occupied.get(j).map_or(u64::MAX, |k| k.morton());
+                mo = morton_at(occupied, j);
             }
+        }
+    } else {
+        let (mut i, mut j) = (0, 0);
+        while i < free.len() || j < occupied.len() {
+            let first = morton_at(free, i).min(morton_at(occupied, j)) & !511;
+            let brick = OcTreeKey::from_morton(first).k.map(|c| c >> 3);
+            let keys = BrickKeys {
+                free: brick_words(free, &mut i, brick),
+                occupied: brick_words(occupied, &mut j, brick),
+            };
+            w.update_brick(first, &keys, miss, hit);
         }
     }
     w.finish();
