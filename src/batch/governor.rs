@@ -87,6 +87,14 @@ impl Governor {
         }
     }
 
+    /// Takes the machine for busy from now on, as a team batch whose members got too little of
+    /// their time would: the next [`PROBE`] batches run alone (for tests).
+    #[cfg(test)]
+    pub fn assume_busy(&mut self) {
+        self.wait = PROBE;
+        self.alone = 0;
+    }
+
     /// Records that a batch ran `way`; `share_times` are the team's after it.
     pub fn record(&mut self, way: Way, share_times: (u64, u64)) {
         let wall = share_times.0.wrapping_sub(self.mark.0);

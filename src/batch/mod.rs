@@ -438,6 +438,36 @@ impl Updater {
         self.ran_alone
     }
 
+    /// Whether the governor watches this updater's batches: the `auto` method on several
+    /// threads.
+    fn governed(&self) -> bool {
+        self.options.method == Method::Auto && self.threads > 1
+    }
+
+    /// For parallel work of a caller on this updater's team (a map's `insertPointCloudRays`):
+    /// whether it runs on the team now or alone, as the busy-machine governor decides for the
+    /// `auto` method's batches (always on the team for the other methods). Report its end with
+    /// [`Updater::governed_end`].
+    pub(crate) fn governed_start(&mut self) -> bool {
+        !self.governed() || self.governor.choose(self.team.share_times()) == Way::Team
+    }
+
+    /// Takes the machine for busy, as the governor does when a batch's threads do not get their
+    /// cores (for tests).
+    #[cfg(test)]
+    pub(crate) fn assume_busy(&mut self) {
+        self.governor.assume_busy();
+    }
+
+    /// Ends the work begun with [`Updater::governed_start`], which ran on the team where `team`:
+    /// the governor learns from the team's share times whether its members got their cores.
+    pub(crate) fn governed_end(&mut self, team: bool) {
+        if self.governed() {
+            let way = if team { Way::Team } else { Way::Solo };
+            self.governor.record(way, self.team.share_times());
+        }
+    }
+
     /// Lets the updater's idle threads sleep at once instead of spinning for the next scan: for
     /// a caller that goes on to parallel work of its own, such as applying the batch to a map.
     pub fn rest(&self) {
@@ -478,7 +508,7 @@ impl Updater {
         let start = Instant::now();
         let caster = self.caster(scan, params)?;
         // `auto` on several threads runs alone while they do not get their cores.
-        let governed = self.options.method == Method::Auto && self.threads > 1;
+        let governed = self.governed();
         let way = match governed {
             true => self.governor.choose(self.team.share_times()),
             false => Way::Team,

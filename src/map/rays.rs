@@ -55,10 +55,16 @@ impl Map {
         if self.threads() > 1 && mode != Mode::Eager {
             self.make_updater().ok();
         }
+        // On a busy machine, alone (cast, sort and apply), as the updater's governor decides.
+        let on_team = match &mut self.updater {
+            Some(u) if mode != Mode::Eager => u.governed_start(),
+            _ => false,
+        };
         let threads = match &self.updater {
-            Some(u) if mode != Mode::Eager && !self.solo_now => u.team().threads(),
+            Some(u) if on_team => u.team().threads(),
             _ => 1,
         };
+        self.solo_now = !on_team;
         // Each ray's updates, `morton << 1 | hit`, a chunk of rays at a time: on a team, each
         // member casts a part of the chunk's rays (parts in ray order).
         let mut parts: Vec<(Vec<u64>, Vec<OcTreeKey>, &[Point3])> = (0..2 * threads)
@@ -107,6 +113,10 @@ impl Map {
                 let keys = super::parallel::Keys::Updates(&updates);
                 self.clear_on_unwind(|map| map.apply_unguarded(keys, mode));
             }
+        }
+        self.solo_now = false;
+        if let (Some(u), true) = (&mut self.updater, mode != Mode::Eager) {
+            u.governed_end(on_team);
         }
     }
 

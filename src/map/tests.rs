@@ -15,6 +15,18 @@ fn map(threads: usize) -> Map {
     .unwrap()
 }
 
+/// A map on `threads` threads that always runs on them: its method (`kd_balanced`, exact as
+/// every method) is not `auto`, whose busy-machine governor would run it alone where the other
+/// tests of this process keep its threads from their cores.
+fn parallel_map(threads: usize) -> Map {
+    let options = Options {
+        threads,
+        method: crate::Method::KdBalanced,
+        ..Options::default()
+    };
+    Map::new(0.1, options).unwrap()
+}
+
 #[test]
 fn single_updates_follow_octomap() {
     let mut m = map(1);
@@ -598,7 +610,7 @@ fn point_cloud_rays_equal_ray_after_ray_updates() {
         let mut parallel: Vec<Map> = [(2, 1), (3, 7), (5, 64)]
             .iter()
             .map(|&(threads, min)| {
-                let mut m = map(threads);
+                let mut m = parallel_map(threads);
                 m.enable_change_detection(true);
                 m.update_keys(&free, &occ, round % 3 == 0);
                 for _ in 0..6 {
@@ -687,7 +699,7 @@ fn point_cloud_rays_leave_pruned_leaves_at_the_bound_alone_on_every_thread_count
         let pruned = reference.size();
         let mut maps: Vec<Map> = [2, 4]
             .map(|t| {
-                let mut m = map(t);
+                let mut m = parallel_map(t);
                 m.min_task_keys = 1;
                 m.update_keys(&[], &cube, false);
                 m.swap_content(&mut reference.clone()).unwrap();
@@ -728,7 +740,12 @@ fn point_clouds_equal_their_batches_applied_key_by_key() {
     let mut maps: Vec<Map> = [(1, 1), (2, 1), (3, 5), (5, 300)]
         .iter()
         .map(|&(threads, min)| {
-            let mut m = map(threads);
+            // (One thread: the default `auto` method, serial.)
+            let mut m = if threads == 1 {
+                map(1)
+            } else {
+                parallel_map(threads)
+            };
             m.min_task_keys = min;
             m
         })
@@ -777,4 +794,32 @@ fn point_clouds_equal_their_batches_applied_key_by_key() {
         .count();
     assert!(pruned > 100, "pruned leaves above the cells: {pruned}");
     assert!(split > 60, "batches applied in parallel tasks: {split}");
+}
+
+#[test]
+#[cfg_attr(miri, ignore = "safe code only, and slow under Miri")]
+fn point_cloud_rays_run_alone_while_the_machine_is_busy() {
+    let mut rng = Rng(31);
+    let points: Vec<Point3> = (0..400)
+        .map(|_| [0, 1, 2].map(|_| rng.below(400) as f32 / 100.0 - 2.0))
+        .collect();
+    let origin = [0.1, 0.0, -0.1];
+    let mut one = map(1);
+    one.insert_point_cloud_rays(&points, origin, false);
+    // Small tasks, so that a team would split the updates.
+    let mut m = map(2);
+    m.min_task_keys = 1;
+    m.insert_point_cloud_rays(&points, origin, false);
+    check_same("2 threads", &one, &m);
+    // The governor finds the machine busy: the next inserts cast, sort and apply alone.
+    m.updater
+        .as_mut()
+        .expect("made by the insert")
+        .assume_busy();
+    for round in 0..3 {
+        one.insert_point_cloud_rays(&points, origin, false);
+        m.insert_point_cloud_rays(&points, origin, false);
+        assert_eq!(m.last_apply().tasks, 1, "round {round}");
+        check_same(&format!("busy, round {round}"), &one, &m);
+    }
 }
