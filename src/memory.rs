@@ -53,6 +53,15 @@ pub(crate) fn reserve_or_unwind<T>(v: &mut Vec<T>, additional: usize, what: &str
     }
 }
 
+/// Unwinds with [`OutOfMemory`]: `bytes` more bytes for `what` could not be had.
+pub(crate) fn unwind_out_of_memory(what: &str, bytes: u128) -> ! {
+    let e = Error::new(
+        ErrorKind::OutOfMemory,
+        format!("out of memory: {bytes} more bytes for {what}"),
+    );
+    resume_unwind(Box::new(OutOfMemory(e)))
+}
+
 /// Runs `body`, turning an unwinding with an [`OutOfMemory`] payload into its error; any other
 /// panic goes on unwinding.
 pub(crate) fn catch<R>(body: impl FnOnce() -> Result<R>) -> Result<R> {

@@ -31,6 +31,7 @@ mod edit;
 mod iter;
 mod nodes;
 mod ops;
+mod pages;
 pub(crate) mod parallel;
 mod query;
 mod rays;

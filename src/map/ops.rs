@@ -118,7 +118,7 @@ impl Map {
             self.occupancy().clamping_thres_max_log,
         );
         // Free blocks and empty slots hold no nodes; converting their values is harmless.
-        for b in &mut self.arena.blocks {
+        for b in self.arena.blocks.iter_mut() {
             for v in &mut b.value {
                 *v = if *v >= occ { max } else { min };
             }

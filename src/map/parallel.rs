@@ -419,11 +419,7 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         "octobatch map: more than 2^31 node blocks"
     );
     let need = next - arena.blocks.len();
-    if arena.blocks.capacity() - arena.blocks.len() < need {
-        // Grow by at least an eighth, as the arena does itself.
-        let more = need.max(arena.blocks.len() / 8);
-        crate::memory::reserve_or_unwind(&mut arena.blocks, more, "the map's nodes");
-    }
+    super::pages::grow(&mut arena.blocks, need, "the map's nodes");
     let old = arena.blocks.len();
     arena.blocks.resize(next, Block::NONE);
     if !no_data::<P>() {

@@ -12,6 +12,8 @@
 //! map's own nodes ([`Nodes`]: the arena and its data) and, during a parallel apply, on a
 //! [`TaskStore`]: one subtree's view of the arena plus blocks of its own, merged back afterwards.
 
+use super::pages::{grow, Pages};
+
 /// Marks a slot whose child does not exist.
 pub(crate) const EMPTY: u32 = u32::MAX;
 /// Marks a slot whose child exists and has no children of its own.
@@ -314,14 +316,18 @@ pub(crate) const fn no_data<P>() -> bool {
 /// The map's node store: blocks, with block 0 the root's container, and a free list.
 #[derive(Clone, Debug)]
 pub(crate) struct Arena {
-    pub blocks: Vec<Block>,
+    pub blocks: Pages<Block>,
     pub free: Vec<u32>,
 }
 
 impl Default for Arena {
     fn default() -> Self {
         Self {
-            blocks: vec![Block::NONE],
+            blocks: {
+                let mut blocks = Pages::default();
+                blocks.push(Block::NONE);
+                blocks
+            },
             free: Vec::new(),
         }
     }
@@ -362,12 +368,7 @@ impl Arena {
             }
             None => {
                 let b = check_index(self.blocks.len());
-                if self.blocks.len() == self.blocks.capacity() {
-                    // Grow by an eighth: memoryUsage stays close to what the tree needs (a
-                    // growth is one realloc, rare enough at that rate).
-                    let more = (self.blocks.len() / 8).max(64);
-                    crate::memory::reserve_or_unwind(&mut self.blocks, more, "the map's nodes");
-                }
+                grow(&mut self.blocks, 1, "the map's nodes");
                 self.blocks.push(block);
                 b
             }

@@ -402,7 +402,7 @@ fn negative_zero_maps_apply_batches_key_by_key() {
     // Unpruned, with mixed signs: rebuild the parent's block by hand.
     m.expand();
     let mut flipped = 0;
-    for b in &mut m.arena.blocks {
+    for b in m.arena.blocks.iter_mut() {
         for i in 0..8 {
             if b.child[i] == store::LEAF && b.value[i] == 0.0 && i % 2 == 1 {
                 b.value[i] = -0.0;

@@ -1,0 +1,238 @@
+//! The arena's array of blocks, in memory pages of its own that grow without being copied.
+//!
+//! A `Vec` that grows moves to a new allocation whenever the allocator cannot extend it where it
+//! lies, copying everything; for a tree of millions of blocks that is most of the time, and
+//! growing by little, for a `memoryUsage` close to what the tree needs, means copying often (on
+//! the corridor set at 0.05 m, a vector that grew by an eighth took a fifth of the apply's time
+//! on one thread and a quarter on two). On Linux, [`Pages`] maps its own pages and grows with
+//! `mremap`, which moves pages instead of copying them, so it grows by a sixty-fourth (at least
+//! [`STEP`]) at little cost. Elsewhere, and under Miri, it is a `Vec` that grows by an eighth.
+
+/// The smallest growth, and the granularity of the mapping: a multiple of every common page
+/// size (4, 16 and 64 KiB).
+#[cfg(all(target_os = "linux", not(miri)))]
+const STEP: usize = 64 << 10;
+
+/// Makes room in `v` for `additional` more items, unwinding with
+/// [`crate::memory::OutOfMemory`] (naming `what`) where the system has no memory for them.
+pub(crate) fn grow<T: Copy>(v: &mut Pages<T>, additional: usize, what: &str) {
+    #[cfg(all(target_os = "linux", not(miri)))]
+    if v.try_reserve(additional).is_err() {
+        let bytes = additional as u128 * std::mem::size_of::<T>() as u128;
+        crate::memory::unwind_out_of_memory(what, bytes);
+    }
+    #[cfg(not(all(target_os = "linux", not(miri))))]
+    if v.capacity() - v.len() < additional {
+        let more = additional.max(v.len() / 8).max(64);
+        crate::memory::reserve_or_unwind(v, more, what);
+    }
+}
+
+/// A growable array of `T` (not zero-sized) in pages of its own.
+#[cfg(not(all(target_os = "linux", not(miri))))]
+pub(crate) type Pages<T> = Vec<T>;
+
+#[cfg(all(target_os = "linux", not(miri)))]
+pub(crate) use linux::Pages;
+
+#[cfg(all(target_os = "linux", not(miri)))]
+mod linux {
+    use std::ptr::NonNull;
+
+    use super::STEP;
+
+    /// A growable array of `T` (not zero-sized) in anonymous pages of its own: the items in
+    /// `0..len` are initialized, `bytes` are mapped (none while `bytes` is 0).
+    pub(crate) struct Pages<T: Copy> {
+        ptr: NonNull<T>,
+        len: usize,
+        bytes: usize,
+    }
+
+    // SAFETY: `Pages` owns its items as a `Vec` does.
+    unsafe impl<T: Copy + Send> Send for Pages<T> {}
+    // SAFETY: as above.
+    unsafe impl<T: Copy + Sync> Sync for Pages<T> {}
+
+    impl<T: Copy> Pages<T> {
+        /// An empty array, which maps nothing.
+        pub fn new() -> Self {
+            assert!(
+                std::mem::size_of::<T>() > 0,
+                "no pages for zero-sized items"
+            );
+            assert!(std::mem::align_of::<T>() <= STEP);
+            Self {
+                ptr: NonNull::dangling(),
+                len: 0,
+                bytes: 0,
+            }
+        }
+
+        /// The items it holds room for.
+        pub fn capacity(&self) -> usize {
+            self.bytes / std::mem::size_of::<T>()
+        }
+
+        /// Makes room for `additional` more items: grows by at least a sixty-fourth and by at
+        /// least [`STEP`] bytes. Fails where the system has no memory for them.
+        pub fn try_reserve(&mut self, additional: usize) -> Result<(), ()> {
+            let need = self.len.checked_add(additional).ok_or(())?;
+            if need <= self.capacity() {
+                return Ok(());
+            }
+            let bytes = need.checked_mul(std::mem::size_of::<T>()).ok_or(())?;
+            let bytes = bytes.max(self.bytes + (self.bytes / 64).max(STEP));
+            let bytes = bytes.checked_next_multiple_of(STEP).ok_or(())?;
+            if bytes > isize::MAX as usize {
+                return Err(());
+            }
+            // SAFETY: a fresh private anonymous mapping, or the one this array owns (mapped by
+            // it, `self.bytes` long), moved where the kernel likes; nothing else points into it
+            // while `&mut self` is held.
+            let p = unsafe {
+                if self.bytes == 0 {
+                    libc::mmap(
+                        std::ptr::null_mut(),
+                        bytes,
+                        libc::PROT_READ | libc::PROT_WRITE,
+                        libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+                        -1,
+                        0,
+                    )
+                } else {
+                    libc::mremap(
+                        self.ptr.as_ptr().cast(),
+                        self.bytes,
+                        bytes,
+                        libc::MREMAP_MAYMOVE,
+                    )
+                }
+            };
+            if p == libc::MAP_FAILED {
+                return Err(());
+            }
+            self.ptr = NonNull::new(p.cast()).ok_or(())?;
+            self.bytes = bytes;
+            Ok(())
+        }
+
+        /// Appends `item`.
+        pub fn push(&mut self, item: T) {
+            if self.len == self.capacity() {
+                super::grow(self, 1, "an array of pages");
+            }
+            // SAFETY: in the mapping (room was made above); `len` counts it from now on.
+            unsafe { self.ptr.as_ptr().add(self.len).write(item) };
+            self.len += 1;
+        }
+
+        /// Makes the array `len` items long, new ones `item`.
+        pub fn resize(&mut self, len: usize, item: T) {
+            if len > self.len {
+                super::grow(self, len - self.len, "an array of pages");
+                for i in self.len..len {
+                    // SAFETY: in the mapping (room was made above).
+                    unsafe { self.ptr.as_ptr().add(i).write(item) };
+                }
+            }
+            self.len = len;
+        }
+    }
+
+    impl<T: Copy> Default for Pages<T> {
+        fn default() -> Self {
+            Self::new()
+        }
+    }
+
+    impl<T: Copy> Drop for Pages<T> {
+        fn drop(&mut self) {
+            if self.bytes > 0 {
+                // SAFETY: the mapping this array owns; nothing points into it any more.
+                unsafe { libc::munmap(self.ptr.as_ptr().cast(), self.bytes) };
+            }
+        }
+    }
+
+    impl<T: Copy> std::ops::Deref for Pages<T> {
+        type Target = [T];
+        fn deref(&self) -> &[T] {
+            // SAFETY: the first `len` items are initialized (`ptr` is dangling, and aligned,
+            // for none).
+            unsafe { std::slice::from_raw_parts(self.ptr.as_ptr(), self.len) }
+        }
+    }
+
+    impl<T: Copy> std::ops::DerefMut for Pages<T> {
+        fn deref_mut(&mut self) -> &mut [T] {
+            // SAFETY: as in `deref`, borrowed mutably through `&mut self`.
+            unsafe { std::slice::from_raw_parts_mut(self.ptr.as_ptr(), self.len) }
+        }
+    }
+
+    impl<T: Copy> Clone for Pages<T> {
+        fn clone(&self) -> Self {
+            let mut copy = Self::new();
+            super::grow(&mut copy, self.len, "a copy of an array of pages");
+            // SAFETY: `copy` has room for `self.len` items, in a mapping of its own.
+            unsafe {
+                std::ptr::copy_nonoverlapping(self.ptr.as_ptr(), copy.ptr.as_ptr(), self.len)
+            };
+            copy.len = self.len;
+            copy
+        }
+    }
+
+    impl<T: Copy + std::fmt::Debug> std::fmt::Debug for Pages<T> {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.debug_list().entries(self.iter()).finish()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pages_grow_keep_their_items_and_copy() {
+        let mut p: Pages<[u64; 8]> = Pages::default();
+        assert!(p.is_empty());
+        for i in 0..100_000u64 {
+            p.push([i; 8]);
+        }
+        assert!(p.capacity() >= 100_000);
+        // Within a sixty-fourth (and one step) of what it holds, where it is pages.
+        if cfg!(all(target_os = "linux", not(miri))) {
+            assert!(p.capacity() * 64 <= 100_000 * 65 + (64 << 10));
+        }
+        p.resize(100_010, [7; 8]);
+        p.resize(100_005, [9; 8]);
+        assert_eq!(p.len(), 100_005);
+        assert_eq!(p[100_004], [7; 8]);
+        assert!(p
+            .iter()
+            .take(100_000)
+            .enumerate()
+            .all(|(i, b)| *b == [i as u64; 8]));
+        let q = p.clone();
+        p[3] = [0; 8];
+        assert_eq!(q.len(), p.len());
+        assert_eq!(q[3], [3; 8]);
+        assert_eq!(&q[4..], &p[4..]);
+    }
+
+    #[test]
+    fn pages_that_cannot_grow_unwind_out_of_memory() {
+        let e = crate::memory::catch(|| -> crate::Result<()> {
+            let mut p: Pages<[u64; 8]> = Pages::default();
+            p.push([1; 8]);
+            grow(&mut p, usize::MAX / 128, "the test's pages");
+            unreachable!("no system has that much memory")
+        })
+        .unwrap_err();
+        assert_eq!(e.kind(), crate::ErrorKind::OutOfMemory);
+        assert!(e.message().contains("the test's pages"), "{}", e.message());
+    }
+}
