@@ -18,8 +18,8 @@
 //! cell), so the tree equals the serial apply's for every thread count.
 
 use super::store::{
-    no_data, relocate, Arena, Block, Nodes, Payload, SharedBlocks, Store, TaskStore, EMPTY, LEAF,
-    LOCAL,
+    no_data, relocate, Arena, Block, FreePool, Nodes, Payload, SharedBlocks, Store, TaskStore,
+    EMPTY, LEAF, LOCAL,
 };
 use super::update::{apply_keys, child_index, finalize, Bounds, Changes, Mode, Walker};
 use crate::batch::Team;
@@ -361,27 +361,15 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
             Some((t, top, (blk.value[s], blk.child[s], d)))
         })
         .collect();
-    // The arena's free blocks are shared out, in proportion to the tasks' keys.
-    let total: usize = jobs.iter().map(|(t, ..)| t.len()).sum();
-    let mut spare: Vec<Vec<u32>> = Vec::with_capacity(jobs.len());
-    let avail = arena.free.len();
-    for (t, ..) in &jobs {
-        let keys = t.len();
-        let n = ((avail as u128 * keys as u128) / total.max(1) as u128) as usize;
-        let n = n.min(arena.free.len());
-        spare.push(arena.free.split_off(arena.free.len() - n));
-    }
-    let shared = SharedBlocks::new(&mut arena.blocks, data);
+    // The arena's free blocks go to the tasks that need them.
+    let pool = FreePool::new(std::mem::take(&mut arena.free));
+    let shared = SharedBlocks::new(&mut arena.blocks, data, &pool);
     let detect = changes.as_deref();
-    // Each task with its share of the spare blocks, and what it comes to.
-    let mut work: Vec<_> = jobs
-        .iter()
-        .zip(spare)
-        .map(|(job, spare)| (job, spare, None))
-        .collect();
-    team.for_each_mut(&mut work, |_, (&(task, top, root), spare, outcome)| {
+    // Each task and what it comes to.
+    let mut work: Vec<_> = jobs.iter().map(|job| (job, None)).collect();
+    team.for_each_mut(&mut work, |_, (&(task, top, root), outcome)| {
         let keys = task.len();
-        let mut store = TaskStore::new(shared, root, std::mem::take(spare), keys / 8);
+        let mut store = TaskStore::new(shared, root, keys / 8);
         let mut w = Walker::new(
             &mut store,
             (LOCAL, 0),
@@ -404,8 +392,9 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
     });
     let outcomes: Vec<Outcome<P>> = work
         .into_iter()
-        .map(|(.., outcome)| outcome.expect("every task ran"))
+        .map(|(_, outcome)| outcome.expect("every task ran"))
         .collect();
+    arena.free = pool.into_rest();
 
     // Merge: new blocks go to the end of the arena, in task order.
     let mut bases = Vec::with_capacity(outcomes.len());

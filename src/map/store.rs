@@ -455,6 +455,45 @@ pub(crate) struct SharedBlocks<P> {
     ptr: *mut Block,
     data: *mut [P; 8],
     len: usize,
+    pool: *const FreePool,
+}
+
+/// Free blocks a task takes from the [`FreePool`] at a time: a shared counter taken once a
+/// block would hold up the threads.
+const POOL_RUN: usize = 32;
+
+/// The arena's free blocks during a parallel apply, which its tasks take as they need them (a share fixed up front would leave blocks with tasks that never allocate, and
+/// others to append new ones).
+#[derive(Debug, Default)]
+pub(crate) struct FreePool {
+    blocks: Vec<u32>,
+    next: std::sync::atomic::AtomicUsize,
+}
+
+impl FreePool {
+    /// A pool of the free `blocks`.
+    pub fn new(blocks: Vec<u32>) -> Self {
+        Self {
+            blocks,
+            next: Default::default(),
+        }
+    }
+
+    /// Free blocks not yet taken, up to [`POOL_RUN`] of them (none where none is left).
+    #[inline]
+    fn take(&self) -> &[u32] {
+        let i = (self.next).fetch_add(POOL_RUN, std::sync::atomic::Ordering::Relaxed);
+        let n = self.blocks.len();
+        &self.blocks[i.min(n)..(i + POOL_RUN).min(n)]
+    }
+
+    /// The blocks that nobody took.
+    pub fn into_rest(self) -> Vec<u32> {
+        let mut blocks = self.blocks;
+        let taken = self.next.into_inner().min(blocks.len());
+        blocks.drain(..taken);
+        blocks
+    }
 }
 
 impl<P> Clone for SharedBlocks<P> {
@@ -470,15 +509,24 @@ unsafe impl<P: Send> Send for SharedBlocks<P> {}
 unsafe impl<P: Send> Sync for SharedBlocks<P> {}
 
 impl<P: Payload> SharedBlocks<P> {
-    /// Shares `blocks` and their `data` (one entry per block, or none for `()`) for the
-    /// duration of a parallel apply.
-    pub fn new(blocks: &mut [Block], data: &mut [[P; 8]]) -> Self {
+    /// Shares `blocks`, their `data` (one entry per block, or none for `()`) and the `pool` of
+    /// the free ones for the duration of a parallel apply.
+    pub fn new(blocks: &mut [Block], data: &mut [[P; 8]], pool: &FreePool) -> Self {
         assert!(no_data::<P>() || data.len() == blocks.len());
         Self {
             ptr: blocks.as_mut_ptr(),
             data: data.as_mut_ptr(),
             len: blocks.len(),
+            pool,
         }
+    }
+
+    /// Free arena blocks of the pool, for one task alone.
+    #[inline]
+    fn take_free(&self) -> &[u32] {
+        // SAFETY: the pool outlives the parallel apply that shares it, and hands out its
+        // blocks atomically.
+        unsafe { &*self.pool }.take()
     }
 }
 
@@ -491,8 +539,8 @@ pub(crate) struct TaskStore<P> {
     pub local: Vec<Block>,
     /// The data of the own blocks (none for `()`).
     pub local_data: Vec<[P; 8]>,
-    /// Free arena blocks this task owns: given to it or released by it (reused first, then
-    /// given back to the arena).
+    /// Free arena blocks this task owns: taken from the pool or released by it (reused first,
+    /// then given back to the arena).
     pub freed_shared: Vec<u32>,
     /// Own blocks this task released (tagged).
     pub freed_local: Vec<u32>,
@@ -502,12 +550,11 @@ pub(crate) struct TaskStore<P> {
 
 impl<P: Payload> TaskStore<P> {
     /// A store over `shared` whose subtree root is `(value, child)` with data `data`,
-    /// allocating from the free arena blocks `spare` first, with room for `expected` blocks of
-    /// its own.
+    /// allocating from the blocks it released and the free arena blocks first, with room for
+    /// `expected` blocks of its own.
     pub fn new(
         shared: SharedBlocks<P>,
         (value, child, data): (f32, u32, P),
-        spare: Vec<u32>,
         expected: usize,
     ) -> Self {
         let mut root = Block::NONE;
@@ -522,7 +569,7 @@ impl<P: Payload> TaskStore<P> {
             shared,
             local,
             local_data,
-            freed_shared: spare,
+            freed_shared: Vec::new(),
             freed_local: Vec::new(),
             fixups: Vec::new(),
         }
@@ -554,6 +601,10 @@ impl<P: Payload> Store for TaskStore<P> {
     }
     #[inline]
     fn alloc(&mut self, block: Block, data: [P; 8]) -> u32 {
+        if self.freed_shared.is_empty() && self.freed_local.is_empty() {
+            let free = self.shared.take_free();
+            self.freed_shared.extend_from_slice(free);
+        }
         if let Some(b) = self.freed_shared.pop().or_else(|| self.freed_local.pop()) {
             *self.block_mut(b) = block;
             self.set_block_data(b, data);
