@@ -823,3 +823,27 @@ fn point_cloud_rays_run_alone_while_the_machine_is_busy() {
         check_same(&format!("busy, round {round}"), &one, &m);
     }
 }
+
+#[test]
+#[cfg_attr(miri, ignore = "safe code only, and slow under Miri")]
+fn new_leaves_are_changes_where_a_clamping_bound_is_zero() {
+    // With clampingThresMin 0.5 (log-odds 0) a miss leaves a new leaf at 0, the bound, but
+    // OctoMap looks for the early return only at nodes that existed: every new leaf is updated,
+    // and change detection records it as new.
+    let mut rng = Rng(5);
+    let (free, occ) = random_batch(&mut rng, 32760, 12, 60, 20);
+    let make = |mut m: Map| {
+        m.set_clamping_thres_min(0.5).unwrap();
+        m.enable_change_detection(true);
+        m
+    };
+    let mut reference = make(map(1));
+    reference_apply(&mut reference, &free, &occ, false);
+    assert_eq!(reference.num_changes_detected(), free.len() + occ.len());
+    for threads in [1, 3] {
+        let mut m = make(parallel_map(threads));
+        m.min_task_keys = 16;
+        m.apply_keys(&free, &occ, Mode::Deferred);
+        check_same(&format!("{threads} threads"), &reference, &m);
+    }
+}
