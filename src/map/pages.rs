@@ -5,13 +5,19 @@
 //! growing by little, for a `memoryUsage` close to what the tree needs, means copying often (on
 //! the corridor set at 0.05 m, a vector that grew by an eighth took a fifth of the apply's time
 //! on one thread and a quarter on two). On Linux, [`Pages`] maps its own pages and grows with
-//! `mremap`, which moves pages instead of copying them, so it grows by a sixty-fourth (at least
-//! [`STEP`]) at little cost. Elsewhere, and under Miri, it is a `Vec` that grows by an eighth.
+//! `mremap`, which moves pages instead of copying them, so it grows by a thirty-second (at least
+//! a page) at little cost. Elsewhere, and under Miri, it is a `Vec` that grows by an eighth.
 
-/// The smallest growth, and the granularity of the mapping: a multiple of every common page
-/// size (4, 16 and 64 KiB).
+/// The system's page size: the smallest growth, and the granularity of the mapping.
 #[cfg(all(target_os = "linux", not(miri)))]
-const STEP: usize = 64 << 10;
+fn page_size() -> usize {
+    static PAGE: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    // SAFETY: `sysconf` reads a constant of the system.
+    *PAGE.get_or_init(|| match unsafe { libc::sysconf(libc::_SC_PAGESIZE) } {
+        n if n > 0 && (n as usize).is_power_of_two() => n as usize,
+        _ => 4096,
+    })
+}
 
 /// Makes room in `v` for `additional` more items, unwinding with
 /// [`crate::memory::OutOfMemory`] (naming `what`) where the system has no memory for them.
@@ -39,7 +45,7 @@ pub(crate) use linux::Pages;
 mod linux {
     use std::ptr::NonNull;
 
-    use super::STEP;
+    use super::page_size;
 
     /// A growable array of `T` (not zero-sized) in anonymous pages of its own: the items in
     /// `0..len` are initialized, `bytes` are mapped (none while `bytes` is 0).
@@ -61,7 +67,7 @@ mod linux {
                 std::mem::size_of::<T>() > 0,
                 "no pages for zero-sized items"
             );
-            assert!(std::mem::align_of::<T>() <= STEP);
+            assert!(std::mem::align_of::<T>() <= 4096);
             Self {
                 ptr: NonNull::dangling(),
                 len: 0,
@@ -74,16 +80,17 @@ mod linux {
             self.bytes / std::mem::size_of::<T>()
         }
 
-        /// Makes room for `additional` more items: grows by at least a sixty-fourth and by at
-        /// least [`STEP`] bytes. Fails where the system has no memory for them.
+        /// Makes room for `additional` more items: grows by at least a thirty-second and by at
+        /// least a page. Fails where the system has no memory for them.
         pub fn try_reserve(&mut self, additional: usize) -> Result<(), ()> {
             let need = self.len.checked_add(additional).ok_or(())?;
             if need <= self.capacity() {
                 return Ok(());
             }
             let bytes = need.checked_mul(std::mem::size_of::<T>()).ok_or(())?;
-            let bytes = bytes.max(self.bytes + (self.bytes / 64).max(STEP));
-            let bytes = bytes.checked_next_multiple_of(STEP).ok_or(())?;
+            let page = page_size();
+            let bytes = bytes.max(self.bytes + (self.bytes / 32).max(page));
+            let bytes = bytes.checked_next_multiple_of(page).ok_or(())?;
             if bytes > isize::MAX as usize {
                 return Err(());
             }
@@ -203,10 +210,15 @@ mod tests {
             p.push([i; 8]);
         }
         assert!(p.capacity() >= 100_000);
-        // Within a sixty-fourth (and one step) of what it holds, where it is pages.
-        if cfg!(all(target_os = "linux", not(miri))) {
-            assert!(p.capacity() * 64 <= 100_000 * 65 + (64 << 10));
-        }
+        // Within a thirty-second (and a page) of what it holds, where it is pages.
+        #[cfg(all(target_os = "linux", not(miri)))]
+        assert!(p.capacity() * 64 <= 100_000 * 64 * 33 / 32 + page_size());
+        // A small array takes a page, not more.
+        let mut small: Pages<[u64; 8]> = Pages::default();
+        small.push([1; 8]);
+        #[cfg(all(target_os = "linux", not(miri)))]
+        assert_eq!(small.capacity() * 64, page_size());
+        assert_eq!(small[0], [1; 8]);
         p.resize(100_010, [7; 8]);
         p.resize(100_005, [9; 8]);
         assert_eq!(p.len(), 100_005);
