@@ -223,6 +223,15 @@ impl Packets {
         let mut key = _mm256_set1_epi64x(self.cell_origin as i64);
         let (mut m0, mut m1, mut m2) = axis_masks(t0, t1, t2);
         let mut keys = [0u64; LANES];
+        // The lanes still walking, and each lane's last free cell: a lane that has stopped (or
+        // never walked: the origin's cell) sets that cell again, which is set already, so that
+        // every step sets all lanes without a test per lane.
+        let lane_bits = _mm256_set_epi64x(8, 4, 2, 1);
+        let mut alive = _mm256_cmpeq_epi64(
+            _mm256_and_si256(_mm256_set1_epi64x(active as i64), lane_bits),
+            lane_bits,
+        );
+        let mut last = key;
         while active != 0 {
             t0 = _mm256_add_pd(t0, _mm256_and_pd(d0, m0));
             t1 = _mm256_add_pd(t1, _mm256_and_pd(d1, m1));
@@ -239,12 +248,13 @@ impl Packets {
             (m0, m1, m2) = axis_masks(t0, t1, t2);
             let t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
             let beyond = _mm256_cmp_pd::<_CMP_GT_OQ>(t_min, length);
-            active &= !(_mm256_movemask_pd(_mm256_or_pd(at_end, beyond)) as u32);
-            _mm256_storeu_si256(keys.as_mut_ptr().cast(), key);
-            for (lane, &k) in keys.iter().enumerate() {
-                if active & (1 << lane) != 0 {
-                    free.set(k);
-                }
+            let stop = _mm256_castpd_si256(_mm256_or_pd(at_end, beyond));
+            alive = _mm256_andnot_si256(stop, alive);
+            active &= _mm256_movemask_pd(_mm256_castsi256_pd(alive)) as u32;
+            last = _mm256_blendv_epi8(last, key, alive);
+            _mm256_storeu_si256(keys.as_mut_ptr().cast(), last);
+            for &k in &keys {
+                free.set(k);
             }
             cells += active.count_ones() as u64;
         }
