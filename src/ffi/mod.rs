@@ -411,7 +411,7 @@ pub(crate) unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&
     Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
-/// The `n` points at `xyz` (x0 y0 z0 x1 ...), as [`slice`] checks them.
+/// The `n` points at `xyz` (x0 y0 z0 x1 ...), as [`slice()`] checks them.
 ///
 /// # Safety
 /// `xyz` must be NULL or valid for reads of `3 * n` floats.

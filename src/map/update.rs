@@ -13,13 +13,15 @@
 //! updating. (The one difference: a leaf of log-odds `-0.0` among `+0.0` siblings may come out
 //! with the other sign, as OctoMap's intermediate prune-then-expand copies one sibling's bits;
 //! maps that can hold `-0.0` use [`Mode::Eager`].) Consecutive keys also share their path from
-//! the root, which saves most of the walk.
+//! the root, which saves most of the walk. A batch goes further: [`apply_keys`] hands the walker
+//! the keys of one brick of 8 x 8 x 8 cells at a time ([`Walker::update_brick`], in `brick.rs`),
+//! which visits each node below the brick's once for all of them.
 
 mod brick;
 
 use std::collections::HashMap;
 
-pub(crate) use brick::{brick_cell, BrickKeys, BRICK_DEPTH};
+use brick::{brick_cell, BrickKeys, BRICK_DEPTH};
 
 use super::store::{Block, Payload, Store, EMPTY, LEAF};
 use crate::key::{OcTreeKey, TREE_DEPTH};
