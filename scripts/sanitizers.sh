@@ -134,7 +134,9 @@ fast_release=(
 )
 
 tsan_rust() {
-  local cargo=("${fast_release[@]}" RUSTFLAGS="-Zsanitizer=thread" RUSTDOCFLAGS="-Zsanitizer=thread"
+  # The map's blocks in a Vec: TSan does not follow mremap (see src/map/pages.rs).
+  local cargo=("${fast_release[@]}" RUSTFLAGS="-Zsanitizer=thread --cfg octobatch_vec_arena"
+    RUSTDOCFLAGS="-Zsanitizer=thread --cfg octobatch_vec_arena"
     TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1"
     cargo "+$nightly" test -Zbuild-std --target "$host" --release -j "$jobs" "${library[@]}"
     --target-dir "$target_dir/sanitize-thread")

@@ -6,10 +6,13 @@
 //! the corridor set at 0.05 m, a vector that grew by an eighth took a fifth of the apply's time
 //! on one thread and a quarter on two). On Linux, [`Pages`] maps its own pages and grows with
 //! `mremap`, which moves pages instead of copying them, so it grows by a thirty-second (at least
-//! a page) at little cost. Elsewhere, and under Miri, it is a `Vec` that grows by an eighth.
+//! a page) at little cost. Elsewhere, under Miri, and built with `--cfg octobatch_vec_arena`, it
+//! is a `Vec` that grows by an eighth. (ThreadSanitizer does not follow `mremap`: the range a move
+//! leaves keeps its old accesses there, and a later mapping at that address shows as a race, so
+//! `scripts/sanitizers.sh` builds its TSan tests with that flag.)
 
 /// The system's page size: the smallest growth, and the granularity of the mapping.
-#[cfg(all(target_os = "linux", not(miri)))]
+#[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
 fn page_size() -> usize {
     static PAGE: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
     // SAFETY: `sysconf` reads a constant of the system.
@@ -22,12 +25,12 @@ fn page_size() -> usize {
 /// Makes room in `v` for `additional` more items, unwinding with
 /// [`crate::memory::OutOfMemory`] (naming `what`) where the system has no memory for them.
 pub(crate) fn grow<T: Copy>(v: &mut Pages<T>, additional: usize, what: &str) {
-    #[cfg(all(target_os = "linux", not(miri)))]
+    #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
     if v.try_reserve(additional).is_err() {
         let bytes = additional as u128 * std::mem::size_of::<T>() as u128;
         crate::memory::unwind_out_of_memory(what, bytes);
     }
-    #[cfg(not(all(target_os = "linux", not(miri))))]
+    #[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
     if v.capacity() - v.len() < additional {
         let more = additional.max(v.len() / 8).max(64);
         crate::memory::reserve_or_unwind(v, more, what);
@@ -35,13 +38,13 @@ pub(crate) fn grow<T: Copy>(v: &mut Pages<T>, additional: usize, what: &str) {
 }
 
 /// A growable array of `T` (not zero-sized) in pages of its own.
-#[cfg(not(all(target_os = "linux", not(miri))))]
+#[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
 pub(crate) type Pages<T> = Vec<T>;
 
-#[cfg(all(target_os = "linux", not(miri)))]
+#[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
 pub(crate) use linux::Pages;
 
-#[cfg(all(target_os = "linux", not(miri)))]
+#[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
 mod linux {
     use std::ptr::NonNull;
 
@@ -211,12 +214,12 @@ mod tests {
         }
         assert!(p.capacity() >= 100_000);
         // Within a thirty-second (and a page) of what it holds, where it is pages.
-        #[cfg(all(target_os = "linux", not(miri)))]
+        #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
         assert!(p.capacity() * 64 <= 100_000 * 64 * 33 / 32 + page_size());
         // A small array takes a page, not more.
         let mut small: Pages<[u64; 8]> = Pages::default();
         small.push([1; 8]);
-        #[cfg(all(target_os = "linux", not(miri)))]
+        #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
         assert_eq!(small.capacity() * 64, page_size());
         assert_eq!(small[0], [1; 8]);
         p.resize(100_010, [7; 8]);
