@@ -37,11 +37,37 @@ pub(crate) struct Bounds {
     pub occupied: f32,
 }
 
+/// Where OctoMap's early abort stops one update: at a leaf of log-odds at or below `low`, or at
+/// or above `high` (NaN: never).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Stop {
+    low: f32,
+    high: f32,
+}
+
+impl Stop {
+    /// Whether the update returns early at a leaf of log-odds `value`.
+    #[inline(always)]
+    pub fn at(&self, value: f32) -> bool {
+        value <= self.low || value >= self.high
+    }
+}
+
 impl Bounds {
+    /// Where `update` returns early: at the upper bound when it is not negative, at the lower
+    /// bound when it is not positive (a NaN update never).
+    #[inline]
+    pub fn stop(&self, update: f32) -> Stop {
+        Stop {
+            low: if update <= 0.0 { self.min } else { f32::NAN },
+            high: if update >= 0.0 { self.max } else { f32::NAN },
+        }
+    }
+
     /// OctoMap's early abort: the leaf already sits at the bound that `update` pushes towards.
     #[inline]
     pub fn at_bound(&self, update: f32, value: f32) -> bool {
-        (update >= 0.0 && value >= self.max) || (update <= 0.0 && value <= self.min)
+        self.stop(update).at(value)
     }
 
     /// OctoMap's `updateNodeLogOdds`: `value + update`, clamped to the bounds (NaN passes).
@@ -447,16 +473,38 @@ impl<'a, S: Store> Walker<'a, S> {
             Change::Set(value) => value,
         };
         blk.value[s] = v;
-        if let (Change::Add(_), true) = (change, S::P::TIMED) {
+        self.leaf_changed(
+            b,
+            s,
+            created,
+            morton,
+            before,
+            matches!(change, Change::Add(_)),
+        );
+        v
+    }
+
+    /// What follows a change of the leaf in `(b, s)` (`created`: just created) of the key of
+    /// Morton code `morton` from log-odds `before`: where `added` (`updateNodeLogOdds`), the node
+    /// data's update; then change detection's record.
+    #[inline(always)]
+    fn leaf_changed(
+        &mut self,
+        b: u32,
+        s: usize,
+        created: bool,
+        morton: u64,
+        before: f32,
+        added: bool,
+    ) {
+        if added && S::P::TIMED {
             let now = self.now;
             self.store.map_data(b, s, |d| d.updated(now));
         }
-        if self.detect.is_some()
-            && (created || (before >= self.bounds.occupied) != (v >= self.bounds.occupied))
-        {
+        let (v, occupied) = (self.store.block(b).value[s], self.bounds.occupied);
+        if self.detect.is_some() && (created || (before >= occupied) != (v >= occupied)) {
             self.records.push((OcTreeKey::from_morton(morton), created));
         }
-        v
     }
 
     /// OctoMap's pruning after an update: the leaf's parent, then each node above, while they

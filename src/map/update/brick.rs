@@ -14,7 +14,7 @@
 //! - A node is finalized once, after all its children, as the deferred walk finalizes a node when
 //!   it leaves its subtree.
 
-use super::{bits, finalize, Bounds, Mode, Walker, LEAF};
+use super::{bits, finalize, Bounds, Mode, Stop, Walker, LEAF};
 use crate::key::{OcTreeKey, TREE_DEPTH};
 use crate::map::store::{Payload, Store};
 
@@ -56,13 +56,11 @@ pub(crate) struct BrickKeys {
     pub occupied: [u64; 8],
 }
 
-/// One of a brick's two updates (a miss or a hit), with the bounds at which OctoMap returns
-/// early for it: a leaf at or below `low`, or at or above `high` (NaN: never).
+/// One of a brick's two updates (a miss or a hit) and where OctoMap returns early for it.
 #[derive(Clone, Copy)]
 struct Update {
     add: f32,
-    low: f32,
-    high: f32,
+    stop: Stop,
 }
 
 impl Update {
@@ -70,15 +68,8 @@ impl Update {
     fn new(bounds: &Bounds, add: f32) -> Self {
         Self {
             add,
-            low: if add <= 0.0 { bounds.min } else { f32::NAN },
-            high: if add >= 0.0 { bounds.max } else { f32::NAN },
+            stop: bounds.stop(add),
         }
-    }
-
-    /// [`Bounds::at_bound`] for this update: whether it returns early at a leaf of log-odds `v`.
-    #[inline(always)]
-    fn stops_at(&self, v: f32) -> bool {
-        v <= self.low || v >= self.high
     }
 }
 
@@ -248,7 +239,7 @@ impl<S: Store> Walker<'_, S> {
             true => keys,
             false => {
                 let v = blk.value[s];
-                keys.keep(!ups[0].stops_at(v), !ups[1].stops_at(v))
+                keys.keep(!ups[0].stop.at(v), !ups[1].stop.at(v))
             }
         };
         (!keys.is_empty()).then_some(keys)
@@ -315,7 +306,7 @@ impl<S: Store> Walker<'_, S> {
         for p in bits(present) {
             let up = &ups[(hits >> p & 1) as usize];
             let v = before[p];
-            if new >> p & 1 == 0 && up.stops_at(v) {
+            if new >> p & 1 == 0 && up.stop.at(v) {
                 continue;
             }
             blk.value[p] = self.bounds.add(v, up.add);
@@ -327,21 +318,13 @@ impl<S: Store> Walker<'_, S> {
         changed != 0
     }
 
-    /// The node data and change detection of the leaves in `changed` of block `kids` (`new`:
-    /// just created), whose log-odds were `before`, below the node of Morton code `morton`.
+    /// [`Walker::leaf_changed`] for the leaves in `changed` of block `kids` (`new`: just
+    /// created), whose log-odds were `before`, below the node of Morton code `morton`.
     #[cold]
     fn leaves_changed(&mut self, kids: u32, changed: u8, new: u8, before: &[f32; 8], morton: u64) {
         for p in bits(changed) {
-            if S::P::TIMED {
-                let now = self.now;
-                self.store.map_data(kids, p, |d| d.updated(now));
-            }
-            let (v, created) = (self.store.block(kids).value[p], new >> p & 1 != 0);
-            let occupied = self.bounds.occupied;
-            if self.detect.is_some() && (created || (before[p] >= occupied) != (v >= occupied)) {
-                let key = OcTreeKey::from_morton(morton | p as u64);
-                self.records.push((key, created));
-            }
+            let created = new >> p & 1 != 0;
+            self.leaf_changed(kids, p, created, morton | p as u64, before[p], true);
         }
     }
 }
