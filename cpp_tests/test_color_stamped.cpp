@@ -27,10 +27,13 @@
 #include <octomap/OcTreeStamped.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <ctime>
 #include <limits>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -211,8 +214,33 @@ void colorScans(const Scans& s, double res, unsigned threads) {
   }
 }
 
-/// Whether time(NULL) moved on since `start`.
-bool straddled(std::time_t start) { return std::time(nullptr) != start; }
+/// A span of calls that OctoMap stamps with time(NULL), kept within one second where it can be:
+/// `begin` waits for the next second when less of this one is left than the last span took
+/// (with a margin, as time(NULL) may read a coarse clock some milliseconds late), and `straddled`
+/// says whether the span crossed a second all the same. On a slow machine a span then straddles
+/// only when it takes about a second itself.
+class Second {
+ public:
+  /// Starts a span.
+  void begin() {
+    using namespace std::chrono;
+    const double into = duration<double>(system_clock::now().time_since_epoch()).count();
+    const double left = std::ceil(into) - into;
+    if (left < 1.5 * last_ + 0.02) std::this_thread::sleep_for(duration<double>(left + 0.01));
+    start_ = std::time(nullptr);
+    began_ = steady_clock::now();
+  }
+  /// Ends the span: whether time(NULL) moved on since `begin`.
+  bool straddled() {
+    last_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - began_).count();
+    return std::time(nullptr) != start_;
+  }
+
+ private:
+  std::time_t start_ = 0;
+  std::chrono::steady_clock::time_point began_;
+  double last_ = 0;
+};
 
 void stampedScans(const Scans& s, double res, unsigned threads) {
   const octobatch::Options options = octobatch::Options().threads(threads);
@@ -224,17 +252,18 @@ void stampedScans(const Scans& s, double res, unsigned threads) {
     // OctoMap's tree, and a run without a scan compared is tried again (short scans make that
     // rare).
     std::size_t compared = 0;
+    Second second;
     for (int attempt = 0; attempt < 5 && compared == 0; ++attempt) {
       octomap::OcTreeStamped ref(res);
       octobatch::StampedMap map(res, options);
       for (std::size_t i = 0; i < s.clouds.size(); ++i) {
-        const std::time_t start = std::time(nullptr);
+        second.begin();
         insertBoth(ref, map, s, i, how);
         if (how.lazy) {
           ref.updateInnerOccupancy();
           map.updateInnerOccupancy();
         }
-        if (straddled(start)) {
+        if (second.straddled()) {
           map = octobatch::StampedMap::fromOcTreeStamped(ref, options);
           continue;
         }
@@ -288,8 +317,6 @@ void degrade(const Scans& s, double res) {
 
 void deletes(octomap::ColorOcTree& ref, octobatch::ColorMap& map);
 
-bool straddled(std::time_t start);
-
 /// A stamped map's clock for the tests: the time in `*user`.
 std::uint32_t fixedClock(void* user) { return *static_cast<const std::uint32_t*>(user); }
 
@@ -298,18 +325,19 @@ std::uint32_t fixedClock(void* user) { return *static_cast<const std::uint32_t*>
 /// measures from the clock (one second past the threshold degrades, the threshold itself does
 /// not); copies share the clock.
 void clock(const octomap::Pointcloud& cloud, double res) {
+  Second second;
   for (int attempt = 0; attempt < 5; ++attempt) {
     octomap::OcTreeStamped ref(res);
     octobatch::StampedMap map(res, octobatch::Options().threads(2));
     std::uint32_t t = 1234;
     map.setClock(fixedClock, &t);
-    const std::time_t start = std::time(nullptr);
+    second.begin();
     {
       maptest::QuietStderr quiet;
       ref.insertPointCloud(cloud, point3d(0, 0, 0));
     }
+    if (second.straddled()) continue;  // OctoMap's stamps of two seconds: try again
     map.insertPointCloud(cloud, point3d(0, 0, 0));
-    if (straddled(start)) continue;  // OctoMap's stamps of two seconds: try again
     for (auto it = ref.begin_tree(), end = ref.end_tree(); it != end; ++it) it->setTimestamp(1234);
     compare("StampedMap with a clock", ref, map);
     CHECK(map.getLastUpdateTime() == 1234);
@@ -602,7 +630,7 @@ int main() {
       }
       if (!test::light()) colorScans(dat, 0.05, 0);
       degrade(corridor, 0.1);
-      clock(dat.clouds[0], 0.1);
+      clock(quarters.clouds[0], 0.1);
       kinds(dat.clouds[0]);
       badInput(geb079);
     } else {
