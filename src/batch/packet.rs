@@ -99,7 +99,7 @@ impl Packets {
         unsafe { self.cast_avx2(p, free, occupied) }
     }
 
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn cast_avx2(
         &self,
         p: &[Point3; LANES],
@@ -221,7 +221,8 @@ impl Packets {
         let [s0, s1, s2] = step;
         let length = _mm256_cvtps_pd(length);
         let mut key = _mm256_set1_epi64x(self.cell_origin as i64);
-        let (mut m0, mut m1, mut m2) = axis_masks(t0, t1, t2);
+        let mut t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
+        let (mut m1, mut m2) = axis_masks(t1, t2, t_min);
         let mut keys = [0u64; LANES];
         // The lanes still walking, and each lane's last free cell: a lane that has stopped (or
         // never walked: the origin's cell) sets that cell again, which is set already, so that
@@ -233,20 +234,20 @@ impl Packets {
         );
         let mut last = key;
         while active != 0 {
-            t0 = _mm256_add_pd(t0, _mm256_and_pd(d0, m0));
+            // Axis 0 steps where neither of the others does.
+            let m12 = _mm256_or_pd(m1, m2);
+            t0 = _mm256_add_pd(t0, _mm256_andnot_pd(m12, d0));
             t1 = _mm256_add_pd(t1, _mm256_and_pd(d1, m1));
             t2 = _mm256_add_pd(t2, _mm256_and_pd(d2, m2));
-            let moved = _mm256_or_si256(
-                _mm256_or_si256(
-                    _mm256_and_si256(s0, _mm256_castpd_si256(m0)),
-                    _mm256_and_si256(s1, _mm256_castpd_si256(m1)),
-                ),
-                _mm256_and_si256(s2, _mm256_castpd_si256(m2)),
+            let moved = _mm256_blendv_pd(
+                _mm256_castsi256_pd(s0),
+                _mm256_blendv_pd(_mm256_castsi256_pd(s1), _mm256_castsi256_pd(s2), m2),
+                m12,
             );
-            key = _mm256_add_epi64(key, moved);
+            key = _mm256_add_epi64(key, _mm256_castpd_si256(moved));
             let at_end = _mm256_castsi256_pd(_mm256_cmpeq_epi64(key, end));
-            (m0, m1, m2) = axis_masks(t0, t1, t2);
-            let t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
+            t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
+            (m1, m2) = axis_masks(t1, t2, t_min);
             let beyond = _mm256_cmp_pd::<_CMP_GT_OQ>(t_min, length);
             let stop = _mm256_castpd_si256(_mm256_or_pd(at_end, beyond));
             alive = _mm256_andnot_si256(stop, alive);
@@ -266,19 +267,16 @@ impl Packets {
     }
 }
 
-/// The masks of the axis each lane steps along next: the smallest tMax, ties to the later axis,
-/// as the scalar walk's `argmin`.
+/// The masks of axes 1 and 2 where each lane steps along that axis next, from the lanes'
+/// tMax of those axes and the smallest of all three: the smallest tMax, ties to the later axis,
+/// as the scalar walk's `argmin` (axis 0 where neither mask is set). `t_min` is one of the
+/// three exactly, and none is NaN.
 #[inline]
 #[target_feature(enable = "avx2")]
-unsafe fn axis_masks(t0: __m256d, t1: __m256d, t2: __m256d) -> (__m256d, __m256d, __m256d) {
-    let lt01 = _mm256_cmp_pd::<_CMP_LT_OQ>(t0, t1);
-    let lt02 = _mm256_cmp_pd::<_CMP_LT_OQ>(t0, t2);
-    let lt12 = _mm256_cmp_pd::<_CMP_LT_OQ>(t1, t2);
-    let m0 = _mm256_and_pd(lt01, lt02);
-    let m1 = _mm256_andnot_pd(lt01, lt12);
-    let all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-    let m2 = _mm256_andnot_pd(_mm256_or_pd(m0, m1), all);
-    (m0, m1, m2)
+unsafe fn axis_masks(t1: __m256d, t2: __m256d, t_min: __m256d) -> (__m256d, __m256d) {
+    let m2 = _mm256_cmp_pd::<_CMP_EQ_OQ>(t2, t_min);
+    let m1 = _mm256_andnot_pd(m2, _mm256_cmp_pd::<_CMP_EQ_OQ>(t1, t_min));
+    (m1, m2)
 }
 
 #[cfg(test)]
