@@ -255,9 +255,9 @@ impl DenseGrid {
         }
     }
 
-    /// Marks the cell at bit `index` (see [`KeyBox::wrapped_index`]). No ray of the box reaches beyond
-    /// the grid: such an index is a bug (a debug build stops on it; a release build ignores it
-    /// rather than write out of bounds).
+    /// Marks the cell at bit `index` (see [`KeyBox::wrapped_index`]). No ray of the box reaches
+    /// beyond the grid: such an index is a bug (a debug build stops on it; a release build
+    /// ignores it rather than write out of bounds).
     #[inline(always)]
     pub fn set(&mut self, index: u64) {
         debug_assert!(

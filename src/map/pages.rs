@@ -11,44 +11,53 @@
 //! leaves keeps its old accesses there, and a later mapping at that address shows as a race, so
 //! `scripts/sanitizers.sh` builds its TSan tests with that flag.)
 
-/// The system's page size: the smallest growth, and the granularity of the mapping.
 #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
-fn page_size() -> usize {
-    static PAGE: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
-    // SAFETY: `sysconf` reads a constant of the system.
-    *PAGE.get_or_init(|| match unsafe { libc::sysconf(libc::_SC_PAGESIZE) } {
-        n if n > 0 && (n as usize).is_power_of_two() => n as usize,
-        _ => 4096,
-    })
-}
-
-/// Makes room in `v` for `additional` more items, unwinding with
-/// [`crate::memory::OutOfMemory`] (naming `what`) where the system has no memory for them.
-pub(crate) fn grow<T: Copy>(v: &mut Pages<T>, additional: usize, what: &str) {
-    #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
-    if v.try_reserve(additional).is_err() {
-        let bytes = additional as u128 * std::mem::size_of::<T>() as u128;
-        crate::memory::unwind_out_of_memory(what, bytes);
-    }
-    #[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
-    if v.capacity() - v.len() < additional {
-        let more = additional.max(v.len() / 8).max(64);
-        crate::memory::reserve_or_unwind(v, more, what);
-    }
-}
-
-/// A growable array of `T` (not zero-sized) in pages of its own.
+pub(crate) use linux::{grow, Pages};
 #[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
-pub(crate) type Pages<T> = Vec<T>;
+pub(crate) use vec::{grow, Pages};
 
-#[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
-pub(crate) use linux::Pages;
+/// The fallback: a `Vec` that grows by an eighth.
+#[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
+mod vec {
+    /// The arena's growable array of `T`: a `Vec` here.
+    pub(crate) type Pages<T> = Vec<T>;
 
+    /// Makes room in `v` for `additional` more items (and for an eighth more), unwinding with
+    /// [`crate::memory::OutOfMemory`] (naming `what`) where the system has no memory for them.
+    pub(crate) fn grow<T: Copy>(v: &mut Pages<T>, additional: usize, what: &str) {
+        if v.capacity() - v.len() < additional {
+            let more = additional.max(v.len() / 8).max(64);
+            if v.try_reserve_exact(more).is_err() {
+                let bytes = more as u128 * std::mem::size_of::<T>() as u128;
+                crate::memory::unwind_out_of_memory(what, bytes);
+            }
+        }
+    }
+}
+
+/// Pages of their own on Linux, grown with `mremap`.
 #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
 mod linux {
     use std::ptr::NonNull;
 
-    use super::page_size;
+    /// The system's page size: the smallest growth, and the granularity of the mapping.
+    pub(super) fn page_size() -> usize {
+        static PAGE: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+        // SAFETY: `sysconf` reads a constant of the system.
+        *PAGE.get_or_init(|| match unsafe { libc::sysconf(libc::_SC_PAGESIZE) } {
+            n if n > 0 && (n as usize).is_power_of_two() => n as usize,
+            _ => 4096,
+        })
+    }
+
+    /// Makes room in `v` for `additional` more items, unwinding with
+    /// [`crate::memory::OutOfMemory`] (naming `what`) where the system has no memory for them.
+    pub(crate) fn grow<T: Copy>(v: &mut Pages<T>, additional: usize, what: &str) {
+        if v.try_reserve(additional).is_err() {
+            let bytes = additional as u128 * std::mem::size_of::<T>() as u128;
+            crate::memory::unwind_out_of_memory(what, bytes);
+        }
+    }
 
     /// A growable array of `T` (not zero-sized) in anonymous pages of its own: the items in
     /// `0..len` are initialized, `bytes` are mapped (none while `bytes` is 0).
@@ -130,7 +139,7 @@ mod linux {
         /// Appends `item`.
         pub fn push(&mut self, item: T) {
             if self.len == self.capacity() {
-                super::grow(self, 1, "an array of pages");
+                grow(self, 1, "an array of pages");
             }
             // SAFETY: in the mapping (room was made above); `len` counts it from now on.
             unsafe { self.ptr.as_ptr().add(self.len).write(item) };
@@ -140,7 +149,7 @@ mod linux {
         /// Makes the array `len` items long, new ones `item`.
         pub fn resize(&mut self, len: usize, item: T) {
             if len > self.len {
-                super::grow(self, len - self.len, "an array of pages");
+                grow(self, len - self.len, "an array of pages");
                 for i in self.len..len {
                     // SAFETY: in the mapping (room was made above).
                     unsafe { self.ptr.as_ptr().add(i).write(item) };
@@ -184,7 +193,7 @@ mod linux {
     impl<T: Copy> Clone for Pages<T> {
         fn clone(&self) -> Self {
             let mut copy = Self::new();
-            super::grow(&mut copy, self.len, "a copy of an array of pages");
+            grow(&mut copy, self.len, "a copy of an array of pages");
             // SAFETY: `copy` has room for `self.len` items, in a mapping of its own.
             unsafe {
                 std::ptr::copy_nonoverlapping(self.ptr.as_ptr(), copy.ptr.as_ptr(), self.len)
@@ -213,14 +222,16 @@ mod tests {
             p.push([i; 8]);
         }
         assert!(p.capacity() >= 100_000);
-        // Within a thirty-second (and a page) of what it holds, where it is pages.
-        #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
-        assert!(p.capacity() * 64 <= 100_000 * 64 * 33 / 32 + page_size());
-        // A small array takes a page, not more.
         let mut small: Pages<[u64; 8]> = Pages::default();
-        small.push([1; 8]);
+        small.resize(1, [1; 8]);
         #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
-        assert_eq!(small.capacity() * 64, page_size());
+        {
+            // Within a thirty-second (and a page) of what it holds; a small array takes a
+            // page, not more.
+            let page = linux::page_size();
+            assert!(p.capacity() * 64 <= 100_000 * 64 * 33 / 32 + page);
+            assert_eq!(small.capacity() * 64, page);
+        }
         assert_eq!(small[0], [1; 8]);
         p.resize(100_010, [7; 8]);
         p.resize(100_005, [9; 8]);

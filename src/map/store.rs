@@ -322,12 +322,10 @@ pub(crate) struct Arena {
 
 impl Default for Arena {
     fn default() -> Self {
+        let mut blocks = Pages::default();
+        blocks.resize(1, Block::NONE);
         Self {
-            blocks: {
-                let mut blocks = Pages::default();
-                blocks.push(Block::NONE);
-                blocks
-            },
+            blocks,
             free: Vec::new(),
         }
     }
@@ -462,8 +460,9 @@ pub(crate) struct SharedBlocks<P> {
 /// block would hold up the threads.
 const POOL_RUN: usize = 32;
 
-/// The arena's free blocks during a parallel apply, which its tasks take as they need them (a share fixed up front would leave blocks with tasks that never allocate, and
-/// others to append new ones).
+/// The arena's free blocks during a parallel apply, which its tasks take as they need them (a
+/// share fixed up front would leave blocks with tasks that never allocate, and others to append
+/// new ones).
 #[derive(Debug, Default)]
 pub(crate) struct FreePool {
     blocks: Vec<u32>,
@@ -482,7 +481,9 @@ impl FreePool {
     /// Free blocks not yet taken, up to [`POOL_RUN`] of them (none where none is left).
     #[inline]
     fn take(&self) -> &[u32] {
-        let i = (self.next).fetch_add(POOL_RUN, std::sync::atomic::Ordering::Relaxed);
+        let i = self
+            .next
+            .fetch_add(POOL_RUN, std::sync::atomic::Ordering::Relaxed);
         let n = self.blocks.len();
         &self.blocks[i.min(n)..(i + POOL_RUN).min(n)]
     }
