@@ -222,20 +222,36 @@ fn transpose_bytes(rows: &mut [u64; 8]) {
 
 /// The bit grid of one [`KeyBox`], or of none (the empty box, holding no cell) for a scan whose
 /// rays are not cast into grids.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub(super) struct DenseGrid {
     key_box: KeyBox,
+    /// The box's words first; their number is a power of two, so that [`DenseGrid::set`] keeps
+    /// any index inside with one `and` (the words beyond the box's are never read).
     words: Vec<u64>,
+}
+
+impl Default for DenseGrid {
+    fn default() -> Self {
+        Self {
+            key_box: KeyBox::default(),
+            words: vec![0],
+        }
+    }
 }
 
 impl DenseGrid {
     /// Empties the grid and makes it cover `key_box`, or no box for `None`, keeping the memory.
     pub fn reset(&mut self, key_box: Option<KeyBox>) {
         self.key_box = key_box.unwrap_or_default();
-        self.words.clear();
         let words = self.key_box.bits() / 64;
-        crate::memory::reserve_or_unwind(&mut self.words, words, "the key box's bit grid");
-        self.words.resize(words, 0);
+        let len = words.next_power_of_two();
+        if self.words.len() < len {
+            self.words.clear();
+            crate::memory::reserve_or_unwind(&mut self.words, len, "the key box's bit grid");
+            self.words.resize(len, 0);
+        } else {
+            self.words[..words].fill(0);
+        }
     }
 
     /// The box the grid covers, or `None` where it covers none (the scan casts no ray into it).
@@ -257,17 +273,17 @@ impl DenseGrid {
 
     /// Marks the cell at bit `index` (see [`KeyBox::wrapped_index`]). No ray of the box reaches
     /// beyond the grid: such an index is a bug (a debug build stops on it; a release build
-    /// ignores it rather than write out of bounds).
+    /// marks some bit of the grid's memory rather than write out of bounds).
     #[inline(always)]
     pub fn set(&mut self, index: u64) {
         debug_assert!(
-            index >> 6 < self.words.len() as u64,
-            "bit {index} is beyond the grid of {} words",
-            self.words.len()
+            index < self.key_box.bits() as u64,
+            "bit {index} is beyond the grid of {} bits",
+            self.key_box.bits()
         );
-        if let Some(word) = self.words.get_mut((index >> 6) as usize) {
-            *word |= 1 << (index & 63);
-        }
+        let word = (index >> 6) as usize & (self.words.len() - 1);
+        // SAFETY: `words` holds a power of two of words (`default`, `reset`), so `word` is one.
+        unsafe { *self.words.get_unchecked_mut(word) |= 1 << (index & 63) };
     }
 
     /// The rows of bricks of the box (bricks of equal y and z), numbered by z, then y, for
@@ -289,7 +305,7 @@ impl DenseGrid {
     ) -> u64 {
         #[cfg(target_arch = "x86_64")]
         if super::avx2() {
-            // SAFETY: this CPU has AVX2 and POPCNT (`avx2` checks both).
+            // SAFETY: this CPU has AVX2 and POPCNT (`avx2` checks them).
             return unsafe { Self::union_rows_avx2(grids, rows, scratch, out) };
         }
         Self::union_rows_with(grids, rows, scratch, out)

@@ -320,7 +320,7 @@ struct Scratch {
 }
 
 /// Whether the AVX2 code runs (rays cast in packets, the key box's bounds, the merge's row
-/// unions): on x86-64 CPUs with AVX2 and POPCNT, unless the environment variable
+/// unions): on x86-64 CPUs with AVX2, BMI2 and POPCNT, unless the environment variable
 /// `OCTOBATCH_SCALAR` is set (to anything but `0`), which makes every path the scalar one that
 /// other CPUs (ARM boards) run, for testing it on x86. Decided once per process.
 pub(crate) fn avx2() -> bool {
@@ -328,7 +328,9 @@ pub(crate) fn avx2() -> bool {
     *AVX2.get_or_init(|| {
         let forced_scalar = std::env::var_os("OCTOBATCH_SCALAR").is_some_and(|v| v != "0");
         #[cfg(target_arch = "x86_64")]
-        let cpu = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("popcnt");
+        let cpu = std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("bmi2")
+            && std::is_x86_feature_detected!("popcnt");
         #[cfg(not(target_arch = "x86_64"))]
         let cpu = false;
         cpu && !forced_scalar

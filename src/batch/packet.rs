@@ -95,11 +95,11 @@ impl Packets {
         free: &mut DenseGrid,
         occupied: &mut BrickWriter<'_>,
     ) -> Cast {
-        // SAFETY: `new` made sure that this CPU has AVX2.
+        // SAFETY: `new` made sure that this CPU has AVX2, BMI2 and POPCNT.
         unsafe { self.cast_avx2(p, free, occupied) }
     }
 
-    #[target_feature(enable = "avx2,popcnt")]
+    #[target_feature(enable = "avx2,bmi2,popcnt")]
     unsafe fn cast_avx2(
         &self,
         p: &[Point3; LANES],
@@ -221,39 +221,36 @@ impl Packets {
         let [s0, s1, s2] = step;
         let length = _mm256_cvtps_pd(length);
         let mut key = _mm256_set1_epi64x(self.cell_origin as i64);
-        let mut t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
-        let (mut m1, mut m2) = axis_masks(t1, t2, t_min);
+        let mut masks = axis_masks(t0, t1, t2);
         let mut keys = [0u64; LANES];
-        // The lanes still walking, and each lane's last free cell: a lane that has stopped (or
-        // never walked: the origin's cell) sets that cell again, which is set already, so that
-        // every step sets all lanes without a test per lane.
+        // The lanes still walking. A lane that has stopped (or never walked: the origin's cell)
+        // keeps its last free cell and sets it again, which is set already, so that every step
+        // sets all lanes without a test per lane.
         let lane_bits = _mm256_set_epi64x(8, 4, 2, 1);
         let mut alive = _mm256_cmpeq_epi64(
             _mm256_and_si256(_mm256_set1_epi64x(active as i64), lane_bits),
             lane_bits,
         );
-        let mut last = key;
         while active != 0 {
-            // Axis 0 steps where neither of the others does.
-            let m12 = _mm256_or_pd(m1, m2);
-            t0 = _mm256_add_pd(t0, _mm256_andnot_pd(m12, d0));
-            t1 = _mm256_add_pd(t1, _mm256_and_pd(d1, m1));
-            t2 = _mm256_add_pd(t2, _mm256_and_pd(d2, m2));
+            let [m0, m1, not2] = masks;
+            t0 = _mm256_add_pd(t0, _mm256_and_pd(m0, d0));
+            t1 = _mm256_add_pd(t1, _mm256_and_pd(m1, d1));
+            t2 = _mm256_add_pd(t2, _mm256_andnot_pd(not2, d2));
             let moved = _mm256_blendv_pd(
+                _mm256_blendv_pd(_mm256_castsi256_pd(s2), _mm256_castsi256_pd(s1), m1),
                 _mm256_castsi256_pd(s0),
-                _mm256_blendv_pd(_mm256_castsi256_pd(s1), _mm256_castsi256_pd(s2), m2),
-                m12,
+                m0,
             );
-            key = _mm256_add_epi64(key, _mm256_castpd_si256(moved));
-            let at_end = _mm256_castsi256_pd(_mm256_cmpeq_epi64(key, end));
-            t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
-            (m1, m2) = axis_masks(t1, t2, t_min);
+            let next = _mm256_add_epi64(key, _mm256_castpd_si256(moved));
+            let at_end = _mm256_castsi256_pd(_mm256_cmpeq_epi64(next, end));
+            masks = axis_masks(t0, t1, t2);
+            let t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
             let beyond = _mm256_cmp_pd::<_CMP_GT_OQ>(t_min, length);
             let stop = _mm256_castpd_si256(_mm256_or_pd(at_end, beyond));
             alive = _mm256_andnot_si256(stop, alive);
             active &= _mm256_movemask_pd(_mm256_castsi256_pd(alive)) as u32;
-            last = _mm256_blendv_epi8(last, key, alive);
-            _mm256_storeu_si256(keys.as_mut_ptr().cast(), last);
+            key = _mm256_blendv_epi8(key, next, alive);
+            _mm256_storeu_si256(keys.as_mut_ptr().cast(), key);
             for &k in &keys {
                 free.set(k);
             }
@@ -267,16 +264,23 @@ impl Packets {
     }
 }
 
-/// The masks of axes 1 and 2 where each lane steps along that axis next, from the lanes'
-/// tMax of those axes and the smallest of all three: the smallest tMax, ties to the later axis,
-/// as the scalar walk's `argmin` (axis 0 where neither mask is set). `t_min` is one of the
-/// three exactly, and none is NaN.
+/// The masks of where each lane steps along axis 0, along axis 1 and not along axis 2 next,
+/// from the lanes' tMax: the scalar walk's `argmin`, its three comparisons side by side, so that
+/// the masks take two operations after the tMax (the chain from one step's tMax to the next
+/// one's is the walk's latency). None of the tMax is NaN.
 #[inline]
 #[target_feature(enable = "avx2")]
-unsafe fn axis_masks(t1: __m256d, t2: __m256d, t_min: __m256d) -> (__m256d, __m256d) {
-    let m2 = _mm256_cmp_pd::<_CMP_EQ_OQ>(t2, t_min);
-    let m1 = _mm256_andnot_pd(m2, _mm256_cmp_pd::<_CMP_EQ_OQ>(t1, t_min));
-    (m1, m2)
+unsafe fn axis_masks(t0: __m256d, t1: __m256d, t2: __m256d) -> [__m256d; 3] {
+    let t0_lt_t1 = _mm256_cmp_pd::<_CMP_LT_OQ>(t0, t1);
+    let t0_lt_t2 = _mm256_cmp_pd::<_CMP_LT_OQ>(t0, t2);
+    let t1_lt_t2 = _mm256_cmp_pd::<_CMP_LT_OQ>(t1, t2);
+    // Axis 0 where t0 < t1 and t0 < t2; axis 1 where t1 <= t0 and t1 < t2; else axis 2, which
+    // (the comparisons being consistent) is where t2 <= t0 and t2 <= t1.
+    [
+        _mm256_and_pd(t0_lt_t1, t0_lt_t2),
+        _mm256_andnot_pd(t0_lt_t1, t1_lt_t2),
+        _mm256_or_pd(t0_lt_t2, t1_lt_t2),
+    ]
 }
 
 #[cfg(test)]
