@@ -376,9 +376,16 @@ pub(super) fn to_morton(mask: &Mask) -> Mask {
 
 /// Hands the keys of the cells `mask` of the brick `brick` to `emit`, in Morton order.
 #[inline]
-pub(super) fn for_each_key(brick: u64, mask: &Mask, mut emit: impl FnMut(OcTreeKey)) {
+pub(super) fn for_each_key(brick: u64, mask: &Mask, emit: impl FnMut(OcTreeKey)) {
+    for_each_morton_key(brick, &to_morton(mask), emit);
+}
+
+/// Hands the keys of the cells `morton` (bit `morton & 511` of each, as [`to_morton`] arranges
+/// them) of the brick `brick` to `emit`, in Morton order.
+#[inline]
+pub(super) fn for_each_morton_key(brick: u64, morton: &Mask, mut emit: impl FnMut(OcTreeKey)) {
     let base = brick_origin(brick);
-    for (w, &word) in to_morton(mask).iter().enumerate() {
+    for (w, &word) in morton.iter().enumerate() {
         let mut bits = word;
         while bits != 0 {
             let [x, y, z] = INNER[(w << 6) | bits.trailing_zeros() as usize];

@@ -10,10 +10,13 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use super::bricks::{brick_origin, count, for_each_key, subtract, BrickSet, Mask};
+use super::bricks::{
+    brick_origin, count, for_each_morton_key, subtract, to_morton, BrickSet, Mask,
+};
 use super::grid::DenseGrid;
 use super::part::Part;
 use super::team::Team;
+use super::FreeBrick;
 use crate::key::OcTreeKey;
 
 /// A free brick to merge: the Morton code of its first key, its source (a part, or `parts.len()`
@@ -33,8 +36,8 @@ pub(super) struct MergeScratch {
     entries: Vec<Entry>,
     /// Entries where chunks start, and the end.
     bounds: Vec<usize>,
-    /// Keys and cross-part duplicates per chunk.
-    counts: Vec<(usize, u64)>,
+    /// Keys, bricks with keys and cross-part duplicates per chunk.
+    counts: Vec<(usize, usize, u64)>,
 }
 
 /// The bricks of one range of rows of the united grids, with their cells, and the scratch space
@@ -55,15 +58,16 @@ const PARALLEL_SORT: usize = 1 << 16;
 /// Bricks per chunk, at least, where the merge runs in parallel.
 const CHUNK_BRICKS: usize = 32;
 
-/// Merges `parts` into `free` and `occupied`; returns the keys found by more than one part (free
-/// cells found free by several parts, and occupied cells found occupied by several parts).
-/// The free cells of the parts' grids count where the grids cover a box. The merge runs on
-/// `team`.
+/// Merges `parts` into `free` (also brick by brick, into `free_bricks`) and `occupied`; returns
+/// the keys found by more than one part (free cells found free by several parts, and occupied
+/// cells found occupied by several parts). The free cells of the parts' grids count where the
+/// grids cover a box. The merge runs on `team`.
 pub(super) fn merge(
     parts: &[Part],
     team: &Team,
     m: &mut MergeScratch,
     free: &mut Vec<OcTreeKey>,
+    free_bricks: &mut Vec<FreeBrick>,
     occupied: &mut Vec<OcTreeKey>,
 ) -> u64 {
     let MergeScratch {
@@ -98,7 +102,7 @@ pub(super) fn merge(
     chunk_bounds(entries, chunks, bounds);
     let ranges: Vec<&[Entry]> = bounds.windows(2).map(|w| &entries[w[0]..w[1]]).collect();
     duplicates += sources.count_chunks(&ranges, occupied, team, counts);
-    sources.write_chunks(&ranges, occupied, counts, team, free);
+    sources.write_chunks(&ranges, occupied, counts, team, free, free_bricks);
     duplicates
 }
 
@@ -256,60 +260,73 @@ impl Sources<'_> {
     }
 
     /// The first pass over the chunks `ranges` of the sorted entries, on `team`: sets `counts`
-    /// to each chunk's keys (less the `occupied` cells) and cross-part duplicates; returns the
-    /// duplicates of all chunks.
+    /// to each chunk's keys (less the `occupied` cells), bricks with keys and cross-part
+    /// duplicates; returns the duplicates of all chunks.
     fn count_chunks(
         &self,
         ranges: &[&[Entry]],
         occupied: &BrickSet,
         team: &Team,
-        counts: &mut Vec<(usize, u64)>,
+        counts: &mut Vec<(usize, usize, u64)>,
     ) -> u64 {
         counts.clear();
-        counts.resize(ranges.len(), (0, 0));
-        team.for_each_mut(counts, |c, (keys, twice)| {
-            self.for_each_brick(ranges[c], occupied, |_, mask, d| {
-                *keys += count(mask);
+        counts.resize(ranges.len(), (0, 0, 0));
+        team.for_each_mut(counts, |c, (keys, bricks, twice)| {
+            self.for_each_brick(ranges[c], occupied, |_, _, mask, d| {
+                let n = count(mask);
+                *keys += n;
+                *bricks += (n > 0) as usize;
                 *twice += d;
             });
         });
-        counts.iter().map(|c| c.1).sum()
+        counts.iter().map(|c| c.2).sum()
     }
 
     /// The second pass, on `team`: each chunk of `ranges` writes its keys (less the `occupied`
-    /// cells), as many as `counts` says, into its own part of `free`, which ends up holding all
-    /// of them in order.
+    /// cells) and its bricks with keys, as many as `counts` says, into its own parts of `free`
+    /// and `free_bricks`, which end up holding all of them in order.
     fn write_chunks(
         &self,
         ranges: &[&[Entry]],
         occupied: &BrickSet,
-        counts: &[(usize, u64)],
+        counts: &[(usize, usize, u64)],
         team: &Team,
         free: &mut Vec<OcTreeKey>,
+        free_bricks: &mut Vec<FreeBrick>,
     ) {
-        let total: usize = counts.iter().map(|c| c.0).sum();
-        free.clear();
-        crate::memory::reserve_or_unwind(free, total, "the batch's free keys");
-        let mut slices = Vec::with_capacity(counts.len());
-        let mut rest = &mut free.spare_capacity_mut()[..total];
-        for &(n, _) in counts {
-            let (head, tail) = rest.split_at_mut(n);
-            slices.push(head);
-            rest = tail;
-        }
-        team.for_each_mut(&mut slices, |c, out| {
-            let mut slots = out.iter_mut();
-            self.for_each_brick(ranges[c], occupied, |brick, mask, _| {
-                for_each_key(brick, mask, |key| {
-                    slots.next().expect("a counted key").write(key);
+        let keys = split_spare(free, counts.iter().map(|c| c.0), "the batch's free keys");
+        let bricks = split_spare(
+            free_bricks,
+            counts.iter().map(|c| c.1),
+            "the batch's bricks",
+        );
+        let mut outs: Vec<_> = keys.into_iter().zip(bricks).collect();
+        team.for_each_mut(&mut outs, |c, (keys, bricks)| {
+            let (mut keys, mut bricks) = (keys.iter_mut(), bricks.iter_mut());
+            self.for_each_brick(ranges[c], occupied, |code, brick, mask, _| {
+                if *mask == [0; 8] {
+                    return;
+                }
+                let morton = to_morton(mask);
+                bricks
+                    .next()
+                    .expect("a counted brick")
+                    .write((code, morton));
+                for_each_morton_key(brick, &morton, |key| {
+                    keys.next().expect("a counted key").write(key);
                 })
             });
-            assert!(slots.next().is_none(), "every counted key written");
+            assert!(keys.next().is_none(), "every counted key written");
+            assert!(bricks.next().is_none(), "every counted brick written");
         });
-        // SAFETY: the slices cover the first `total` elements of `free`'s spare capacity, and
-        // every element of every slice was written (checked by the assertions above, before this
-        // line).
-        unsafe { free.set_len(total) };
+        let (total_keys, total_bricks) = counts.iter().fold((0, 0), |(k, b), c| (k + c.0, b + c.1));
+        // SAFETY: the slices cover the first `total_keys` elements of `free`'s spare capacity
+        // and the first `total_bricks` of `free_bricks`', and every element of every slice was
+        // written (checked by the assertions above, before these lines).
+        unsafe {
+            free.set_len(total_keys);
+            free_bricks.set_len(total_bricks);
+        }
     }
 
     /// The packed brick and the cells of an entry.
@@ -324,13 +341,14 @@ impl Sources<'_> {
         }
     }
 
-    /// Hands every distinct brick of the sorted `entries` to `visit`, with the union of its
-    /// masks minus the occupied cells, and the number of its keys found by several sources.
+    /// Hands every distinct brick of the sorted `entries` to `visit`: the Morton code of its
+    /// first cell, the packed brick, the union of its masks minus the occupied cells, and the
+    /// number of its keys found by several sources.
     fn for_each_brick(
         &self,
         entries: &[Entry],
         occupied: &BrickSet,
-        mut visit: impl FnMut(u64, &Mask, u64),
+        mut visit: impl FnMut(u64, u64, &Mask, u64),
     ) {
         let mut i = 0;
         while i < entries.len() {
@@ -348,9 +366,29 @@ impl Sources<'_> {
                 i += 1;
             }
             subtract(&mut seen, &occupied.mask_of(brick));
-            visit(brick, &seen, count(&twice) as u64);
+            visit(code, brick, &seen, count(&twice) as u64);
         }
     }
+}
+
+/// Empties `v` and cuts the first `sum(lengths)` elements of its spare capacity into slices of
+/// `lengths`, in order, for writing them in parallel.
+fn split_spare<'v, T>(
+    v: &'v mut Vec<T>,
+    lengths: impl Iterator<Item = usize> + Clone,
+    what: &str,
+) -> Vec<&'v mut [std::mem::MaybeUninit<T>]> {
+    v.clear();
+    let total = lengths.clone().sum();
+    crate::memory::reserve_or_unwind(v, total, what);
+    let mut rest = &mut v.spare_capacity_mut()[..total];
+    let mut slices = Vec::new();
+    for n in lengths {
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(n);
+        slices.push(head);
+        rest = tail;
+    }
+    slices
 }
 
 #[cfg(test)]

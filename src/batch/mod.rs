@@ -210,10 +210,18 @@ pub struct ThreadStats {
     pub seconds: f64,
 }
 
+/// The free keys of one brick of a batch (8 x 8 x 8 cells, the subtree of a node at depth 13):
+/// the Morton code of its first cell, and its cells as bit `morton & 511` of each key (word
+/// `w` the cells below the brick node's child `w`, byte `q` of it those below that child's child
+/// `q`, bit `i` of the byte its leaf `i`).
+pub(crate) type FreeBrick = (u64, [u64; 8]);
+
 /// The result of batching one scan: disjoint free and occupied keys, each in Morton order.
 #[derive(Clone, Debug, Default)]
 pub struct Batch {
     free: Vec<OcTreeKey>,
+    /// The free keys brick by brick, in the same order: each brick that holds some.
+    free_bricks: Vec<FreeBrick>,
     occupied: Vec<OcTreeKey>,
     resolution: f64,
     stats: BatchStats,
@@ -229,6 +237,12 @@ impl Batch {
     /// The free keys, in ascending Morton order, none of them occupied.
     pub fn free(&self) -> &[OcTreeKey] {
         &self.free
+    }
+
+    /// The free keys brick by brick (the same keys as [`Batch::free`], in the same order), for
+    /// applying them a brick at a time.
+    pub(crate) fn free_bricks(&self) -> &[FreeBrick] {
+        &self.free_bricks
     }
 
     /// The occupied keys, in ascending Morton order.
@@ -571,6 +585,7 @@ impl Updater {
             team,
             merge_scratch,
             &mut batch.free,
+            &mut batch.free_bricks,
             &mut batch.occupied,
         );
         stats.merge_seconds = merged.elapsed().as_secs_f64();

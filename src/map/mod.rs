@@ -47,7 +47,7 @@ pub use store::{Rgb, Stamp};
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::time::Instant;
 
-use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater};
+use crate::batch::{Batch, BoundingBox, FreeBrick, Options, UpdateParams, Updater};
 use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::{Pose, Scan};
@@ -657,7 +657,8 @@ impl Map {
         }
         let mode = self.batch_mode(lazy_eval);
         crate::memory::catch(|| {
-            self.apply_keys(batch.free(), batch.occupied(), mode);
+            let bricks = Some(batch.free_bricks());
+            self.apply_keys(batch.free(), bricks, batch.occupied(), mode);
             Ok(())
         })
     }
@@ -695,7 +696,7 @@ impl Map {
         let any_order = lazy_eval || !self.kind().prunes_at_once();
         if unique(&f) && unique(&o) && disjoint && any_order {
             let mode = self.batch_mode(lazy_eval);
-            self.apply_keys(&f, &o, mode);
+            self.apply_keys(&f, None, &o, mode);
         } else {
             for &k in free {
                 self.update_node_occupied(k, false, lazy_eval);
@@ -719,9 +720,20 @@ impl Map {
         }
     }
 
-    /// Applies free and occupied keys (each ascending in Morton order, disjoint) in `mode`.
-    pub(crate) fn apply_keys(&mut self, free: &[OcTreeKey], occupied: &[OcTreeKey], mode: Mode) {
-        let keys = parallel::Keys::Batch { free, occupied };
+    /// Applies free and occupied keys (each ascending in Morton order, disjoint) in `mode`; the
+    /// free keys also brick by brick where `free_bricks` has them.
+    pub(crate) fn apply_keys(
+        &mut self,
+        free: &[OcTreeKey],
+        free_bricks: Option<&[FreeBrick]>,
+        occupied: &[OcTreeKey],
+        mode: Mode,
+    ) {
+        let keys = parallel::Keys::Batch {
+            free,
+            occupied,
+            free_bricks,
+        };
         self.clear_on_unwind(|map| map.apply_unguarded(keys, mode))
     }
 

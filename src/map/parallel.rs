@@ -22,7 +22,7 @@ use super::store::{
     EMPTY, LEAF, LOCAL,
 };
 use super::update::{apply_keys, child_index, finalize, Bounds, Changes, Mode, Walker};
-use crate::batch::Team;
+use crate::batch::{FreeBrick, Team};
 use crate::key::OcTreeKey;
 
 /// Subtrees are not cut deeper than this.
@@ -40,6 +40,10 @@ pub(crate) enum Keys<'k> {
     Batch {
         free: &'k [OcTreeKey],
         occupied: &'k [OcTreeKey],
+        /// The free keys brick by brick, where the batch has them ([`Batch::free_bricks`]).
+        ///
+        /// [`Batch::free_bricks`]: crate::Batch::free_bricks
+        free_bricks: Option<&'k [FreeBrick]>,
     },
     /// Updates `morton << 1 | hit`, stably sorted by Morton code (each cell's in their order):
     /// `insertPointCloudRays`.
@@ -50,7 +54,7 @@ impl Keys<'_> {
     /// The two lists (for updates: the updates, then none).
     fn lists(&self) -> [ListRef<'_>; 2] {
         match *self {
-            Keys::Batch { free, occupied } => [ListRef::Keys(free), ListRef::Keys(occupied)],
+            Keys::Batch { free, occupied, .. } => [ListRef::Keys(free), ListRef::Keys(occupied)],
             Keys::Updates(u) => [ListRef::Updates(u), ListRef::Updates(&[])],
         }
     }
@@ -141,10 +145,17 @@ fn write_keys<S: Store>(
     runs: [std::ops::Range<usize>; 2],
 ) {
     match p.keys {
-        Keys::Batch { free, occupied } => {
+        Keys::Batch {
+            free,
+            occupied,
+            free_bricks,
+        } => {
+            let free = &free[runs[0].clone()];
+            let free_bricks = free_bricks.map(|bricks| bricks_of(bricks, free));
             apply_keys(
                 w,
-                &free[runs[0].clone()],
+                free,
+                free_bricks,
                 &occupied[runs[1].clone()],
                 p.miss,
                 p.hit,
@@ -157,6 +168,17 @@ fn write_keys<S: Store>(
             w.finish();
         }
     }
+}
+
+/// The bricks of `bricks` (all free keys, brick by brick) that hold the run `free` of the free
+/// keys. A task's subtree is a brick's node or above one, so its run holds whole bricks.
+fn bricks_of<'b>(bricks: &'b [FreeBrick], free: &[OcTreeKey]) -> &'b [FreeBrick] {
+    let (Some(first), Some(last)) = (free.first(), free.last()) else {
+        return &[];
+    };
+    let start = bricks.partition_point(|b| b.0 < first.morton() & !511);
+    let end = bricks.partition_point(|b| b.0 <= last.morton());
+    &bricks[start..end]
 }
 
 /// Whether some key of `t` walks into a pruned leaf of log-odds `v` above its subtree, which

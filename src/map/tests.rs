@@ -1,6 +1,7 @@
 //! Unit tests of the map against hand-computed OctoMap behaviour and the eager reference.
 
 use super::*;
+use crate::batch::FreeBrick;
 use crate::key::OcTreeKey;
 use crate::testing::Rng;
 
@@ -194,6 +195,19 @@ fn random_batch(
     (free, occ)
 }
 
+/// The free keys `free` (ascending in Morton order) brick by brick, as a batch holds them.
+fn free_bricks(free: &[OcTreeKey]) -> Vec<FreeBrick> {
+    let mut bricks: Vec<FreeBrick> = Vec::new();
+    for k in free {
+        let (m, cell) = (k.morton(), (k.morton() & 511) as usize);
+        if bricks.last().is_none_or(|b| b.0 != m & !511) {
+            bricks.push((m & !511, [0; 8]));
+        }
+        bricks.last_mut().unwrap().1[cell >> 6] |= 1 << (cell & 63);
+    }
+    bricks
+}
+
 /// The reference: OctoMap's insertPointCloud loop, one updateNode per key from the root.
 fn reference_apply(m: &mut Map, free: &[OcTreeKey], occ: &[OcTreeKey], lazy: bool) {
     for &k in free {
@@ -296,7 +310,9 @@ fn run_sequence_of(seed: u64, lo: u16, side: u16, steps: usize, kind: MapKind) {
                 reference_apply(m, &free, &occ, lazy);
             } else {
                 let mode = if lazy { Mode::Lazy } else { Mode::Deferred };
-                m.apply_keys(&free, &occ, mode);
+                // Every other map takes the free keys brick by brick, as from a batch.
+                let bricks = (i % 2 == 0).then(|| free_bricks(&free));
+                m.apply_keys(&free, bricks.as_deref(), &occ, mode);
                 if m.last_apply().tasks > 1 {
                     parallel_runs[i] += 1;
                 }
@@ -368,7 +384,7 @@ fn parallel_apply_handles_pruned_tops() {
     let none: Vec<OcTreeKey> = Vec::new();
     for _ in 0..6 {
         reference_apply(&mut a, &none, &all, false);
-        b.apply_keys(&none, &all, Mode::Deferred);
+        b.apply_keys(&none, None, &all, Mode::Deferred);
     }
     check_same("saturated", &a, &b);
     assert_eq!(
@@ -380,7 +396,12 @@ fn parallel_apply_handles_pruned_tops() {
         let (free, occ) = random_batch(&mut rng, 32768 - 8, 16, 10, 10);
         let lazy = step % 4 == 3;
         reference_apply(&mut a, &free, &occ, lazy);
-        b.apply_keys(&free, &occ, if lazy { Mode::Lazy } else { Mode::Deferred });
+        b.apply_keys(
+            &free,
+            None,
+            &occ,
+            if lazy { Mode::Lazy } else { Mode::Deferred },
+        );
         check_same(&format!("after step {step}"), &a, &b);
     }
 }
@@ -420,7 +441,7 @@ fn negative_zero_maps_apply_batches_key_by_key() {
     free.sort_by_key(|k| k.morton());
     let mode = m.batch_mode(false);
     assert_eq!(mode, Mode::Eager);
-    m.apply_keys(&free, &[], mode);
+    m.apply_keys(&free, None, &[], mode);
     reference_apply(&mut reference, &free, &[], false);
     check_same("negative zero", &reference, &m);
 }
@@ -661,7 +682,7 @@ fn a_colour_map_prunes_after_each_update_as_octomap() {
     }
     let mut reference = m.clone();
     reference_apply_merged(&mut reference, &cells[..2], &[], false);
-    m.apply_keys(&cells[..2], &[], Mode::Deferred);
+    m.apply_keys(&cells[..2], None, &[], Mode::Deferred);
     check_same("prune, then expand", &reference, &m);
     let average = Rgb([((0..8).map(|i| 10 * i).sum::<u32>() / 8) as u8, 0, 0]);
     for &k in &cells {
@@ -843,7 +864,7 @@ fn new_leaves_are_changes_where_a_clamping_bound_is_zero() {
     for threads in [1, 3] {
         let mut m = make(parallel_map(threads));
         m.min_task_keys = 16;
-        m.apply_keys(&free, &occ, Mode::Deferred);
+        m.apply_keys(&free, None, &occ, Mode::Deferred);
         check_same(&format!("{threads} threads"), &reference, &m);
     }
 }

@@ -24,6 +24,7 @@ use std::collections::HashMap;
 use brick::{brick_cell, BrickKeys, BRICK_DEPTH};
 
 use super::store::{Block, Payload, Store, EMPTY, LEAF};
+use crate::batch::FreeBrick;
 use crate::key::{OcTreeKey, TREE_DEPTH};
 
 /// The occupancy thresholds that an update needs.
@@ -543,14 +544,60 @@ fn brick_words(keys: &[OcTreeKey], i: &mut usize, brick: [u16; 3]) -> [u64; 8] {
     words
 }
 
+/// The free keys of a brick walk, ahead of it: brick by brick, or keys to gather into bricks.
+enum FreeCells<'k> {
+    Bricks(&'k [FreeBrick]),
+    Keys(&'k [OcTreeKey]),
+}
+
+impl FreeCells<'_> {
+    fn is_empty(&self) -> bool {
+        match self {
+            FreeCells::Bricks(b) => b.is_empty(),
+            FreeCells::Keys(k) => k.is_empty(),
+        }
+    }
+
+    /// The Morton code of the next brick's first cell (above every brick's at the end).
+    fn next_brick(&self) -> u64 {
+        match self {
+            FreeCells::Bricks(b) => b.first().map_or(u64::MAX, |b| b.0),
+            FreeCells::Keys(k) => morton_at(k, 0) & !511,
+        }
+    }
+
+    /// Takes out the cells of the brick whose first cell has the Morton code `first` and whose
+    /// coordinates are `brick` ([`brick_words`]), as [`BrickKeys`]' words: none where the next
+    /// brick is another.
+    fn take(&mut self, first: u64, brick: [u16; 3]) -> [u64; 8] {
+        match self {
+            FreeCells::Bricks(b) => match b.split_first() {
+                Some((head, rest)) if head.0 == first => {
+                    *b = rest;
+                    head.1
+                }
+                _ => [0; 8],
+            },
+            FreeCells::Keys(k) => {
+                let mut i = 0;
+                let words = brick_words(k, &mut i, brick);
+                *k = &k[i..];
+                words
+            }
+        }
+    }
+}
+
 /// Applies free keys (with `miss`) and occupied keys (with `hit`) below the walker's root: in
 /// [`Mode::Eager`] all free keys, then all occupied keys, as OctoMap's `insertPointCloud`; in the
 /// other modes both ascending Morton sequences merged into one, brick by brick
 /// ([`Walker::update_brick`]) where the walker's root and node data allow, else key by key.
-/// Finishes the walk.
+/// `free_bricks`, where given, are the free keys brick by brick, which the brick walk takes as
+/// they are. Finishes the walk.
 pub(crate) fn apply_keys<S: Store>(
     w: &mut Walker<'_, S>,
     free: &[OcTreeKey],
+    free_bricks: Option<&[FreeBrick]>,
     occupied: &[OcTreeKey],
     miss: f32,
     hit: f32,
@@ -578,12 +625,27 @@ pub(crate) fn apply_keys<S: Store>(
             }
         }
     } else {
-        let (mut i, mut j) = (0, 0);
-        while i < free.len() || j < occupied.len() {
-            let first = morton_at(free, i).min(morton_at(occupied, j)) & !511;
+        let mut free = match free_bricks {
+            Some(bricks) => {
+                debug_assert_eq!(
+                    bricks
+                        .iter()
+                        .flat_map(|b| b.1)
+                        .map(|w| w.count_ones() as usize)
+                        .sum::<usize>(),
+                    free.len(),
+                    "the bricks hold the free keys"
+                );
+                FreeCells::Bricks(bricks)
+            }
+            None => FreeCells::Keys(free),
+        };
+        let mut j = 0;
+        while !free.is_empty() || j < occupied.len() {
+            let first = free.next_brick().min(morton_at(occupied, j) & !511);
             let brick = OcTreeKey::from_morton(first).k.map(|c| c >> 3);
             let keys = BrickKeys {
-                free: brick_words(free, &mut i, brick),
+                free: free.take(first, brick),
                 occupied: brick_words(occupied, &mut j, brick),
             };
             w.update_brick(first, &keys, miss, hit);
