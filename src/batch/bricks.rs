@@ -395,6 +395,22 @@ pub(super) fn for_each_morton_key(brick: u64, morton: &Mask, mut emit: impl FnMu
     }
 }
 
+/// The keys of `bricks`, in order.
+pub(super) fn keys_of(bricks: &[super::FreeBrick]) -> Vec<OcTreeKey> {
+    let mut keys = Vec::new();
+    let n = bricks
+        .iter()
+        .flat_map(|b| b.1)
+        .map(|w| w.count_ones() as usize);
+    crate::memory::reserve_or_unwind(&mut keys, n.sum(), "the batch's free keys");
+    for &(first, cells) in bricks {
+        for_each_morton_key(brick_of(OcTreeKey::from_morton(first)), &cells, |k| {
+            keys.push(k)
+        });
+    }
+    keys
+}
+
 #[cfg(test)]
 impl BrickSet {
     /// The keys of the set, in Morton order (for the tests).

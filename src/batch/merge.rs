@@ -4,9 +4,10 @@
 //! (where rays were cast into grids), which are united and taken out row of bricks by row of
 //! bricks. The free bricks of all threads and of the grids are then sorted by Morton code and
 //! cut into chunks at brick boundaries. A first pass over the chunks counts each chunk's keys
-//! (the union of the masks of equal bricks, less the occupied cells), so that the second pass
-//! writes every chunk's keys straight into its place in the batch. Chunks run in parallel and the
-//! result is the same Morton-ordered set for every thread count.
+//! and bricks (the union of the masks of equal bricks, less the occupied cells), so that the
+//! second pass writes every chunk's bricks, and its keys where they are listed, straight into
+//! their place in the batch. Chunks run in parallel and the result is the same Morton-ordered set
+//! for every thread count.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -58,18 +59,18 @@ const PARALLEL_SORT: usize = 1 << 16;
 /// Bricks per chunk, at least, where the merge runs in parallel.
 const CHUNK_BRICKS: usize = 32;
 
-/// Merges `parts` into `free` (also brick by brick, into `free_bricks`) and `occupied`; returns
-/// the keys found by more than one part (free cells found free by several parts, and occupied
-/// cells found occupied by several parts). The free cells of the parts' grids count where the
-/// grids cover a box. The merge runs on `team`.
+/// Merges `parts` into `free_bricks`, the free keys brick by brick (also listed in `free`, where
+/// given), and `occupied`; returns the keys found by more than one part (free cells found free by
+/// several parts, and occupied cells found occupied by several parts) and the free keys. The
+/// free cells of the parts' grids count where the grids cover a box. The merge runs on `team`.
 pub(super) fn merge(
     parts: &[Part],
     team: &Team,
     m: &mut MergeScratch,
-    free: &mut Vec<OcTreeKey>,
+    free: Option<&mut Vec<OcTreeKey>>,
     free_bricks: &mut Vec<FreeBrick>,
     occupied: &mut Vec<OcTreeKey>,
-) -> u64 {
+) -> (u64, usize) {
     let MergeScratch {
         occupied: united,
         occupied_twice,
@@ -103,7 +104,7 @@ pub(super) fn merge(
     let ranges: Vec<&[Entry]> = bounds.windows(2).map(|w| &entries[w[0]..w[1]]).collect();
     duplicates += sources.count_chunks(&ranges, occupied, team, counts);
     sources.write_chunks(&ranges, occupied, counts, team, free, free_bricks);
-    duplicates
+    (duplicates, counts.iter().map(|c| c.0).sum())
 }
 
 /// Unites the occupied sets of `parts` into `occupied`, sorted (through `united`, where there are
@@ -282,27 +283,38 @@ impl Sources<'_> {
         counts.iter().map(|c| c.2).sum()
     }
 
-    /// The second pass, on `team`: each chunk of `ranges` writes its keys (less the `occupied`
-    /// cells) and its bricks with keys, as many as `counts` says, into its own parts of `free`
-    /// and `free_bricks`, which end up holding all of them in order.
+    /// The second pass, on `team`: each chunk of `ranges` writes its bricks with keys (less the
+    /// `occupied` cells) and, where `free` is given, its keys, as many as `counts` says, into its
+    /// own parts of `free_bricks` and `free`, which end up holding all of them in order.
     fn write_chunks(
         &self,
         ranges: &[&[Entry]],
         occupied: &BrickSet,
         counts: &[(usize, usize, u64)],
         team: &Team,
-        free: &mut Vec<OcTreeKey>,
+        mut free: Option<&mut Vec<OcTreeKey>>,
         free_bricks: &mut Vec<FreeBrick>,
     ) {
-        let keys = split_spare(free, counts.iter().map(|c| c.0), "the batch's free keys");
         let bricks = split_spare(
             free_bricks,
             counts.iter().map(|c| c.1),
             "the batch's bricks",
         );
-        let mut outs: Vec<_> = keys.into_iter().zip(bricks).collect();
-        team.for_each_mut(&mut outs, |c, (keys, bricks)| {
-            let (mut keys, mut bricks) = (keys.iter_mut(), bricks.iter_mut());
+        let keys = match free.as_deref_mut() {
+            Some(free) => split_spare(free, counts.iter().map(|c| c.0), "the batch's free keys"),
+            None => Vec::new(),
+        };
+        let mut keys = keys
+            .into_iter()
+            .map(Some)
+            .chain(std::iter::repeat_with(|| None));
+        let mut outs: Vec<_> = bricks
+            .into_iter()
+            .map(|b| (b, keys.next().unwrap()))
+            .collect();
+        team.for_each_mut(&mut outs, |c, (bricks, keys)| {
+            let mut bricks = bricks.iter_mut();
+            let mut keys = keys.as_mut().map(|k| k.iter_mut());
             self.for_each_brick(ranges[c], occupied, |code, brick, mask, _| {
                 if *mask == [0; 8] {
                     return;
@@ -312,20 +324,27 @@ impl Sources<'_> {
                     .next()
                     .expect("a counted brick")
                     .write((code, morton));
-                for_each_morton_key(brick, &morton, |key| {
-                    keys.next().expect("a counted key").write(key);
-                })
+                if let Some(keys) = &mut keys {
+                    for_each_morton_key(brick, &morton, |key| {
+                        keys.next().expect("a counted key").write(key);
+                    })
+                }
             });
-            assert!(keys.next().is_none(), "every counted key written");
             assert!(bricks.next().is_none(), "every counted brick written");
+            assert!(
+                keys.is_none_or(|mut k| k.next().is_none()),
+                "every counted key written"
+            );
         });
         let (total_keys, total_bricks) = counts.iter().fold((0, 0), |(k, b), c| (k + c.0, b + c.1));
-        // SAFETY: the slices cover the first `total_keys` elements of `free`'s spare capacity
-        // and the first `total_bricks` of `free_bricks`', and every element of every slice was
-        // written (checked by the assertions above, before these lines).
+        // SAFETY: the slices cover the first `total_bricks` elements of `free_bricks`' spare
+        // capacity and the first `total_keys` of `free`'s, where given, and every element of every
+        // slice was written (checked by the assertions above, before these lines).
         unsafe {
-            free.set_len(total_keys);
             free_bricks.set_len(total_bricks);
+            if let Some(free) = free {
+                free.set_len(total_keys);
+            }
         }
     }
 

@@ -21,6 +21,7 @@ mod team;
 pub use bricks::BrickSet;
 pub use distribute::{Distribution, SphericalBox};
 
+use std::sync::OnceLock;
 use std::time::Instant;
 
 use crate::error::{Error, Result};
@@ -219,7 +220,8 @@ pub(crate) type FreeBrick = (u64, [u64; 8]);
 /// The result of batching one scan: disjoint free and occupied keys, each in Morton order.
 #[derive(Clone, Debug, Default)]
 pub struct Batch {
-    free: Vec<OcTreeKey>,
+    /// The free keys, listed by the merge or, for a map's batch, on first use.
+    free: OnceLock<Vec<OcTreeKey>>,
     /// The free keys brick by brick, in the same order: each brick that holds some.
     free_bricks: Vec<FreeBrick>,
     occupied: Vec<OcTreeKey>,
@@ -234,9 +236,14 @@ impl Batch {
         Self::default()
     }
 
-    /// The free keys, in ascending Morton order, none of them occupied.
+    /// The free keys, in ascending Morton order, none of them occupied. (A [`crate::Map`]'s
+    /// batch lists them on the first call: the map applies them brick by brick.)
+    ///
+    /// # Panics
+    /// With [`crate::ErrorKind::OutOfMemory`] as the payload, where memory for that list runs
+    /// out.
     pub fn free(&self) -> &[OcTreeKey] {
-        &self.free
+        self.free.get_or_init(|| bricks::keys_of(&self.free_bricks))
     }
 
     /// The free keys brick by brick (the same keys as [`Batch::free`], in the same order), for
@@ -275,6 +282,7 @@ impl Batch {
         parts: &[part::Part],
         distribution: Option<&Distribution>,
         mut stats: BatchStats,
+        free_keys: usize,
     ) {
         self.threads.clear();
         for (t, part) in parts.iter().enumerate() {
@@ -292,7 +300,7 @@ impl Batch {
             });
         }
         stats.skipped_points = stats.nonfinite_points + stats.out_of_range_points;
-        stats.free_keys = self.free.len() as u64;
+        stats.free_keys = free_keys as u64;
         stats.occupied_keys = self.occupied.len() as u64;
         self.stats = stats;
     }
@@ -368,6 +376,9 @@ pub struct Updater {
     governor: governor::Governor,
     /// Whether the last batch ran alone.
     ran_alone: bool,
+    /// Whether the merge lists the free keys (else [`Batch::free`] does, from the bricks, when
+    /// asked).
+    list_free_keys: bool,
     scratch: Scratch,
 }
 
@@ -390,19 +401,20 @@ impl Updater {
         Self::with_team(resolution, options, false)
     }
 
-    /// An updater whose team has all of its threads also where its method casts on one (the
-    /// serial method): for a [`crate::Map`], which applies its batches on the same team.
+    /// An updater for a [`crate::Map`], which applies its batches brick by brick on the same
+    /// team: the team has all of its threads also where its method casts on one (the serial
+    /// method), and a batch lists its free keys only when they are asked for.
     pub(crate) fn for_map(resolution: f64, options: Options) -> Result<Self> {
         Self::with_team(resolution, options, true)
     }
 
-    /// [`Updater::new`]; `full_team` gives the team all threads whatever the method.
-    fn with_team(resolution: f64, options: Options, full_team: bool) -> Result<Self> {
+    /// [`Updater::new`], or [`Updater::for_map`] with `for_map`.
+    fn with_team(resolution: f64, options: Options, for_map: bool) -> Result<Self> {
         let keys = KeyMath::new(resolution)?;
         let threads = options.resolved_threads()?;
         // The serial path (serial, or auto on one thread) needs no workers.
         let serial = options.method.on(threads) == Method::Serial;
-        let team = Team::new(if serial && !full_team { 1 } else { threads })?;
+        let team = Team::new(if serial && !for_map { 1 } else { threads })?;
         Ok(Self {
             keys,
             options,
@@ -411,6 +423,7 @@ impl Updater {
             alone: Team::new(1)?,
             governor: governor::Governor::default(),
             ran_alone: false,
+            list_free_keys: !for_map,
             scratch: Scratch::default(),
         })
     }
@@ -580,16 +593,27 @@ impl Updater {
         stats.batch_seconds = batched.elapsed().as_secs_f64();
 
         let merged = Instant::now();
-        stats.cross_thread_duplicates = merge::merge(
+        // The list of the last batch's free keys, for its memory.
+        let mut free = batch.free.take().unwrap_or_default();
+        let (duplicates, free_keys) = merge::merge(
             parts,
             team,
             merge_scratch,
-            &mut batch.free,
+            self.list_free_keys.then_some(&mut free),
             &mut batch.free_bricks,
             &mut batch.occupied,
         );
+        if self.list_free_keys {
+            batch.free = OnceLock::from(free);
+        }
+        stats.cross_thread_duplicates = duplicates;
         stats.merge_seconds = merged.elapsed().as_secs_f64();
-        batch.finish(parts, distributed.then_some(&*distribution), stats);
+        batch.finish(
+            parts,
+            distributed.then_some(&*distribution),
+            stats,
+            free_keys,
+        );
         batch.resolution = keys.resolution();
         if governed {
             self.governor.record(way, self.team.share_times());

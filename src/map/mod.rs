@@ -47,13 +47,13 @@ pub use store::{Rgb, Stamp};
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::time::Instant;
 
-use crate::batch::{Batch, BoundingBox, FreeBrick, Options, UpdateParams, Updater};
+use crate::batch::{Batch, BoundingBox, Options, UpdateParams, Updater};
 use crate::error::{Error, Result};
 use crate::key::{KeyMath, OcTreeKey, Point3};
 use crate::scan::{Pose, Scan};
 use data::{with_data, Data, WalkOp};
 use store::{Arena, Nodes};
-use update::{Bounds, Changes, Mode};
+use update::{Bounds, Changes, FreeCells, Mode};
 
 /// OctoMap's `logodds(p)`: `float(log(p / (1 - p)))`.
 pub fn logodds(probability: f64) -> f32 {
@@ -657,8 +657,8 @@ impl Map {
         }
         let mode = self.batch_mode(lazy_eval);
         crate::memory::catch(|| {
-            let bricks = Some(batch.free_bricks());
-            self.apply_keys(batch.free(), bricks, batch.occupied(), mode);
+            let free = FreeCells::Bricks(batch.free_bricks());
+            self.apply_keys(free, batch.occupied(), mode);
             Ok(())
         })
     }
@@ -696,7 +696,7 @@ impl Map {
         let any_order = lazy_eval || !self.kind().prunes_at_once();
         if unique(&f) && unique(&o) && disjoint && any_order {
             let mode = self.batch_mode(lazy_eval);
-            self.apply_keys(&f, None, &o, mode);
+            self.apply_keys(FreeCells::Keys(&f), &o, mode);
         } else {
             for &k in free {
                 self.update_node_occupied(k, false, lazy_eval);
@@ -720,20 +720,9 @@ impl Map {
         }
     }
 
-    /// Applies free and occupied keys (each ascending in Morton order, disjoint) in `mode`; the
-    /// free keys also brick by brick where `free_bricks` has them.
-    pub(crate) fn apply_keys(
-        &mut self,
-        free: &[OcTreeKey],
-        free_bricks: Option<&[FreeBrick]>,
-        occupied: &[OcTreeKey],
-        mode: Mode,
-    ) {
-        let keys = parallel::Keys::Batch {
-            free,
-            occupied,
-            free_bricks,
-        };
+    /// Applies free and occupied keys (each ascending in Morton order, disjoint) in `mode`.
+    pub(crate) fn apply_keys(&mut self, free: FreeCells<'_>, occupied: &[OcTreeKey], mode: Mode) {
+        let keys = parallel::Keys::Batch { free, occupied };
         self.clear_on_unwind(|map| map.apply_unguarded(keys, mode))
     }
 

@@ -21,8 +21,8 @@ use super::store::{
     no_data, relocate, Arena, Block, FreePool, Nodes, Payload, SharedBlocks, Store, TaskStore,
     EMPTY, LEAF, LOCAL,
 };
-use super::update::{apply_keys, child_index, finalize, Bounds, Changes, Mode, Walker};
-use crate::batch::{FreeBrick, Team};
+use super::update::{apply_keys, child_index, finalize, Bounds, Changes, FreeCells, Mode, Walker};
+use crate::batch::Team;
 use crate::key::OcTreeKey;
 
 /// Subtrees are not cut deeper than this.
@@ -38,12 +38,8 @@ pub(crate) enum Keys<'k> {
     /// Free keys (each a miss) and occupied keys (each a hit), each ascending in Morton order,
     /// none in both: a batch.
     Batch {
-        free: &'k [OcTreeKey],
+        free: FreeCells<'k>,
         occupied: &'k [OcTreeKey],
-        /// The free keys brick by brick, where the batch has them ([`Batch::free_bricks`]).
-        ///
-        /// [`Batch::free_bricks`]: crate::Batch::free_bricks
-        free_bricks: Option<&'k [FreeBrick]>,
     },
     /// Updates `morton << 1 | hit`, stably sorted by Morton code (each cell's in their order):
     /// `insertPointCloudRays`.
@@ -54,7 +50,7 @@ impl Keys<'_> {
     /// The two lists (for updates: the updates, then none).
     fn lists(&self) -> [ListRef<'_>; 2] {
         match *self {
-            Keys::Batch { free, occupied, .. } => [ListRef::Keys(free), ListRef::Keys(occupied)],
+            Keys::Batch { free, occupied } => [ListRef::Free(free), ListRef::Keys(occupied)],
             Keys::Updates(u) => [ListRef::Updates(u), ListRef::Updates(&[])],
         }
     }
@@ -63,21 +59,36 @@ impl Keys<'_> {
 /// One of an apply's lists, for cutting it by Morton code.
 #[derive(Clone, Copy)]
 enum ListRef<'k> {
+    Free(FreeCells<'k>),
     Keys(&'k [OcTreeKey]),
     Updates(&'k [u64]),
 }
 
+/// The keys a brick of free keys counts as, where tasks are cut by their keys: about what a
+/// batch's bricks hold (20 to 70 on the corridor scans, more where the cells are smaller).
+const BRICK_KEYS: usize = 32;
+
 impl ListRef<'_> {
     fn len(&self) -> usize {
         match self {
+            ListRef::Free(f) => f.len(),
             ListRef::Keys(k) => k.len(),
             ListRef::Updates(u) => u.len(),
         }
     }
 
-    /// The Morton code of entry `i`.
+    /// The keys that `n` entries count as.
+    fn keys(&self, n: usize) -> usize {
+        match self {
+            ListRef::Free(FreeCells::Bricks(_)) => n * BRICK_KEYS,
+            _ => n,
+        }
+    }
+
+    /// The Morton code of entry `i` (of a brick: its first cell's).
     fn morton(&self, i: usize) -> u64 {
         match self {
+            ListRef::Free(f) => f.morton(i),
             ListRef::Keys(k) => k[i].morton(),
             ListRef::Updates(u) => u[i] >> 1,
         }
@@ -111,14 +122,15 @@ struct Task {
 }
 
 impl Task {
-    fn len(&self) -> usize {
-        self.runs[0].len() + self.runs[1].len()
+    /// The keys of the task in `lists`, about ([`ListRef::keys`]).
+    fn keys(&self, lists: &[ListRef<'_>; 2]) -> usize {
+        lists[0].keys(self.runs[0].len()) + lists[1].keys(self.runs[1].len())
     }
 }
 
 /// Cuts the keys below the node `task` into tasks of at most `target` keys, in Morton order.
 fn split(lists: &[ListRef<'_>; 2], task: Task, target: usize, out: &mut Vec<Task>) {
-    if task.len() <= target || task.depth >= MAX_SPLIT_DEPTH {
+    if task.keys(lists) <= target || task.depth >= MAX_SPLIT_DEPTH {
         out.push(task);
         return;
     }
@@ -145,21 +157,9 @@ fn write_keys<S: Store>(
     runs: [std::ops::Range<usize>; 2],
 ) {
     match p.keys {
-        Keys::Batch {
-            free,
-            occupied,
-            free_bricks,
-        } => {
-            let free = &free[runs[0].clone()];
-            let free_bricks = free_bricks.map(|bricks| bricks_of(bricks, free));
-            apply_keys(
-                w,
-                free,
-                free_bricks,
-                &occupied[runs[1].clone()],
-                p.miss,
-                p.hit,
-            );
+        Keys::Batch { free, occupied } => {
+            let free = free.slice(runs[0].clone());
+            apply_keys(w, free, &occupied[runs[1].clone()], p.miss, p.hit);
         }
         Keys::Updates(u) => {
             for &x in &u[runs[0].clone()] {
@@ -168,17 +168,6 @@ fn write_keys<S: Store>(
             w.finish();
         }
     }
-}
-
-/// The bricks of `bricks` (all free keys, brick by brick) that hold the run `free` of the free
-/// keys. A task's subtree is a brick's node or above one, so its run holds whole bricks.
-fn bricks_of<'b>(bricks: &'b [FreeBrick], free: &[OcTreeKey]) -> &'b [FreeBrick] {
-    let (Some(first), Some(last)) = (free.first(), free.last()) else {
-        return &[];
-    };
-    let start = bricks.partition_point(|b| b.0 < first.morton() & !511);
-    let end = bricks.partition_point(|b| b.0 <= last.morton());
-    &bricks[start..end]
 }
 
 /// Whether some key of `t` walks into a pruned leaf of log-odds `v` above its subtree, which
@@ -235,7 +224,7 @@ pub(crate) fn apply<P: Payload>(
     min_task: usize,
 ) -> usize {
     let lists = p.keys.lists();
-    let total = lists[0].len() + lists[1].len();
+    let total = lists[0].keys(lists[0].len()) + lists[1].keys(lists[1].len());
     let mut tasks = Vec::new();
     let team = team.filter(|team| team.threads() > 1 && p.mode != Mode::Eager && !P::PRUNE_AT_ONCE);
     if let Some(team) = team {
@@ -390,7 +379,7 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
     // Each task and what it comes to.
     let mut work: Vec<_> = jobs.iter().map(|job| (job, None)).collect();
     team.for_each_mut(&mut work, |_, (&(task, top, root), outcome)| {
-        let keys = task.len();
+        let keys = task.keys(&p.keys.lists());
         let mut store = TaskStore::new(shared, root, keys / 8);
         let mut w = Walker::new(
             &mut store,

@@ -311,8 +311,12 @@ fn run_sequence_of(seed: u64, lo: u16, side: u16, steps: usize, kind: MapKind) {
             } else {
                 let mode = if lazy { Mode::Lazy } else { Mode::Deferred };
                 // Every other map takes the free keys brick by brick, as from a batch.
-                let bricks = (i % 2 == 0).then(|| free_bricks(&free));
-                m.apply_keys(&free, bricks.as_deref(), &occ, mode);
+                let bricks = free_bricks(&free);
+                let cells = match i % 2 {
+                    0 => FreeCells::Bricks(&bricks),
+                    _ => FreeCells::Keys(&free),
+                };
+                m.apply_keys(cells, &occ, mode);
                 if m.last_apply().tasks > 1 {
                     parallel_runs[i] += 1;
                 }
@@ -384,7 +388,7 @@ fn parallel_apply_handles_pruned_tops() {
     let none: Vec<OcTreeKey> = Vec::new();
     for _ in 0..6 {
         reference_apply(&mut a, &none, &all, false);
-        b.apply_keys(&none, None, &all, Mode::Deferred);
+        b.apply_keys(FreeCells::Keys(&none), &all, Mode::Deferred);
     }
     check_same("saturated", &a, &b);
     assert_eq!(
@@ -397,8 +401,7 @@ fn parallel_apply_handles_pruned_tops() {
         let lazy = step % 4 == 3;
         reference_apply(&mut a, &free, &occ, lazy);
         b.apply_keys(
-            &free,
-            None,
+            FreeCells::Keys(&free),
             &occ,
             if lazy { Mode::Lazy } else { Mode::Deferred },
         );
@@ -441,7 +444,7 @@ fn negative_zero_maps_apply_batches_key_by_key() {
     free.sort_by_key(|k| k.morton());
     let mode = m.batch_mode(false);
     assert_eq!(mode, Mode::Eager);
-    m.apply_keys(&free, None, &[], mode);
+    m.apply_keys(FreeCells::Keys(&free), &[], mode);
     reference_apply(&mut reference, &free, &[], false);
     check_same("negative zero", &reference, &m);
 }
@@ -682,7 +685,7 @@ fn a_colour_map_prunes_after_each_update_as_octomap() {
     }
     let mut reference = m.clone();
     reference_apply_merged(&mut reference, &cells[..2], &[], false);
-    m.apply_keys(&cells[..2], None, &[], Mode::Deferred);
+    m.apply_keys(FreeCells::Keys(&cells[..2]), &[], Mode::Deferred);
     check_same("prune, then expand", &reference, &m);
     let average = Rgb([((0..8).map(|i| 10 * i).sum::<u32>() / 8) as u8, 0, 0]);
     for &k in &cells {
@@ -775,6 +778,8 @@ fn point_clouds_equal_their_batches_applied_key_by_key() {
         m.enable_change_detection(true);
     }
     let mut split = 0;
+    let mut updater = Updater::new(0.1, Options::default()).unwrap();
+    let mut listed = Batch::new();
     for scan in 0..40 {
         let origin = [0, 1, 2].map(|_| rng.below(60) as f32 / 100.0 - 0.3);
         let mut points: Vec<Point3> = (0..300 + rng.below(600))
@@ -793,6 +798,20 @@ fn point_clouds_equal_their_batches_applied_key_by_key() {
                 .unwrap();
         }
         let batch = maps[0].last_batch().clone();
+        // A map's batch lists its free keys when asked; an updater's, as it is made (into a
+        // batch that held another scan's).
+        let params = UpdateParams {
+            maxrange,
+            discretize: scan % 3 == 1,
+            bbx: None,
+        };
+        updater
+            .compute_update_into(&Scan::new(&points, origin), &params, &mut listed)
+            .unwrap();
+        assert_eq!(listed.free(), batch.free(), "scan {scan}");
+        assert_eq!(listed.free_bricks(), batch.free_bricks(), "scan {scan}");
+        assert_eq!(listed.stats().free_keys, batch.free().len() as u64);
+        assert_eq!(batch.stats().free_keys, batch.free().len() as u64);
         reference_apply(&mut reference, batch.free(), batch.occupied(), lazy);
         if scan % 10 == 9 {
             for m in maps.iter_mut().chain([&mut reference]) {
@@ -864,7 +883,7 @@ fn new_leaves_are_changes_where_a_clamping_bound_is_zero() {
     for threads in [1, 3] {
         let mut m = make(parallel_map(threads));
         m.min_task_keys = 16;
-        m.apply_keys(&free, None, &occ, Mode::Deferred);
+        m.apply_keys(FreeCells::Keys(&free), &occ, Mode::Deferred);
         check_same(&format!("{threads} threads"), &reference, &m);
     }
 }

@@ -544,18 +544,62 @@ fn brick_words(keys: &[OcTreeKey], i: &mut usize, brick: [u16; 3]) -> [u64; 8] {
     words
 }
 
-/// The free keys of a brick walk, ahead of it: brick by brick, or keys to gather into bricks.
-enum FreeCells<'k> {
-    Bricks(&'k [FreeBrick]),
+/// The free keys of an apply: a list, or brick by brick (as a [`crate::Batch`] holds them);
+/// ascending in Morton order either way.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum FreeCells<'k> {
     Keys(&'k [OcTreeKey]),
+    Bricks(&'k [FreeBrick]),
 }
 
-impl FreeCells<'_> {
-    fn is_empty(&self) -> bool {
+impl<'k> FreeCells<'k> {
+    /// The keys, or the bricks, `range` of them.
+    pub fn slice(self, range: std::ops::Range<usize>) -> Self {
         match self {
-            FreeCells::Bricks(b) => b.is_empty(),
-            FreeCells::Keys(k) => k.is_empty(),
+            FreeCells::Keys(k) => FreeCells::Keys(&k[range]),
+            FreeCells::Bricks(b) => FreeCells::Bricks(&b[range]),
         }
+    }
+
+    /// The number of keys, or of bricks.
+    pub fn len(&self) -> usize {
+        match self {
+            FreeCells::Keys(k) => k.len(),
+            FreeCells::Bricks(b) => b.len(),
+        }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The Morton code of key `i`, or of brick `i`'s first cell.
+    pub fn morton(&self, i: usize) -> u64 {
+        match self {
+            FreeCells::Keys(k) => k[i].morton(),
+            FreeCells::Bricks(b) => b[i].0,
+        }
+    }
+
+    /// The Morton codes of the keys, in order.
+    fn mortons(self) -> impl Iterator<Item = u64> + 'k {
+        let (keys, bricks) = match self {
+            FreeCells::Keys(k) => (k, &[][..]),
+            FreeCells::Bricks(b) => (&[][..], b),
+        };
+        let in_bricks = bricks.iter().flat_map(|&(first, words)| {
+            (0..8u64).flat_map(move |w| {
+                let mut bits = words[w as usize];
+                std::iter::from_fn(move || {
+                    (bits != 0).then(|| {
+                        let bit = bits.trailing_zeros() as u64;
+                        bits &= bits - 1;
+                        first | w << 6 | bit
+                    })
+                })
+            })
+        });
+        keys.iter().map(|k| k.morton()).chain(in_bricks)
     }
 
     /// The Morton code of the next brick's first cell (above every brick's at the end).
@@ -592,54 +636,40 @@ impl FreeCells<'_> {
 /// [`Mode::Eager`] all free keys, then all occupied keys, as OctoMap's `insertPointCloud`; in the
 /// other modes both ascending Morton sequences merged into one, brick by brick
 /// ([`Walker::update_brick`]) where the walker's root and node data allow, else key by key.
-/// `free_bricks`, where given, are the free keys brick by brick, which the brick walk takes as
-/// they are. Finishes the walk.
+/// Finishes the walk.
 pub(crate) fn apply_keys<S: Store>(
     w: &mut Walker<'_, S>,
-    free: &[OcTreeKey],
-    free_bricks: Option<&[FreeBrick]>,
+    free: FreeCells<'_>,
     occupied: &[OcTreeKey],
     miss: f32,
     hit: f32,
 ) {
     if w.mode == Mode::Eager {
-        for &k in free {
-            w.update(k.morton(), miss);
+        for m in free.mortons() {
+            w.update(m, miss);
         }
         for &k in occupied {
             w.update(k.morton(), hit);
         }
     } else if S::P::PRUNE_AT_ONCE || w.base > BRICK_DEPTH {
-        let (mut i, mut j) = (0, 0);
-        let mut mf = morton_at(free, 0);
-        let mut mo = morton_at(occupied, 0);
-        while i < free.len() || j < occupied.len() {
+        let mut free = free.mortons().peekable();
+        let mut j = 0;
+        loop {
+            let mf = free.peek().copied().unwrap_or(u64::MAX);
+            let mo = morton_at(occupied, j);
+            if mf == u64::MAX && j == occupied.len() {
+                break;
+            }
             if mf < mo {
                 w.update(mf, miss);
-                i += 1;
-                mf = morton_at(free, i);
+                free.next();
             } else {
                 w.update(mo, hit);
                 j += 1;
-                mo = morton_at(occupied, j);
             }
         }
     } else {
-        let mut free = match free_bricks {
-            Some(bricks) => {
-                debug_assert_eq!(
-                    bricks
-                        .iter()
-                        .flat_map(|b| b.1)
-                        .map(|w| w.count_ones() as usize)
-                        .sum::<usize>(),
-                    free.len(),
-                    "the bricks hold the free keys"
-                );
-                FreeCells::Bricks(bricks)
-            }
-            None => FreeCells::Keys(free),
-        };
+        let mut free = free;
         let mut j = 0;
         while !free.is_empty() || j < occupied.len() {
             let first = free.next_brick().min(morton_at(occupied, j) & !511);
