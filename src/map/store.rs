@@ -59,8 +59,32 @@ impl Block {
     /// floats (OctoMap's `isNodeCollapsible`).
     #[inline]
     pub fn collapsible(&self) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of x86-64, and the loads read the block's own arrays.
+        unsafe {
+            use std::arch::x86_64::*;
+            let (value, child) = (self.value.as_ptr(), self.child.as_ptr().cast::<__m128i>());
+            let leaf = _mm_set1_epi32(LEAF as i32);
+            let leaves = _mm_and_si128(
+                _mm_cmpeq_epi32(_mm_loadu_si128(child), leaf),
+                _mm_cmpeq_epi32(_mm_loadu_si128(child.add(1)), leaf),
+            );
+            let first = _mm_set1_ps(self.value[0]);
+            let equal = _mm_and_ps(
+                _mm_cmpeq_ps(_mm_loadu_ps(value), first),
+                _mm_cmpeq_ps(_mm_loadu_ps(value.add(4)), first),
+            );
+            _mm_movemask_ps(_mm_and_ps(equal, _mm_castsi128_ps(leaves))) == 0xF
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.collapsible_scalar()
+    }
+
+    /// [`Block::collapsible`] one child at a time: the reference.
+    #[cfg(any(test, not(target_arch = "x86_64")))]
+    #[inline]
+    fn collapsible_scalar(&self) -> bool {
         let v = self.value[0];
-        // Without branches: a finalize runs this on every node a walk leaves.
         (0..8).fold(true, |ok, i| {
             ok & (self.child[i] == LEAF) & (self.value[i] == v)
         })
@@ -68,8 +92,40 @@ impl Block {
 
     /// The largest log-odds of the existing children, `-f32::MAX` for none, NaN never winning
     /// (OctoMap's `getMaxChildLogOdds`).
+    ///
+    /// Where the largest is not zero, the children that equal it hold the same bits, and the
+    /// largest is all there is to know: four lanes find it. Where it is zero, which of `+0.0`
+    /// and `-0.0` comes first decides, as in [`Block::max_child_scalar`].
     #[inline]
     pub fn max_child(&self) -> f32 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: SSE2 is part of x86-64, and the loads read the block's own arrays.
+            let max = unsafe {
+                use std::arch::x86_64::*;
+                let (value, child) = (self.value.as_ptr(), self.child.as_ptr().cast::<__m128i>());
+                let (empty, low) = (_mm_set1_epi32(EMPTY as i32), _mm_set1_ps(-f32::MAX));
+                // Children that do not exist, and NaN, never win: -f32::MAX in their place.
+                let half = |h: usize| {
+                    let v = _mm_loadu_ps(value.add(4 * h));
+                    let missing = _mm_cmpeq_epi32(_mm_loadu_si128(child.add(h)), empty);
+                    let keep = _mm_andnot_ps(_mm_castsi128_ps(missing), _mm_cmpord_ps(v, v));
+                    _mm_or_ps(_mm_and_ps(keep, v), _mm_andnot_ps(keep, low))
+                };
+                let m = _mm_max_ps(half(0), half(1));
+                let m = _mm_max_ps(m, _mm_movehl_ps(m, m));
+                _mm_cvtss_f32(_mm_max_ss(m, _mm_shuffle_ps::<1>(m, m)))
+            };
+            if max != 0.0 {
+                return max;
+            }
+        }
+        self.max_child_scalar()
+    }
+
+    /// [`Block::max_child`] one child at a time: the reference.
+    #[inline]
+    fn max_child_scalar(&self) -> f32 {
         let mut max = -f32::MAX;
         for i in 0..8 {
             let v = if self.child[i] == EMPTY {
@@ -720,6 +776,38 @@ mod tests {
         one.child[2] = EMPTY;
         assert_eq!(one.max_child(), -f32::MAX);
         assert!(!Block::with_new_child(0).collapsible());
+    }
+
+    #[test]
+    fn collapsible_and_max_equal_their_references() {
+        let mut rng = crate::testing::Rng(0x9E37_79B9_7F4A_7C15);
+        let values = [
+            0.0,
+            -0.0,
+            1.5,
+            -1.5,
+            3.25,
+            f32::NAN,
+            -f32::MAX,
+            f32::MAX,
+            0.4,
+        ];
+        let children = [EMPTY, LEAF, 7];
+        for _ in 0..200_000 {
+            // Few distinct values, so that ties (of +0 and -0 too) are common, and often only
+            // leaves, or one value, so that blocks are often collapsible.
+            let (base, spread) = (rng.below(9) as usize, 1 + rng.below(3) * rng.below(3));
+            let block = Block {
+                value: [0; 8].map(|_| values[(base + rng.below(spread) as usize) % 9]),
+                child: match rng.below(2) {
+                    0 => [LEAF; 8],
+                    _ => [0; 8].map(|_| children[rng.below(3) as usize]),
+                },
+            };
+            assert_eq!(block.collapsible(), block.collapsible_scalar(), "{block:?}");
+            let (max, reference) = (block.max_child(), block.max_child_scalar());
+            assert_eq!(max.to_bits(), reference.to_bits(), "{block:?}");
+        }
     }
 
     #[test]
