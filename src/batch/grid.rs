@@ -286,6 +286,26 @@ impl DenseGrid {
         unsafe { *self.words.get_unchecked_mut(word) |= 1 << (index & 63) };
     }
 
+    /// The mask that keeps a word index inside the grid: the number of words less one.
+    #[inline(always)]
+    pub fn word_mask(&self) -> u64 {
+        self.words.len() as u64 - 1
+    }
+
+    /// Marks the cells of `bits` in word `word & word_mask()`: [`DenseGrid::set`] with the word
+    /// and bit computed by the caller (a packet walk, in vector lanes).
+    #[inline(always)]
+    pub fn set_bits(&mut self, word: u64, bits: u64) {
+        debug_assert!(
+            (word as usize) < self.key_box.bits() / 64,
+            "word {word} is beyond the grid of {} bits",
+            self.key_box.bits()
+        );
+        let word = (word & self.word_mask()) as usize;
+        // SAFETY: `words` holds a power of two of words (`default`, `reset`), so `word` is one.
+        unsafe { *self.words.get_unchecked_mut(word) |= bits };
+    }
+
     /// The rows of bricks of the box (bricks of equal y and z), numbered by z, then y, for
     /// [`DenseGrid::union_rows`].
     pub fn brick_rows(&self) -> usize {

@@ -222,7 +222,8 @@ impl Packets {
         let length = _mm256_cvtps_pd(length);
         let mut key = _mm256_set1_epi64x(self.cell_origin as i64);
         let mut masks = axis_masks(t0, t1, t2);
-        let mut keys = [0u64; LANES];
+        let (mut words, mut bits) = ([0u64; LANES], [0u64; LANES]);
+        let (one, low_six) = (_mm256_set1_epi64x(1), _mm256_set1_epi64x(63));
         // The lanes still walking. A lane that has stopped (or never walked: the origin's cell)
         // keeps its last free cell and sets it again, which is set already, so that every step
         // sets all lanes without a test per lane.
@@ -250,9 +251,16 @@ impl Packets {
             alive = _mm256_andnot_si256(stop, alive);
             active &= _mm256_movemask_pd(_mm256_castsi256_pd(alive)) as u32;
             key = _mm256_blendv_epi8(key, next, alive);
-            _mm256_storeu_si256(keys.as_mut_ptr().cast(), key);
-            for &k in &keys {
-                free.set(k);
+            // The words and bits of the cells, in the lanes, read back one lane at a time from
+            // memory (volatile, so that they are not moved out of the lanes by the ALU ports,
+            // which the walk keeps busy).
+            let word = _mm256_srli_epi64::<6>(key);
+            let bit = _mm256_sllv_epi64(one, _mm256_and_si256(key, low_six));
+            _mm256_storeu_si256(words.as_mut_ptr().cast(), word);
+            _mm256_storeu_si256(bits.as_mut_ptr().cast(), bit);
+            for lane in 0..LANES {
+                let (w, b) = (&words[lane], &bits[lane]);
+                free.set_bits(std::ptr::read_volatile(w), std::ptr::read_volatile(b));
             }
             cells += active.count_ones() as u64;
         }
