@@ -793,7 +793,7 @@ mod tests {
             0.4,
         ];
         let children = [EMPTY, LEAF, 7];
-        for _ in 0..200_000 {
+        for _ in 0..if cfg!(miri) { 2_000 } else { 200_000 } {
             // Few distinct values, so that ties (of +0 and -0 too) are common, and often only
             // leaves, or one value, so that blocks are often collapsible.
             let (base, spread) = (rng.below(9) as usize, 1 + rng.below(3) * rng.below(3));
