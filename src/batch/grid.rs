@@ -281,19 +281,12 @@ impl DenseGrid {
             "bit {index} is beyond the grid of {} bits",
             self.key_box.bits()
         );
-        let word = (index >> 6) as usize & (self.words.len() - 1);
-        // SAFETY: `words` holds a power of two of words (`default`, `reset`), so `word` is one.
-        unsafe { *self.words.get_unchecked_mut(word) |= 1 << (index & 63) };
+        self.set_bits(index >> 6, 1 << (index & 63));
     }
 
-    /// The mask that keeps a word index inside the grid: the number of words less one.
-    #[inline(always)]
-    pub fn word_mask(&self) -> u64 {
-        self.words.len() as u64 - 1
-    }
-
-    /// Marks the cells of `bits` in word `word & word_mask()`: [`DenseGrid::set`] with the word
-    /// and bit computed by the caller (a packet walk, in vector lanes).
+    /// Marks the cells of `bits` in word `word` (kept inside the grid's words by one `and`):
+    /// [`DenseGrid::set`] with the word and bit computed by the caller (a packet walk, in vector
+    /// lanes).
     #[inline(always)]
     pub fn set_bits(&mut self, word: u64, bits: u64) {
         debug_assert!(
@@ -301,7 +294,7 @@ impl DenseGrid {
             "word {word} is beyond the grid of {} bits",
             self.key_box.bits()
         );
-        let word = (word & self.word_mask()) as usize;
+        let word = word as usize & (self.words.len() - 1);
         // SAFETY: `words` holds a power of two of words (`default`, `reset`), so `word` is one.
         unsafe { *self.words.get_unchecked_mut(word) |= bits };
     }

@@ -300,18 +300,13 @@ impl Sources<'_> {
             counts.iter().map(|c| c.1),
             "the batch's bricks",
         );
-        let keys = match free.as_deref_mut() {
-            Some(free) => split_spare(free, counts.iter().map(|c| c.0), "the batch's free keys"),
-            None => Vec::new(),
-        };
-        let mut keys = keys
-            .into_iter()
-            .map(Some)
-            .chain(std::iter::repeat_with(|| None));
-        let mut outs: Vec<_> = bricks
-            .into_iter()
-            .map(|b| (b, keys.next().unwrap()))
-            .collect();
+        // Each chunk's bricks, and its keys where they are listed.
+        let mut keys = free
+            .as_deref_mut()
+            .map(|free| split_spare(free, counts.iter().map(|c| c.0), "the batch's free keys"))
+            .unwrap_or_default()
+            .into_iter();
+        let mut outs: Vec<_> = bricks.into_iter().map(|b| (b, keys.next())).collect();
         team.for_each_mut(&mut outs, |c, (bricks, keys)| {
             let mut bricks = bricks.iter_mut();
             let mut keys = keys.as_mut().map(|k| k.iter_mut());
