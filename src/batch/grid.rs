@@ -289,14 +289,33 @@ impl DenseGrid {
     /// lanes).
     #[inline(always)]
     pub fn set_bits(&mut self, word: u64, bits: u64) {
+        // SAFETY: the mask keeps the word inside.
+        unsafe { self.set_masked_bits(word & self.word_mask(), bits) };
+    }
+
+    /// The mask that keeps a word index inside the grid's words (their number, a power of two,
+    /// less one), for [`DenseGrid::set_masked_bits`].
+    #[inline(always)]
+    pub fn word_mask(&self) -> u64 {
+        self.words.len() as u64 - 1
+    }
+
+    /// [`DenseGrid::set_bits`] for a word that the caller has kept inside with
+    /// [`DenseGrid::word_mask`] (in vector lanes, for all lanes at once).
+    ///
+    /// # Safety
+    /// `word` must not have a bit that `word_mask()` lacks.
+    #[inline(always)]
+    pub unsafe fn set_masked_bits(&mut self, word: u64, bits: u64) {
         debug_assert!(
             (word as usize) < self.key_box.bits() / 64,
             "word {word} is beyond the grid of {} bits",
             self.key_box.bits()
         );
-        let word = word as usize & (self.words.len() - 1);
-        // SAFETY: `words` holds a power of two of words (`default`, `reset`), so `word` is one.
-        unsafe { *self.words.get_unchecked_mut(word) |= bits };
+        debug_assert_eq!(word & !self.word_mask(), 0, "an unmasked word");
+        // SAFETY: `words` holds a power of two of words (`default`, `reset`), and the caller
+        // kept `word` below their number.
+        unsafe { *self.words.get_unchecked_mut(word as usize) |= bits };
     }
 
     /// The rows of bricks of the box (bricks of equal y and z), numbered by z, then y, for

@@ -26,6 +26,20 @@ use crate::key::{Point3, TREE_MAX_VAL};
 /// Points per packet.
 pub(super) const LANES: usize = 4;
 
+/// Whether this CPU runs the walk's AVX-512 build (AVX-512F and VL, besides AVX2), where the
+/// compiler has one (`octobatch_avx512`, from build.rs). Decided once per process.
+fn avx512() -> bool {
+    #[cfg(octobatch_avx512)]
+    {
+        static AVX512: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+        *AVX512.get_or_init(|| {
+            std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512vl")
+        })
+    }
+    #[cfg(not(octobatch_avx512))]
+    false
+}
+
 /// The per-scan constants of packets.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Packets {
@@ -41,6 +55,9 @@ pub(super) struct Packets {
     box_min: [i32; 3],
     box_size: [u32; 3],
     maxrange: f64,
+    /// Whether to run the walk's AVX-512 build (see [`Packets::cast`]).
+    #[cfg_attr(not(octobatch_avx512), allow(dead_code))]
+    avx512: bool,
 }
 
 /// What [`Packets::cast`] did with four points.
@@ -84,23 +101,57 @@ impl Packets {
             box_min: key_box.min,
             box_size: key_box.size,
             maxrange: caster.maxrange,
+            avx512: avx512(),
         })
     }
 
     /// Casts the plain rays among the four points `p`: their free cells go to `free`, their end
     /// cells to `occupied`. The other points are left to the caller.
+    ///
+    /// On a CPU with AVX-512 (F and VL) the same code runs as built for it: its 256-bit
+    /// operations then blend with mask registers and keep the walk's state in 32 vector
+    /// registers, which took 5 % off the cast on the corridor scans at 0.05 m and 2 % at 0.2 m
+    /// (on an Intel Xeon of the Ice Lake generation). Both builds do the very same operations
+    /// on the lanes.
     pub fn cast(
         &self,
         p: &[Point3; LANES],
         free: &mut DenseGrid,
         occupied: &mut BrickWriter<'_>,
     ) -> Cast {
+        #[cfg(octobatch_avx512)]
+        if self.avx512 {
+            // SAFETY: `new` made sure that this CPU has AVX2, BMI2, POPCNT, AVX-512F and VL.
+            return unsafe { self.cast_avx512(p, free, occupied) };
+        }
         // SAFETY: `new` made sure that this CPU has AVX2, BMI2 and POPCNT.
         unsafe { self.cast_avx2(p, free, occupied) }
     }
 
+    #[cfg(octobatch_avx512)]
+    #[target_feature(enable = "avx2,bmi2,popcnt,avx512f,avx512vl")]
+    unsafe fn cast_avx512(
+        &self,
+        p: &[Point3; LANES],
+        free: &mut DenseGrid,
+        occupied: &mut BrickWriter<'_>,
+    ) -> Cast {
+        self.cast_lanes(p, free, occupied)
+    }
+
     #[target_feature(enable = "avx2,bmi2,popcnt")]
     unsafe fn cast_avx2(
+        &self,
+        p: &[Point3; LANES],
+        free: &mut DenseGrid,
+        occupied: &mut BrickWriter<'_>,
+    ) -> Cast {
+        self.cast_lanes(p, free, occupied)
+    }
+
+    /// The cast, inlined into each build of [`Packets::cast`].
+    #[inline(always)]
+    unsafe fn cast_lanes(
         &self,
         p: &[Point3; LANES],
         free: &mut DenseGrid,
@@ -224,6 +275,8 @@ impl Packets {
         let mut masks = axis_masks(t0, t1, t2);
         let (mut words, mut bits) = ([0u64; LANES], [0u64; LANES]);
         let (one, low_six) = (_mm256_set1_epi64x(1), _mm256_set1_epi64x(63));
+        let word_mask = _mm256_set1_epi64x(free.word_mask() as i64);
+        let mut steps = _mm256_setzero_si256();
         // The lanes still walking. A lane that has stopped (or never walked: the origin's cell)
         // keeps its last free cell and sets it again, which is set already, so that every step
         // sets all lanes without a test per lane.
@@ -254,16 +307,23 @@ impl Packets {
             // The words and bits of the cells, in the lanes, read back one lane at a time from
             // memory (volatile, so that they are not moved out of the lanes by the ALU ports,
             // which the walk keeps busy).
-            let word = _mm256_srli_epi64::<6>(key);
+            let word = _mm256_and_si256(_mm256_srli_epi64::<6>(key), word_mask);
             let bit = _mm256_sllv_epi64(one, _mm256_and_si256(key, low_six));
             _mm256_storeu_si256(words.as_mut_ptr().cast(), word);
             _mm256_storeu_si256(bits.as_mut_ptr().cast(), bit);
             for lane in 0..LANES {
                 let (w, b) = (&words[lane], &bits[lane]);
-                free.set_bits(std::ptr::read_volatile(w), std::ptr::read_volatile(b));
+                // SAFETY: `word_mask` kept the word inside.
+                unsafe {
+                    free.set_masked_bits(std::ptr::read_volatile(w), std::ptr::read_volatile(b))
+                };
             }
-            cells += active.count_ones() as u64;
+            // (`alive` is -1 in the lanes that walked this step.)
+            steps = _mm256_sub_epi64(steps, alive);
         }
+        let mut counts = [0u64; LANES];
+        _mm256_storeu_si256(counts.as_mut_ptr().cast(), steps);
+        cells += counts.iter().sum::<u64>();
         Cast {
             left: !walkable & 0xF,
             rays: walkable.count_ones(),
@@ -342,8 +402,9 @@ mod tests {
 
     /// Casts `points` in packets and checks each packet against the scalar walk: the lanes left
     /// to the caller are the points that are not plain, and the grid holds the cells of
-    /// `compute_ray_keys` of the others, counted once per ray, their end cells occupied.
-    /// Returns the rays the packets walked.
+    /// `compute_ray_keys` of the others, counted once per ray, their end cells occupied. Does so
+    /// with the AVX2 build of the walk and, where the CPU has AVX-512, with that one. Returns
+    /// the rays the packets walked.
     fn check(caster: &Caster, key_box: KeyBox, points: &[Point3]) -> u32 {
         let packets = Packets::new(caster, &{
             let mut grid = DenseGrid::default();
@@ -351,6 +412,16 @@ mod tests {
             grid
         })
         .expect("packets on an AVX2 CPU");
+        let builds = [false, true].into_iter().filter(|&b| !b || avx512());
+        let walked: Vec<u32> = builds
+            .map(|avx512| check_build(caster, key_box, points, Packets { avx512, ..packets }))
+            .collect();
+        assert!(walked.windows(2).all(|w| w[0] == w[1]), "{walked:?}");
+        walked[0]
+    }
+
+    /// [`check`] with `packets`.
+    fn check_build(caster: &Caster, key_box: KeyBox, points: &[Point3], packets: Packets) -> u32 {
         let (mut grid, mut walked) = (DenseGrid::default(), 0);
         let mut ray = Vec::new();
         for packet in points.chunks_exact(LANES) {
