@@ -73,6 +73,91 @@ impl Update {
     }
 }
 
+/// The leaves of one block that a brick's keys update: those with keys (`present`), those of
+/// them with a hit (`hits`) and those just created (`new`), bit `i` for leaf `i`.
+#[derive(Clone, Copy, Debug)]
+struct Leaves {
+    present: u8,
+    hits: u8,
+    new: u8,
+}
+
+impl Leaves {
+    /// The block's log-odds after the updates of `ups` (a miss, a hit) of the leaves, from
+    /// `value`, and the leaves that changed: OctoMap's `updateNode` of each leaf with a key,
+    /// which returns early where an existing leaf sits at the bound its update pushes towards,
+    /// and else adds the update and clamps it to `bounds`.
+    ///
+    /// On x86-64, four leaves at a time in SSE2 lanes, with the very comparisons and `f32`
+    /// additions of [`Leaves::update_scalar`], blended where that one branches (and mispredicts,
+    /// at leaves near a bound): a fifth less time for the apply on the corridor scans at 0.05
+    /// and 0.1 m.
+    #[inline(always)]
+    fn update(self, value: &[f32; 8], ups: &[Update; 2], bounds: &Bounds) -> ([f32; 8], u8) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of x86-64; the loads and stores are of the arrays here.
+        unsafe {
+            use std::arch::x86_64::*;
+            let lane_bits = _mm_set_epi32(8, 4, 2, 1);
+            // The lanes of the bits of `mask` from leaf `4 h` on, all ones where set.
+            let lanes = |mask: u8, h: usize| {
+                let m = _mm_set1_epi32((mask >> (4 * h)) as i32);
+                _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(m, lane_bits), lane_bits))
+            };
+            // `hit` where the mask is set, `miss` elsewhere.
+            let pick = |mask: __m128, miss: f32, hit: f32| {
+                _mm_or_ps(
+                    _mm_and_ps(mask, _mm_set1_ps(hit)),
+                    _mm_andnot_ps(mask, _mm_set1_ps(miss)),
+                )
+            };
+            let blend = |mask: __m128, no: __m128, yes: __m128| {
+                _mm_or_ps(_mm_and_ps(mask, yes), _mm_andnot_ps(mask, no))
+            };
+            let (min, max) = (_mm_set1_ps(bounds.min), _mm_set1_ps(bounds.max));
+            let [miss, hit] = ups;
+            let mut out = [0.0f32; 8];
+            let mut changed = 0;
+            for h in 0..2 {
+                let v = _mm_loadu_ps(value.as_ptr().add(4 * h));
+                let is_hit = lanes(self.hits, h);
+                let low = pick(is_hit, miss.stop.low, hit.stop.low);
+                let high = pick(is_hit, miss.stop.high, hit.stop.high);
+                // `Stop::at`: NaN bounds compare false.
+                let at = _mm_or_ps(_mm_cmple_ps(v, low), _mm_cmpge_ps(v, high));
+                let stays = _mm_andnot_ps(lanes(self.new, h), at);
+                let writes = _mm_andnot_ps(stays, lanes(self.present, h));
+                // `Bounds::add`: the sum, or a bound where it lies beyond (NaN passes).
+                let sum = _mm_add_ps(v, pick(is_hit, miss.add, hit.add));
+                let above = blend(_mm_cmpgt_ps(sum, max), sum, max);
+                let clamped = blend(_mm_cmplt_ps(sum, min), above, min);
+                _mm_storeu_ps(out.as_mut_ptr().add(4 * h), blend(writes, v, clamped));
+                changed |= (_mm_movemask_ps(writes) as u8) << (4 * h);
+            }
+            (out, changed)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.update_scalar(value, ups, bounds)
+    }
+
+    /// [`Leaves::update`] one leaf at a time: the reference.
+    #[cfg(any(test, not(target_arch = "x86_64")))]
+    fn update_scalar(self, value: &[f32; 8], ups: &[Update; 2], bounds: &Bounds) -> ([f32; 8], u8) {
+        let mut out = *value;
+        let mut changed = 0u8;
+        for p in bits(self.present) {
+            let up = &ups[(self.hits >> p & 1) as usize];
+            let v = value[p];
+            if self.new >> p & 1 == 0 && up.stop.at(v) {
+                continue;
+            }
+            out[p] = bounds.add(v, up.add);
+            changed |= 1 << p;
+        }
+        (out, changed)
+    }
+}
+
 /// The keys below one node of a brick: its free and its occupied cells, each child's in an
 /// eighth of the masks.
 trait Cells: Copy {
@@ -302,16 +387,9 @@ impl<S: Store> Walker<'_, S> {
         let (kids, new) = self.kids(b, s, created, present);
         let blk = self.store.block_mut(kids);
         let before = blk.value;
-        let mut changed = 0u8;
-        for p in bits(present) {
-            let up = &ups[(hits >> p & 1) as usize];
-            let v = before[p];
-            if new >> p & 1 == 0 && up.stop.at(v) {
-                continue;
-            }
-            blk.value[p] = self.bounds.add(v, up.add);
-            changed |= 1 << p;
-        }
+        let leaves = Leaves { present, hits, new };
+        let changed;
+        (blk.value, changed) = leaves.update(&before, ups, &self.bounds);
         if changed != 0 && (S::P::TIMED || self.detect.is_some()) {
             self.leaves_changed(kids, changed, new, &before, morton);
         }
@@ -325,6 +403,73 @@ impl<S: Store> Walker<'_, S> {
         for p in bits(changed) {
             let created = new >> p & 1 != 0;
             self.leaf_changed(kids, p, created, morton | p as u64, before[p], true);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lanes' leaf update equals the scalar one, bit for bit (on the CPU, both add in its
+    /// SSE unit with the same operand order), on random blocks with values
+    /// at, near and beyond the bounds, zeros of both signs, NaN and infinities, for every kind
+    /// of update (a miss and a hit of either sign, zero and NaN) and random masks.
+    #[test]
+    fn leaves_update_as_the_scalar_reference() {
+        let mut rng = crate::testing::Rng(0x9E37_79B9_7F4A_7C15);
+        let bounds = Bounds {
+            min: -2.0,
+            max: 3.5,
+            occupied: 0.0,
+        };
+        let specials = [
+            -2.0,
+            3.5,
+            -2.0 - f32::EPSILON * 2.0,
+            3.5 + f32::EPSILON * 4.0,
+            0.0,
+            -0.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.4,
+            0.85,
+        ];
+        let updates = [-0.4, 0.85, 0.0, -0.0, f32::NAN, 6.0, -6.0];
+        let rounds = if cfg!(miri) { 500 } else { 100_000 };
+        for _ in 0..rounds {
+            let mut draw = || rng.next();
+            let value: [f32; 8] = std::array::from_fn(|_| {
+                let r = draw();
+                match r % 3 {
+                    0 => specials[(r >> 8) as usize % specials.len()],
+                    _ => ((r >> 16) as u32 as f32 / u32::MAX as f32) * 8.0 - 4.0,
+                }
+            });
+            let ups = [0, 1].map(|_| {
+                let add = updates[draw() as usize % updates.len()];
+                Update::new(&bounds, add)
+            });
+            let leaves = Leaves {
+                present: draw() as u8,
+                hits: draw() as u8,
+                new: draw() as u8 & draw() as u8,
+            };
+            let (lanes, changed) = leaves.update(&value, &ups, &bounds);
+            let (scalar, expected) = leaves.update_scalar(&value, &ups, &bounds);
+            assert_eq!(changed, expected, "{value:?} {leaves:?}");
+            // Bit for bit; under Miri, whose NaN results have any sign and payload, NaN for NaN.
+            let bits = |v: [f32; 8]| {
+                v.map(|x| {
+                    if cfg!(miri) && x.is_nan() {
+                        1
+                    } else {
+                        x.to_bits()
+                    }
+                })
+            };
+            assert_eq!(bits(lanes), bits(scalar), "{value:?} {leaves:?}");
         }
     }
 }
