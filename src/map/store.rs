@@ -139,6 +139,32 @@ impl Block {
         max
     }
 
+    /// The children that do not exist ([`EMPTY`]), bit `i` for child `i`.
+    #[inline]
+    pub fn missing(&self) -> u8 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of x86-64, and the loads read the block's own array.
+        unsafe {
+            use std::arch::x86_64::*;
+            let child = self.child.as_ptr().cast::<__m128i>();
+            let empty = _mm_set1_epi32(EMPTY as i32);
+            let half = |h: usize| {
+                let missing = _mm_cmpeq_epi32(_mm_loadu_si128(child.add(h)), empty);
+                _mm_movemask_ps(_mm_castsi128_ps(missing)) as u8
+            };
+            half(0) | half(1) << 4
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.missing_scalar()
+    }
+
+    /// [`Block::missing`] one child at a time: the reference.
+    #[cfg(any(test, not(target_arch = "x86_64")))]
+    #[inline]
+    fn missing_scalar(&self) -> u8 {
+        (0..8).fold(0, |m, i| m | ((self.child[i] == EMPTY) as u8) << i)
+    }
+
     /// True when child `i` exists and has children.
     #[inline]
     pub fn has_children(&self, i: usize) -> bool {
@@ -779,7 +805,7 @@ mod tests {
     }
 
     #[test]
-    fn collapsible_and_max_equal_their_references() {
+    fn collapsible_max_and_missing_equal_their_references() {
         let mut rng = crate::testing::Rng(0x9E37_79B9_7F4A_7C15);
         let values = [
             0.0,
@@ -805,6 +831,7 @@ mod tests {
                 },
             };
             assert_eq!(block.collapsible(), block.collapsible_scalar(), "{block:?}");
+            assert_eq!(block.missing(), block.missing_scalar(), "{block:?}");
             let (max, reference) = (block.max_child(), block.max_child_scalar());
             assert_eq!(max.to_bits(), reference.to_bits(), "{block:?}");
         }

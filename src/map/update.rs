@@ -449,16 +449,14 @@ impl<'a, S: Store> Walker<'a, S> {
             self.store.link(b, s, k);
             return (k, new);
         }
-        let mut new = 0;
-        for p in bits(present) {
-            if self.store.block(c).child[p] == EMPTY {
-                self.store.block_mut(c).value[p] = 0.0;
-                self.store.link(c, p, LEAF);
-                self.store.set_data(c, p, S::P::NEW);
-                self.size_delta += 1;
-                new |= 1 << p;
-            }
+        // (One mask for the eight, where a test per child mispredicts.)
+        let new = self.store.block(c).missing() & present;
+        for p in bits(new) {
+            self.store.block_mut(c).value[p] = 0.0;
+            self.store.link(c, p, LEAF);
+            self.store.set_data(c, p, S::P::NEW);
         }
+        self.size_delta += new.count_ones() as i64;
         (c, new)
     }
 
