@@ -89,7 +89,7 @@ impl Leaves {
     /// and else adds the update and clamps it to `bounds`.
     ///
     /// On x86-64, four leaves at a time in SSE2 lanes, with the very comparisons and `f32`
-    /// additions of [`Leaves::update_scalar`], blended where that one branches (and mispredicts,
+    /// additions of `Leaves::update_scalar`, blended where that one branches (and mispredicts,
     /// at leaves near a bound): a fifth less time for the apply on the corridor scans at 0.05
     /// and 0.1 m.
     #[inline(always)]
