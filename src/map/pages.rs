@@ -146,6 +146,29 @@ mod linux {
             self.len += 1;
         }
 
+        /// The room beyond the items, to write new ones into before [`Pages::set_len`] counts
+        /// them (as `Vec::spare_capacity_mut`).
+        pub fn spare_capacity_mut(&mut self) -> &mut [std::mem::MaybeUninit<T>] {
+            // SAFETY: the mapping holds `capacity()` items, the first `len` of them
+            // initialized; the rest are borrowed through `&mut self`, as uninitialized items
+            // (`ptr` is dangling, and aligned, for none).
+            unsafe {
+                std::slice::from_raw_parts_mut(
+                    self.ptr.as_ptr().add(self.len).cast(),
+                    self.capacity() - self.len,
+                )
+            }
+        }
+
+        /// Makes the array `len` items long (as `Vec::set_len`).
+        ///
+        /// # Safety
+        /// `len` must be at most `capacity()`, and the items up to `len` initialized.
+        pub unsafe fn set_len(&mut self, len: usize) {
+            debug_assert!(len <= self.capacity());
+            self.len = len;
+        }
+
         /// Makes the array `len` items long, new ones `item`.
         pub fn resize(&mut self, len: usize, item: T) {
             if len > self.len {
@@ -242,6 +265,16 @@ mod tests {
             .take(100_000)
             .enumerate()
             .all(|(i, b)| *b == [i as u64; 8]));
+        // Items written into the room beyond, then counted.
+        grow(&mut p, 3, "the test's pages");
+        for (i, item) in p.spare_capacity_mut()[..3].iter_mut().enumerate() {
+            item.write([50 + i as u64; 8]);
+        }
+        // SAFETY: `grow` made room for the three items, written above.
+        unsafe { p.set_len(p.len() + 3) };
+        assert_eq!(p.len(), 100_008);
+        assert_eq!(p[100_007], [52; 8]);
+        p.resize(100_005, [0; 8]);
         let q = p.clone();
         p[3] = [0; 8];
         assert_eq!(q.len(), p.len());

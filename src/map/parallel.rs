@@ -420,8 +420,6 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
     );
     let need = next - arena.blocks.len();
     super::pages::grow(&mut arena.blocks, need, "the map's nodes");
-    let old = arena.blocks.len();
-    arena.blocks.resize(next, Block::NONE);
     if !no_data::<P>() {
         // The new blocks' data, in the same order (the data hold one entry per block).
         if data.capacity() - data.len() < need {
@@ -433,7 +431,10 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
             data.extend_from_slice(&o.store.local_data[1..]);
         }
     }
-    let mut rest = &mut arena.blocks[old..];
+    // The tasks' blocks are written straight into the room beyond the arena's, in parallel: a
+    // fill first would touch the new pages on one thread (on the first scan of `scan.dat` at
+    // 0.05 m, tens of megabytes).
+    let mut rest = &mut arena.blocks.spare_capacity_mut()[..need];
     let mut slots = Vec::with_capacity(outcomes.len());
     for o in &outcomes {
         let (mine, others) = std::mem::take(&mut rest).split_at_mut(o.store.local.len() - 1);
@@ -443,12 +444,17 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
     let mut copies: Vec<_> = outcomes.iter().zip(slots).zip(&bases).collect();
     team.for_each_mut(&mut copies, |_, ((o, dst), base)| {
         for (d, s) in dst.iter_mut().zip(&o.store.local[1..]) {
-            *d = *s;
-            for c in &mut d.child {
+            let mut block = *s;
+            for c in &mut block.child {
                 *c = relocate(*c, **base);
             }
+            d.write(block);
         }
     });
+    // SAFETY: the slots split the `need` items after the arena's blocks, each as long as its
+    // task's own blocks less the root's container, and the copies wrote every one of them;
+    // `grow` made the room.
+    unsafe { arena.blocks.set_len(next) };
     for ((o, &base), &(_, top, _)) in outcomes.iter().zip(&bases).zip(&jobs) {
         let st = &o.store;
         for &(b, s) in &st.fixups {
