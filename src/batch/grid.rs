@@ -220,6 +220,11 @@ fn transpose_bytes(rows: &mut [u64; 8]) {
     }
 }
 
+/// Cells of the largest box whose grid also keeps a byte per cell for the packets (see
+/// [`DenseGrid::byte_marks`]): 2 MiB of bytes, which are cleared and folded into the words once
+/// per scan.
+const BYTE_CELLS: usize = 1 << 21;
+
 /// The bit grid of one [`KeyBox`], or of none (the empty box, holding no cell) for a scan whose
 /// rays are not cast into grids.
 #[derive(Clone, Debug)]
@@ -228,6 +233,12 @@ pub(super) struct DenseGrid {
     /// The box's words first; their number is a power of two, so that [`DenseGrid::set`] keeps
     /// any index inside with one `and` (the words beyond the box's are never read).
     words: Vec<u64>,
+    /// A byte per cell, 1 for a marked one, for a box of at most [`BYTE_CELLS`] cells where the
+    /// packets run; empty otherwise. Their number is a power of two, as that of the words.
+    /// All 0 outside a cast: [`DenseGrid::fold_bytes`] moves their marks into the words.
+    bytes: Vec<u8>,
+    /// Whether `bytes` may hold marks (they were handed out since the last fold).
+    bytes_marked: bool,
 }
 
 impl Default for DenseGrid {
@@ -235,6 +246,8 @@ impl Default for DenseGrid {
         Self {
             key_box: KeyBox::default(),
             words: vec![0],
+            bytes: Vec::new(),
+            bytes_marked: false,
         }
     }
 }
@@ -243,7 +256,8 @@ impl DenseGrid {
     /// Empties the grid and makes it cover `key_box`, or no box for `None`, keeping the memory.
     pub fn reset(&mut self, key_box: Option<KeyBox>) {
         self.key_box = key_box.unwrap_or_default();
-        let words = self.key_box.bits() / 64;
+        let bits = self.key_box.bits();
+        let words = bits / 64;
         let len = words.next_power_of_two();
         if self.words.len() < len {
             self.words.clear();
@@ -252,6 +266,52 @@ impl DenseGrid {
         } else {
             self.words[..words].fill(0);
         }
+        if std::mem::take(&mut self.bytes_marked) {
+            // (A cast that unwound left its marks.)
+            self.bytes.fill(0);
+        }
+        if cfg!(target_arch = "x86_64") && super::avx2() && bits > 0 && bits <= BYTE_CELLS {
+            let len = bits.next_power_of_two();
+            if self.bytes.len() < len {
+                self.bytes.clear();
+                crate::memory::reserve_or_unwind(&mut self.bytes, len, "the key box's byte grid");
+                self.bytes.resize(len, 0);
+            }
+        } else if bits > BYTE_CELLS {
+            // (No memory kept for bytes that a box this large does not use.)
+            self.bytes = Vec::new();
+        }
+    }
+
+    /// The grid's bytes, for a walk that marks a cell at bit `index` by setting byte
+    /// `index & mask` (see [`ByteMarks`]), where the box is small enough to have them; until
+    /// [`DenseGrid::fold_bytes`], such marks are not yet cells of the grid.
+    pub fn byte_marks(&mut self) -> Option<ByteMarks<'_>> {
+        if self.bytes.is_empty() || self.key_box.bits() > self.bytes.len() {
+            return None;
+        }
+        self.bytes_marked = true;
+        let mask = self.bytes.len() as u64 - 1;
+        Some(ByteMarks {
+            bytes: &mut self.bytes,
+            mask,
+        })
+    }
+
+    /// Moves the marks of [`DenseGrid::byte_marks`] into the words, leaving the bytes 0.
+    pub fn fold_bytes(&mut self) {
+        if !std::mem::take(&mut self.bytes_marked) {
+            return;
+        }
+        let words = self.key_box.bits() / 64;
+        let (bytes, words) = (&mut self.bytes[..64 * words], &mut self.words[..words]);
+        #[cfg(target_arch = "x86_64")]
+        if super::avx2() {
+            // SAFETY: this CPU has AVX2 (`avx2` checks it).
+            return unsafe { fold_bytes_avx2(bytes, words) };
+        }
+        // (Only the packets mark bytes, and they run with AVX2 only.)
+        unreachable!("bytes marked without AVX2");
     }
 
     /// The box the grid covers, or `None` where it covers none (the scan casts no ray into it).
@@ -281,41 +341,11 @@ impl DenseGrid {
             "bit {index} is beyond the grid of {} bits",
             self.key_box.bits()
         );
-        self.set_bits(index >> 6, 1 << (index & 63));
-    }
-
-    /// Marks the cells of `bits` in word `word` (kept inside the grid's words by one `and`):
-    /// [`DenseGrid::set`] with the word and bit computed by the caller (a packet walk, in vector
-    /// lanes).
-    #[inline(always)]
-    pub fn set_bits(&mut self, word: u64, bits: u64) {
-        // SAFETY: the mask keeps the word inside.
-        unsafe { self.set_masked_bits(word & self.word_mask(), bits) };
-    }
-
-    /// The mask that keeps a word index inside the grid's words (their number, a power of two,
-    /// less one), for [`DenseGrid::set_masked_bits`].
-    #[inline(always)]
-    pub fn word_mask(&self) -> u64 {
-        self.words.len() as u64 - 1
-    }
-
-    /// [`DenseGrid::set_bits`] for a word that the caller has kept inside with
-    /// [`DenseGrid::word_mask`] (in vector lanes, for all lanes at once).
-    ///
-    /// # Safety
-    /// `word` must not have a bit that `word_mask()` lacks.
-    #[inline(always)]
-    pub unsafe fn set_masked_bits(&mut self, word: u64, bits: u64) {
-        debug_assert!(
-            (word as usize) < self.key_box.bits() / 64,
-            "word {word} is beyond the grid of {} bits",
-            self.key_box.bits()
-        );
-        debug_assert_eq!(word & !self.word_mask(), 0, "an unmasked word");
-        // SAFETY: `words` holds a power of two of words (`default`, `reset`), and the caller
-        // kept `word` below their number.
-        unsafe { *self.words.get_unchecked_mut(word as usize) |= bits };
+        // The mask keeps the word inside: `words` holds a power of two of them (`default`,
+        // `reset`).
+        let word = (index >> 6) & (self.words.len() as u64 - 1);
+        // SAFETY: `word` is below the number of words.
+        unsafe { *self.words.get_unchecked_mut(word as usize) |= 1 << (index & 63) };
     }
 
     /// The rows of bricks of the box (bricks of equal y and z), numbered by z, then y, for
@@ -411,8 +441,54 @@ impl DenseGrid {
     }
 }
 
+/// The bytes of a [`DenseGrid`], handed to a packet walk, which marks a cell with one byte
+/// store: no read of the word before, no wait for the store of a lane that marked the same
+/// word. That took a tenth off the cast of the corridor scans at 0.1 m and a seventh at 0.2 m
+/// (AMD Zen 3), where the box's bytes stay in the cache.
+pub(super) struct ByteMarks<'a> {
+    bytes: &'a mut [u8],
+    mask: u64,
+}
+
+impl ByteMarks<'_> {
+    /// Marks the cell at bit `index` (see [`KeyBox::wrapped_index`]); as [`DenseGrid::set`], an
+    /// index beyond the box marks some byte of the grid's rather than write out of bounds.
+    #[inline(always)]
+    pub fn set(&mut self, index: u64) {
+        // SAFETY: the number of bytes is a power of two, and `mask` is it less one.
+        unsafe { *self.bytes.get_unchecked_mut((index & self.mask) as usize) = 1 };
+    }
+}
+
+/// Ors each 64 bytes of `bytes` into the bits of their word of `words` (byte `i` to bit `i`,
+/// set where the byte is not 0) and sets them to 0.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fold_bytes_avx2(bytes: &mut [u8], words: &mut [u64]) {
+    use std::arch::x86_64::*;
+    let zero = _mm256_setzero_si256();
+    for (chunk, word) in bytes.chunks_exact_mut(64).zip(words) {
+        let [low, high] = [0, 32].map(|at| {
+            // SAFETY: the chunk holds 64 bytes.
+            let half = unsafe { _mm256_loadu_si256(chunk.as_ptr().add(at).cast()) };
+            !(_mm256_movemask_epi8(_mm256_cmpeq_epi8(half, zero)) as u32)
+        });
+        if low | high != 0 {
+            *word |= low as u64 | (high as u64) << 32;
+            chunk.fill(0);
+        }
+    }
+}
+
 #[cfg(test)]
 impl DenseGrid {
+    /// Frees the grid's bytes, so that walks mark its bits until the next reset that takes
+    /// bytes (for the tests).
+    pub fn drop_bytes(&mut self) {
+        assert!(!self.bytes_marked, "bytes marked and not folded");
+        self.bytes = Vec::new();
+    }
+
     /// Adds the cells of the grid to `set` (for the tests).
     pub fn or_into(&self, set: &mut super::bricks::BrickSet) {
         let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
@@ -464,6 +540,47 @@ mod tests {
             expected.insert(k);
         }
         assert_eq!(fold(&grid).sorted_keys(), expected.sorted_keys());
+    }
+
+    #[test]
+    fn byte_marks_fold_into_the_bits_and_leave_no_trace() {
+        let key_box = KeyBox {
+            min: [32704, 32704, 32704],
+            size: [128, 64, 40],
+        };
+        let mut grid = DenseGrid::default();
+        grid.reset(Some(key_box));
+        if !crate::batch::avx2() {
+            assert!(grid.byte_marks().is_none(), "bytes without the packets");
+            return;
+        }
+        // Cells marked as bytes only, as bits only, as both; at the box's first and last cells
+        // and either side of a word's border.
+        let bits = key_box.bits() as u64;
+        let (as_bytes, as_bits) = ([0, 63, 64, 700, 701, bits - 1], [1, 64, 701, 5000]);
+        let mut bytes = grid.byte_marks().expect("a small box has bytes");
+        as_bytes.iter().for_each(|&i| bytes.set(i));
+        as_bits.iter().for_each(|&i| grid.set(i));
+        let mut expected = DenseGrid::default();
+        expected.reset(Some(key_box));
+        as_bytes
+            .iter()
+            .chain(&as_bits)
+            .for_each(|&i| expected.set(i));
+        grid.fold_bytes();
+        assert_eq!(fold(&grid).sorted_keys(), fold(&expected).sorted_keys());
+        assert!(grid.bytes.iter().all(|&b| b == 0));
+        // Marks that a cast left unfolded (it unwound) are gone after the next reset.
+        grid.byte_marks().expect("bytes").set(9);
+        grid.reset(Some(key_box));
+        grid.fold_bytes();
+        assert!(fold(&grid).sorted_keys().is_empty());
+        // A box too large for bytes has none, and frees them.
+        grid.reset(Some(KeyBox {
+            min: key_box.min,
+            size: [256, 128, 128],
+        }));
+        assert!(grid.byte_marks().is_none() && grid.bytes.is_empty());
     }
 
     #[test]

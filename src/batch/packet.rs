@@ -7,9 +7,11 @@
 //! OctoMap's `computeRayKeys` visits. The branch on the axis to step, which the scalar walk
 //! mispredicts about every other cell, becomes masks; a cell is its bit in the scan's
 //! [`DenseGrid`], so a step is one addition of the axis' stride, the end test one comparison and
-//! marking the cell one bit-or. A packet walks until its longest
-//! ray ends; consecutive points of a scan lie side by side, so their rays are about equally long
-//! (on the corridor scans the lanes do useful work 90 % of the time).
+//! marking the cell one bit-or, or one byte store where the grid is small enough to keep a byte
+//! per cell ([`DenseGrid::byte_marks`]). A packet walks until its longest ray ends; consecutive
+//! points of a scan lie side by side, so their rays are about equally long (on the corridor
+//! scans the lanes do useful work 90 % of the time). Packets are set up [`BATCH`] at a time,
+//! then walked.
 //!
 //! Only plain rays are walked here: finite end points inside the key range, within `maxrange` and
 //! inside the grid (with a margin), with a direction whose `f32` length is finite and positive,
@@ -20,7 +22,7 @@ use std::arch::x86_64::*;
 
 use super::bricks::BrickWriter;
 use super::cast::Caster;
-use super::grid::{DenseGrid, MARGIN};
+use super::grid::{ByteMarks, DenseGrid, MARGIN};
 use crate::key::{Point3, TREE_MAX_VAL};
 
 /// Points per packet.
@@ -60,11 +62,17 @@ pub(super) struct Packets {
     avx512: bool,
 }
 
-/// What [`Packets::cast`] did with four points.
+/// Packets that [`Packets::cast`] sets up, one after the other, before it walks them: the
+/// divisions and square roots of their setups then overlap, where a packet set up after the
+/// walk before it (whose end the CPU mispredicts) waited for its own. That took 2-4 % off the
+/// cast of the corridor scans (AMD Zen 3), most at 0.2 m, where rays are short.
+pub(super) const BATCH: usize = 16;
+
+/// What [`Packets::cast`] did with its points.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(super) struct Cast {
-    /// Bit `l` set: point `l` was not plain, and the caller must cast it.
-    pub left: u32,
+    /// Bit `i` set: point `i` was not plain, and the caller must cast it.
+    pub left: u64,
     /// Rays cast (plain points).
     pub rays: u32,
     /// Free cells handed out, with duplicates.
@@ -105,8 +113,9 @@ impl Packets {
         })
     }
 
-    /// Casts the plain rays among the four points `p`: their free cells go to `free`, their end
-    /// cells to `occupied`. The other points are left to the caller.
+    /// Casts the plain rays among `points`, whole packets, [`BATCH`] of them at most: their
+    /// free cells go to `free`, their end cells to `occupied`. The other points are left to the
+    /// caller.
     ///
     /// On a CPU with AVX-512 (F and VL) the same code runs as built for it: its 256-bit
     /// operations then blend with mask registers and keep the walk's state in 32 vector
@@ -115,48 +124,92 @@ impl Packets {
     /// on the lanes.
     pub fn cast(
         &self,
-        p: &[Point3; LANES],
+        points: &[Point3],
         free: &mut DenseGrid,
         occupied: &mut BrickWriter<'_>,
     ) -> Cast {
+        assert!(
+            points.len() % LANES == 0 && points.len() <= BATCH * LANES,
+            "{} points are not whole packets, {BATCH} at most",
+            points.len()
+        );
         #[cfg(octobatch_avx512)]
         if self.avx512 {
             // SAFETY: `new` made sure that this CPU has AVX2, BMI2, POPCNT, AVX-512F and VL.
-            return unsafe { self.cast_avx512(p, free, occupied) };
+            return unsafe { self.cast_avx512(points, free, occupied) };
         }
         // SAFETY: `new` made sure that this CPU has AVX2, BMI2 and POPCNT.
-        unsafe { self.cast_avx2(p, free, occupied) }
+        unsafe { self.cast_avx2(points, free, occupied) }
     }
 
     #[cfg(octobatch_avx512)]
     #[target_feature(enable = "avx2,bmi2,popcnt,avx512f,avx512vl")]
     unsafe fn cast_avx512(
         &self,
-        p: &[Point3; LANES],
+        points: &[Point3],
         free: &mut DenseGrid,
         occupied: &mut BrickWriter<'_>,
     ) -> Cast {
-        self.cast_lanes(p, free, occupied)
+        self.cast_lanes(points, free, occupied)
     }
 
     #[target_feature(enable = "avx2,bmi2,popcnt")]
     unsafe fn cast_avx2(
         &self,
-        p: &[Point3; LANES],
+        points: &[Point3],
         free: &mut DenseGrid,
         occupied: &mut BrickWriter<'_>,
     ) -> Cast {
-        self.cast_lanes(p, free, occupied)
+        self.cast_lanes(points, free, occupied)
     }
 
-    /// The cast, inlined into each build of [`Packets::cast`].
+    /// The cast, inlined into each build of [`Packets::cast`]: all packets set up, then each
+    /// walked.
     #[inline(always)]
     unsafe fn cast_lanes(
+        &self,
+        points: &[Point3],
+        free: &mut DenseGrid,
+        occupied: &mut BrickWriter<'_>,
+    ) -> Cast {
+        let mut ready = [const { std::mem::MaybeUninit::<Ready>::uninit() }; BATCH];
+        let mut cast = Cast::default();
+        for (i, (p, ready)) in points.chunks_exact(LANES).zip(&mut ready).enumerate() {
+            let p = p.try_into().expect("a packet");
+            let packet = ready.write(self.set_up(p, free, occupied));
+            cast.left |= ((!packet.walkable & 0xF) as u64) << (i * LANES);
+            cast.rays += packet.walkable.count_ones();
+            cast.cells += packet.active.count_ones() as u64;
+        }
+        let ready = &ready[..points.len() / LANES];
+        // SAFETY: the loop above set up these packets (`MaybeUninit<Ready>` is laid out as
+        // `Ready`).
+        let ready = unsafe { &*(ready as *const [_] as *const [Ready]) };
+        // (Loops, not closures, which would not be compiled for the CPU features.)
+        match free.byte_marks() {
+            Some(mut bytes) => {
+                for packet in ready {
+                    cast.cells += self.walk(packet, &mut bytes);
+                }
+            }
+            None => {
+                for packet in ready {
+                    cast.cells += self.walk(packet, free);
+                }
+            }
+        }
+        cast
+    }
+
+    /// Sets up the walk of the plain rays among the four points `p`, whose end cells it adds to
+    /// `occupied`, and marks the origin's cell where one walks.
+    #[inline(always)]
+    unsafe fn set_up(
         &self,
         p: &[Point3; LANES],
         free: &mut DenseGrid,
         occupied: &mut BrickWriter<'_>,
-    ) -> Cast {
+    ) -> Ready {
         let axis = |i: usize| _mm_set_ps(p[3][i], p[2][i], p[1][i], p[0][i]);
         let point = [axis(0), axis(1), axis(2)];
 
@@ -218,7 +271,7 @@ impl Packets {
         );
         let walkable = plain_bits & _mm_movemask_ps(normal) as u32;
         let at_origin = _mm256_cmpeq_epi64(end, _mm256_set1_epi64x(self.cell_origin as i64));
-        let mut active = walkable & !(_mm256_movemask_pd(_mm256_castsi256_pd(at_origin)) as u32);
+        let active = walkable & !(_mm256_movemask_pd(_mm256_castsi256_pd(at_origin)) as u32);
 
         // tMax and tDelta per axis; f64::MAX on an axis without a step.
         let mut t = [_mm256_setzero_pd(); 3];
@@ -261,22 +314,36 @@ impl Packets {
             occupied.insert(x, y, z);
             ends &= ends - 1;
         }
-        let mut cells = active.count_ones() as u64;
         if active != 0 {
             free.set(self.cell_origin);
         }
+        Ready {
+            t,
+            delta,
+            step,
+            end,
+            length: _mm256_cvtps_pd(length),
+            walkable,
+            active,
+        }
+    }
 
-        // The walk: every lane steps along its axis of the smallest tMax until its ray ends.
-        let [mut t0, mut t1, mut t2] = t;
-        let [d0, d1, d2] = delta;
-        let [s0, s1, s2] = step;
-        let length = _mm256_cvtps_pd(length);
+    /// Walks the rays of `packet`, every lane along its axis of the smallest tMax until its ray
+    /// ends, marking their cells in `free`; returns the cells it marked, with duplicates.
+    #[inline(always)]
+    unsafe fn walk(&self, packet: &Ready, free: &mut impl Marks) -> u64 {
+        let Ready {
+            t: [mut t0, mut t1, mut t2],
+            delta: [d0, d1, d2],
+            step: [s0, s1, s2],
+            end,
+            length,
+            mut active,
+            ..
+        } = *packet;
         let mut key = _mm256_set1_epi64x(self.cell_origin as i64);
+        let mut cells = 0;
         let mut masks = axis_masks(t0, t1, t2);
-        let (mut words, mut bits) = ([0u64; LANES], [0u64; LANES]);
-        let (one, low_six) = (_mm256_set1_epi64x(1), _mm256_set1_epi64x(63));
-        let word_mask = _mm256_set1_epi64x(free.word_mask() as i64);
-        let mut steps = _mm256_setzero_si256();
         // The lanes still walking. A lane that has stopped (or never walked: the origin's cell)
         // keeps its last free cell and sets it again, which is set already, so that every step
         // sets all lanes without a test per lane.
@@ -304,32 +371,55 @@ impl Packets {
             alive = _mm256_andnot_si256(stop, alive);
             active &= _mm256_movemask_pd(_mm256_castsi256_pd(alive)) as u32;
             key = _mm256_blendv_epi8(key, next, alive);
-            // The words and bits of the cells, in the lanes, read back one lane at a time from
-            // memory (volatile, so that they are not moved out of the lanes by the ALU ports,
-            // which the walk keeps busy).
-            let word = _mm256_and_si256(_mm256_srli_epi64::<6>(key), word_mask);
-            let bit = _mm256_sllv_epi64(one, _mm256_and_si256(key, low_six));
-            _mm256_storeu_si256(words.as_mut_ptr().cast(), word);
-            _mm256_storeu_si256(bits.as_mut_ptr().cast(), bit);
-            for lane in 0..LANES {
-                let (w, b) = (&words[lane], &bits[lane]);
-                // SAFETY: `word_mask` kept the word inside.
-                unsafe {
-                    free.set_masked_bits(std::ptr::read_volatile(w), std::ptr::read_volatile(b))
-                };
-            }
-            // (`alive` is -1 in the lanes that walked this step.)
-            steps = _mm256_sub_epi64(steps, alive);
+            // The cells' bits, taken out of the lanes one by one and marked with the scalar
+            // ports: a fifth less time at 0.05 m than finding the words and bits in the lanes
+            // and reading both back from memory (AMD Zen 3), as there are fewer loads.
+            free.set(_mm256_extract_epi64::<0>(key) as u64);
+            free.set(_mm256_extract_epi64::<1>(key) as u64);
+            free.set(_mm256_extract_epi64::<2>(key) as u64);
+            free.set(_mm256_extract_epi64::<3>(key) as u64);
+            // (`active` holds the lanes that walked this step.)
+            cells += active.count_ones() as u64;
         }
-        let mut counts = [0u64; LANES];
-        _mm256_storeu_si256(counts.as_mut_ptr().cast(), steps);
-        cells += counts.iter().sum::<u64>();
-        Cast {
-            left: !walkable & 0xF,
-            rays: walkable.count_ones(),
-            cells,
-        }
+        cells
     }
+}
+
+/// Where a walk marks the cells at grid bits: the grid's words or, where it has them, its bytes.
+trait Marks {
+    /// Marks the cell at bit `index`.
+    fn set(&mut self, index: u64);
+}
+
+impl Marks for DenseGrid {
+    #[inline(always)]
+    fn set(&mut self, index: u64) {
+        DenseGrid::set(self, index)
+    }
+}
+
+impl Marks for ByteMarks<'_> {
+    #[inline(always)]
+    fn set(&mut self, index: u64) {
+        ByteMarks::set(self, index)
+    }
+}
+
+/// A packet set up for its walk (see [`Packets::cast`]).
+#[derive(Clone, Copy)]
+struct Ready {
+    /// Per axis: the lanes' tMax, tDelta and the bit offset of a step.
+    t: [__m256d; 3],
+    delta: [__m256d; 3],
+    step: [__m256i; 3],
+    /// The grid bit of the lanes' end cells.
+    end: __m256i,
+    /// The lanes' ray lengths.
+    length: __m256d,
+    /// Bit `l` set: lane `l`'s point is plain (its end cell is occupied).
+    walkable: u32,
+    /// Bit `l` set: lane `l` walks (a plain ray that leaves the origin's cell).
+    active: u32,
 }
 
 /// The masks of where each lane steps along axis 0, along axis 1 and not along axis 2 next,
@@ -400,11 +490,12 @@ mod tests {
             && (length as f32).is_finite()
     }
 
-    /// Casts `points` in packets and checks each packet against the scalar walk: the lanes left
-    /// to the caller are the points that are not plain, and the grid holds the cells of
-    /// `compute_ray_keys` of the others, counted once per ray, their end cells occupied. Does so
-    /// with the AVX2 build of the walk and, where the CPU has AVX-512, with that one. Returns
-    /// the rays the packets walked.
+    /// Casts `points` in batches of 1 to [`BATCH`] packets and checks each batch against the
+    /// scalar walk: the points left to the caller are those that are not plain, and the grid
+    /// holds the cells of `compute_ray_keys` of the others, counted once per ray, their end
+    /// cells occupied. Does so with the AVX2 build of the walk and, where the CPU has AVX-512,
+    /// with that one, each marking the grid's bytes and its bits. Returns the rays the packets
+    /// walked.
     fn check(caster: &Caster, key_box: KeyBox, points: &[Point3]) -> u32 {
         let packets = Packets::new(caster, &{
             let mut grid = DenseGrid::default();
@@ -414,25 +505,45 @@ mod tests {
         .expect("packets on an AVX2 CPU");
         let builds = [false, true].into_iter().filter(|&b| !b || avx512());
         let walked: Vec<u32> = builds
-            .map(|avx512| check_build(caster, key_box, points, Packets { avx512, ..packets }))
+            .flat_map(|avx512| [true, false].map(|bytes| (avx512, bytes)))
+            .map(|(avx512, bytes)| {
+                let packets = Packets { avx512, ..packets };
+                check_build(caster, key_box, points, packets, bytes)
+            })
             .collect();
         assert!(walked.windows(2).all(|w| w[0] == w[1]), "{walked:?}");
         walked[0]
     }
 
-    /// [`check`] with `packets`.
-    fn check_build(caster: &Caster, key_box: KeyBox, points: &[Point3], packets: Packets) -> u32 {
+    /// [`check`] with `packets`, into a grid with bytes or without.
+    fn check_build(
+        caster: &Caster,
+        key_box: KeyBox,
+        points: &[Point3],
+        packets: Packets,
+        bytes: bool,
+    ) -> u32 {
         let (mut grid, mut walked) = (DenseGrid::default(), 0);
         let mut ray = Vec::new();
-        for packet in points.chunks_exact(LANES) {
-            let packet: &[Point3; LANES] = packet.try_into().unwrap();
+        let whole = &points[..points.len() / LANES * LANES];
+        let mut rest = whole;
+        for size in (1..=BATCH).cycle() {
+            if rest.is_empty() {
+                break;
+            }
+            let (batch, after) = rest.split_at((size * LANES).min(rest.len()));
+            rest = after;
             grid.reset(Some(key_box));
+            if !bytes {
+                grid.drop_bytes();
+            }
             let mut occupied = BrickSet::new();
-            let cast = packets.cast(packet, &mut grid, &mut BrickWriter::new(&mut occupied));
+            let cast = packets.cast(batch, &mut grid, &mut BrickWriter::new(&mut occupied));
+            grid.fold_bytes();
             let (mut free, mut ends, mut cells) = (BrickSet::new(), BrickSet::new(), 0);
-            for (lane, &p) in packet.iter().enumerate() {
+            for (i, &p) in batch.iter().enumerate() {
                 let is_plain = plain(caster, &key_box, p);
-                assert_eq!(cast.left & (1 << lane) == 0, is_plain, "lane {lane}: {p:?}");
+                assert_eq!(cast.left & (1 << i) == 0, is_plain, "point {i}: {p:?}");
                 if is_plain {
                     compute_ray_keys(&caster.keys, caster.origin, p, &mut ray).unwrap();
                     ray.iter().for_each(|&k| free.insert(k));
@@ -442,9 +553,10 @@ mod tests {
             }
             let mut marked = BrickSet::new();
             grid.or_into(&mut marked);
-            assert_eq!(marked.sorted_keys(), free.sorted_keys(), "{packet:?}");
-            assert_eq!(occupied.sorted_keys(), ends.sorted_keys(), "{packet:?}");
-            assert_eq!((cast.rays, cast.cells), (4 - cast.left.count_ones(), cells));
+            assert_eq!(marked.sorted_keys(), free.sorted_keys(), "{batch:?}");
+            assert_eq!(occupied.sorted_keys(), ends.sorted_keys(), "{batch:?}");
+            let rays = batch.len() as u32 - cast.left.count_ones();
+            assert_eq!((cast.rays, cast.cells), (rays, cells));
             walked += cast.rays;
         }
         walked

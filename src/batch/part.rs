@@ -6,7 +6,7 @@ use super::bricks::{BrickSet, BrickWriter};
 use super::cast::{Caster, KeySink, Outcome};
 use super::grid::{DenseGrid, KeyBox};
 #[cfg(target_arch = "x86_64")]
-use super::packet::{Packets, LANES};
+use super::packet::{Packets, BATCH, LANES};
 use crate::key::{OcTreeKey, Point3};
 
 /// Counts of one thread's casting.
@@ -136,34 +136,39 @@ impl Part {
             .as_deref()
             .and_then(|grid| Packets::new(caster, grid))
         {
-            let mut packet = [[0.0; 3]; LANES];
+            let mut batch = [[0.0; 3]; BATCH * LANES];
+            let mut cast_batch = |batch: &[Point3], sink: &mut PartSink, counts: &mut Counts| {
+                let grid = sink
+                    .grid
+                    .as_deref_mut()
+                    .expect("packets cast into the grid");
+                let cast = packets.cast(batch, grid, &mut sink.occupied);
+                sink.traversed += cast.cells;
+                counts.rays += cast.rays as u64;
+                let mut left = cast.left;
+                while left != 0 {
+                    scalar(batch[left.trailing_zeros() as usize], sink, counts);
+                    left &= left - 1;
+                }
+            };
             let mut filled = 0;
             for p in points.by_ref() {
-                packet[filled] = p;
+                batch[filled] = p;
                 filled += 1;
-                if filled == LANES {
+                if filled == batch.len() {
                     filled = 0;
-                    let grid = sink
-                        .grid
-                        .as_deref_mut()
-                        .expect("packets cast into the grid");
-                    let cast = packets.cast(&packet, grid, &mut sink.occupied);
-                    sink.traversed += cast.cells;
-                    counts.rays += cast.rays as u64;
-                    for (lane, &p) in packet.iter().enumerate() {
-                        if cast.left & (1 << lane) != 0 {
-                            scalar(p, &mut sink, &mut counts);
-                        }
-                    }
+                    cast_batch(&batch, &mut sink, &mut counts);
                 }
             }
-            packet[..filled]
-                .iter()
-                .for_each(|&p| scalar(p, &mut sink, &mut counts));
+            let (packed, rest) = batch[..filled].split_at(filled / LANES * LANES);
+            cast_batch(packed, &mut sink, &mut counts);
+            rest.iter().for_each(|&p| scalar(p, &mut sink, &mut counts));
         }
         // Every point without packets (none is left after them).
         points.for_each(|p| scalar(p, &mut sink, &mut counts));
         counts.traversed = sink.traversed;
+        drop(sink);
+        self.grid.fold_bytes();
         self.counts.add(&counts);
         self.seconds += start.elapsed().as_secs_f64();
     }
