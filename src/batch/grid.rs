@@ -270,25 +270,28 @@ impl DenseGrid {
             // (A cast that unwound left its marks.)
             self.bytes.fill(0);
         }
-        if cfg!(target_arch = "x86_64") && super::avx2() && bits > 0 && bits <= BYTE_CELLS {
-            let len = bits.next_power_of_two();
-            if self.bytes.len() < len {
-                self.bytes.clear();
-                crate::memory::reserve_or_unwind(&mut self.bytes, len, "the key box's byte grid");
-                self.bytes.resize(len, 0);
-            }
-        } else if bits > BYTE_CELLS {
+        if bits > BYTE_CELLS {
             // (No memory kept for bytes that a box this large does not use.)
             self.bytes = Vec::new();
         }
     }
 
     /// The grid's bytes, for a walk that marks a cell at bit `index` by setting byte
-    /// `index & mask` (see [`ByteMarks`]), where the box is small enough to have them; until
+    /// `index & mask` (see [`ByteMarks`]), where the box is small enough to have them (made on
+    /// first use, so that a grid never asked for them has none); until
     /// [`DenseGrid::fold_bytes`], such marks are not yet cells of the grid.
+    #[cfg(target_arch = "x86_64")]
     pub fn byte_marks(&mut self) -> Option<ByteMarks<'_>> {
-        if self.bytes.is_empty() || self.key_box.bits() > self.bytes.len() {
+        let bits = self.key_box.bits();
+        if !(super::avx2() && bits > 0 && bits <= BYTE_CELLS) {
             return None;
+        }
+        let len = bits.next_power_of_two();
+        if self.bytes.len() < len {
+            debug_assert!(!self.bytes_marked, "bytes marked before the box took bytes");
+            self.bytes.clear();
+            crate::memory::reserve_or_unwind(&mut self.bytes, len, "the key box's byte grid");
+            self.bytes.resize(len, 0);
         }
         self.bytes_marked = true;
         let mask = self.bytes.len() as u64 - 1;
@@ -303,15 +306,15 @@ impl DenseGrid {
         if !std::mem::take(&mut self.bytes_marked) {
             return;
         }
-        let words = self.key_box.bits() / 64;
-        let (bytes, words) = (&mut self.bytes[..64 * words], &mut self.words[..words]);
+        // (Only the packets mark bytes, where the CPU has AVX2.)
         #[cfg(target_arch = "x86_64")]
-        if super::avx2() {
+        {
+            assert!(super::avx2(), "bytes marked without AVX2");
+            let words = self.key_box.bits() / 64;
+            let (bytes, words) = (&mut self.bytes[..64 * words], &mut self.words[..words]);
             // SAFETY: this CPU has AVX2 (`avx2` checks it).
-            return unsafe { fold_bytes_avx2(bytes, words) };
+            unsafe { fold_bytes_avx2(bytes, words) };
         }
-        // (Only the packets mark bytes, and they run with AVX2 only.)
-        unreachable!("bytes marked without AVX2");
     }
 
     /// The box the grid covers, or `None` where it covers none (the scan casts no ray into it).
@@ -445,11 +448,13 @@ impl DenseGrid {
 /// store: no read of the word before, no wait for the store of a lane that marked the same
 /// word. That took a tenth off the cast of the corridor scans at 0.1 m and a seventh at 0.2 m
 /// (AMD Zen 3), where the box's bytes stay in the cache.
+#[cfg(target_arch = "x86_64")]
 pub(super) struct ByteMarks<'a> {
     bytes: &'a mut [u8],
     mask: u64,
 }
 
+#[cfg(target_arch = "x86_64")]
 impl ByteMarks<'_> {
     /// Marks the cell at bit `index` (see [`KeyBox::wrapped_index`]); as [`DenseGrid::set`], an
     /// index beyond the box marks some byte of the grid's rather than write out of bounds.
@@ -482,13 +487,6 @@ unsafe fn fold_bytes_avx2(bytes: &mut [u8], words: &mut [u64]) {
 
 #[cfg(test)]
 impl DenseGrid {
-    /// Frees the grid's bytes, so that walks mark its bits until the next reset that takes
-    /// bytes (for the tests).
-    pub fn drop_bytes(&mut self) {
-        assert!(!self.bytes_marked, "bytes marked and not folded");
-        self.bytes = Vec::new();
-    }
-
     /// Adds the cells of the grid to `set` (for the tests).
     pub fn or_into(&self, set: &mut super::bricks::BrickSet) {
         let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
@@ -543,6 +541,7 @@ mod tests {
     }
 
     #[test]
+    #[cfg(target_arch = "x86_64")]
     fn byte_marks_fold_into_the_bits_and_leave_no_trace() {
         let key_box = KeyBox {
             min: [32704, 32704, 32704],

@@ -20,7 +20,6 @@
 
 use std::arch::x86_64::*;
 
-use super::bricks::BrickWriter;
 use super::cast::Caster;
 use super::grid::{ByteMarks, DenseGrid, MARGIN};
 use crate::key::{Point3, TREE_MAX_VAL};
@@ -114,20 +113,15 @@ impl Packets {
     }
 
     /// Casts the plain rays among `points`, whole packets, [`BATCH`] of them at most: their
-    /// free cells go to `free`, their end cells to `occupied`. The other points are left to the
-    /// caller.
+    /// free cells go to `free`, their end cells to `ends`, a grid of the same box. The other
+    /// points are left to the caller.
     ///
     /// On a CPU with AVX-512 (F and VL) the same code runs as built for it: its 256-bit
     /// operations then blend with mask registers and keep the walk's state in 32 vector
     /// registers, which took 5 % off the cast on the corridor scans at 0.05 m and 2 % at 0.2 m
     /// (on an Intel Xeon of the Ice Lake generation). Both builds do the very same operations
     /// on the lanes.
-    pub fn cast(
-        &self,
-        points: &[Point3],
-        free: &mut DenseGrid,
-        occupied: &mut BrickWriter<'_>,
-    ) -> Cast {
+    pub fn cast(&self, points: &[Point3], free: &mut DenseGrid, ends: &mut DenseGrid) -> Cast {
         assert!(
             points.len() % LANES == 0 && points.len() <= BATCH * LANES,
             "{} points are not whole packets, {BATCH} at most",
@@ -136,10 +130,10 @@ impl Packets {
         #[cfg(octobatch_avx512)]
         if self.avx512 {
             // SAFETY: `new` made sure that this CPU has AVX2, BMI2, POPCNT, AVX-512F and VL.
-            return unsafe { self.cast_avx512(points, free, occupied) };
+            return unsafe { self.cast_avx512(points, free, ends) };
         }
         // SAFETY: `new` made sure that this CPU has AVX2, BMI2 and POPCNT.
-        unsafe { self.cast_avx2(points, free, occupied) }
+        unsafe { self.cast_avx2(points, free, ends) }
     }
 
     #[cfg(octobatch_avx512)]
@@ -148,9 +142,9 @@ impl Packets {
         &self,
         points: &[Point3],
         free: &mut DenseGrid,
-        occupied: &mut BrickWriter<'_>,
+        ends: &mut DenseGrid,
     ) -> Cast {
-        self.cast_lanes(points, free, occupied)
+        self.cast_lanes(points, free, ends)
     }
 
     #[target_feature(enable = "avx2,bmi2,popcnt")]
@@ -158,9 +152,9 @@ impl Packets {
         &self,
         points: &[Point3],
         free: &mut DenseGrid,
-        occupied: &mut BrickWriter<'_>,
+        ends: &mut DenseGrid,
     ) -> Cast {
-        self.cast_lanes(points, free, occupied)
+        self.cast_lanes(points, free, ends)
     }
 
     /// The cast, inlined into each build of [`Packets::cast`]: all packets set up, then each
@@ -170,13 +164,13 @@ impl Packets {
         &self,
         points: &[Point3],
         free: &mut DenseGrid,
-        occupied: &mut BrickWriter<'_>,
+        ends: &mut DenseGrid,
     ) -> Cast {
         let mut ready = [const { std::mem::MaybeUninit::<Ready>::uninit() }; BATCH];
         let mut cast = Cast::default();
         for (i, (p, ready)) in points.chunks_exact(LANES).zip(&mut ready).enumerate() {
             let p = p.try_into().expect("a packet");
-            let packet = ready.write(self.set_up(p, free, occupied));
+            let packet = ready.write(self.set_up(p, free, ends));
             cast.left |= ((!packet.walkable & 0xF) as u64) << (i * LANES);
             cast.rays += packet.walkable.count_ones();
             cast.cells += packet.active.count_ones() as u64;
@@ -201,14 +195,14 @@ impl Packets {
         cast
     }
 
-    /// Sets up the walk of the plain rays among the four points `p`, whose end cells it adds to
-    /// `occupied`, and marks the origin's cell where one walks.
+    /// Sets up the walk of the plain rays among the four points `p`, whose end cells it marks
+    /// in `ends`, and marks the origin's cell in `free` where one walks.
     #[inline(always)]
     unsafe fn set_up(
         &self,
         p: &[Point3; LANES],
         free: &mut DenseGrid,
-        occupied: &mut BrickWriter<'_>,
+        ends: &mut DenseGrid,
     ) -> Ready {
         let axis = |i: usize| _mm_set_ps(p[3][i], p[2][i], p[1][i], p[0][i]);
         let point = [axis(0), axis(1), axis(2)];
@@ -222,7 +216,6 @@ impl Packets {
         );
         let mut plain = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
         let mut end = _mm256_setzero_si256();
-        let mut end_keys = [[0i32; LANES]; 3];
         for (i, &c) in point.iter().enumerate() {
             let scaled = _mm256_floor_pd(_mm256_mul_pd(_mm256_cvtps_pd(c), factor));
             let inside = _mm256_and_pd(
@@ -232,7 +225,6 @@ impl Packets {
             plain = _mm256_and_pd(plain, inside);
             // Outside the range the conversion gives garbage, which the mask discards.
             let key = _mm_add_epi32(_mm256_cvttpd_epi32(scaled), _mm_set1_epi32(TREE_MAX_VAL));
-            _mm_storeu_si128(end_keys[i].as_mut_ptr().cast(), key);
             let offset = _mm_sub_epi32(key, _mm_set1_epi32(self.box_min[i]));
             // A ray reaches a cell beyond its end cell, so the end cell must lie that far
             // inside the grid.
@@ -306,13 +298,15 @@ impl Packets {
             );
         }
 
-        // The end cells of the plain rays are occupied.
-        let mut ends = walkable;
-        while ends != 0 {
-            let lane = ends.trailing_zeros() as usize;
-            let [x, y, z] = end_keys.map(|keys| keys[lane] as u16);
-            occupied.insert(x, y, z);
-            ends &= ends - 1;
+        // The end cells of the plain rays are occupied: marked in a grid of their own, which
+        // took 7 % off inserting the corridor scans at 0.2 m and 3 % at 0.1 m (AMD Zen 3) over
+        // adding them to a brick set one by one.
+        let mut end_bits = [0u64; LANES];
+        _mm256_storeu_si256(end_bits.as_mut_ptr().cast(), end);
+        let mut lanes = walkable;
+        while lanes != 0 {
+            ends.set(end_bits[lanes.trailing_zeros() as usize]);
+            lanes &= lanes - 1;
         }
         if active != 0 {
             free.set(self.cell_origin);
@@ -494,35 +488,32 @@ mod tests {
     /// scalar walk: the points left to the caller are those that are not plain, and the grid
     /// holds the cells of `compute_ray_keys` of the others, counted once per ray, their end
     /// cells occupied. Does so with the AVX2 build of the walk and, where the CPU has AVX-512,
-    /// with that one, each marking the grid's bytes and its bits. Returns the rays the packets
-    /// walked.
+    /// with that one, each into a grid of `key_box`, which marks its bytes, and into one of a
+    /// box too large for bytes, whose bits it marks. Returns the rays the packets walked into
+    /// the first.
     fn check(caster: &Caster, key_box: KeyBox, points: &[Point3]) -> u32 {
-        let packets = Packets::new(caster, &{
+        let wide = KeyBox {
+            min: key_box.min,
+            size: [256, 96, 96],
+        };
+        let mut walked = Vec::new();
+        for key_box in [key_box, wide] {
             let mut grid = DenseGrid::default();
             grid.reset(Some(key_box));
-            grid
-        })
-        .expect("packets on an AVX2 CPU");
-        let builds = [false, true].into_iter().filter(|&b| !b || avx512());
-        let walked: Vec<u32> = builds
-            .flat_map(|avx512| [true, false].map(|bytes| (avx512, bytes)))
-            .map(|(avx512, bytes)| {
-                let packets = Packets { avx512, ..packets };
-                check_build(caster, key_box, points, packets, bytes)
-            })
-            .collect();
-        assert!(walked.windows(2).all(|w| w[0] == w[1]), "{walked:?}");
+            assert_eq!(grid.byte_marks().is_some(), key_box != wide, "{key_box:?}");
+            let packets = Packets::new(caster, &grid).expect("packets on an AVX2 CPU");
+            let builds = [false, true].into_iter().filter(|&b| !b || avx512());
+            let rays: Vec<u32> = builds
+                .map(|avx512| check_build(caster, key_box, points, Packets { avx512, ..packets }))
+                .collect();
+            assert!(rays.windows(2).all(|w| w[0] == w[1]), "{rays:?}");
+            walked.push(rays[0]);
+        }
         walked[0]
     }
 
-    /// [`check`] with `packets`, into a grid with bytes or without.
-    fn check_build(
-        caster: &Caster,
-        key_box: KeyBox,
-        points: &[Point3],
-        packets: Packets,
-        bytes: bool,
-    ) -> u32 {
+    /// [`check`] with `packets`, into a grid of `key_box`.
+    fn check_build(caster: &Caster, key_box: KeyBox, points: &[Point3], packets: Packets) -> u32 {
         let (mut grid, mut walked) = (DenseGrid::default(), 0);
         let mut ray = Vec::new();
         let whole = &points[..points.len() / LANES * LANES];
@@ -534,11 +525,11 @@ mod tests {
             let (batch, after) = rest.split_at((size * LANES).min(rest.len()));
             rest = after;
             grid.reset(Some(key_box));
-            if !bytes {
-                grid.drop_bytes();
-            }
+            let mut end_grid = DenseGrid::default();
+            end_grid.reset(Some(key_box));
+            let cast = packets.cast(batch, &mut grid, &mut end_grid);
             let mut occupied = BrickSet::new();
-            let cast = packets.cast(batch, &mut grid, &mut BrickWriter::new(&mut occupied));
+            end_grid.or_into(&mut occupied);
             grid.fold_bytes();
             let (mut free, mut ends, mut cells) = (BrickSet::new(), BrickSet::new(), 0);
             for (i, &p) in batch.iter().enumerate() {

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use super::bricks::{BrickSet, BrickWriter};
+use super::bricks::{BrickSet, BrickWriter, Mask};
 use super::cast::{Caster, KeySink, Outcome};
 use super::grid::{DenseGrid, KeyBox};
 #[cfg(target_arch = "x86_64")]
@@ -55,6 +55,12 @@ pub(super) struct Part {
     /// The free cells inside the scan's key box, when it has a grid; the merge takes them from
     /// there. `free` then holds only the cells outside the box.
     pub grid: DenseGrid,
+    /// The end cells of the rays cast in packets, a grid of the same box, added to `occupied`
+    /// after the cast.
+    ends: DenseGrid,
+    /// Scratch space for moving `ends` into `occupied`: one row of bricks, and the bricks.
+    brick_row: Vec<Mask>,
+    end_bricks: Vec<(u64, Mask)>,
     pub counts: Counts,
     pub seconds: f64,
 }
@@ -101,6 +107,7 @@ impl Part {
         self.counts = Counts::default();
         self.seconds = 0.0;
         self.grid.reset(key_box);
+        self.ends.reset(key_box);
     }
 
     /// Casts `points` into the part's sets, emptied and with the grid over `key_box` first.
@@ -136,13 +143,14 @@ impl Part {
             .as_deref()
             .and_then(|grid| Packets::new(caster, grid))
         {
+            let ends = &mut self.ends;
             let mut batch = [[0.0; 3]; BATCH * LANES];
             let mut cast_batch = |batch: &[Point3], sink: &mut PartSink, counts: &mut Counts| {
                 let grid = sink
                     .grid
                     .as_deref_mut()
                     .expect("packets cast into the grid");
-                let cast = packets.cast(batch, grid, &mut sink.occupied);
+                let cast = packets.cast(batch, grid, ends);
                 sink.traversed += cast.cells;
                 counts.rays += cast.rays as u64;
                 let mut left = cast.left;
@@ -169,6 +177,14 @@ impl Part {
         counts.traversed = sink.traversed;
         drop(sink);
         self.grid.fold_bytes();
+        if self.ends.key_box().is_some() {
+            let (rows, bricks) = (&mut self.brick_row, &mut self.end_bricks);
+            bricks.clear();
+            DenseGrid::union_rows(&[&self.ends], 0..self.ends.brick_rows(), rows, bricks);
+            for (brick, mask) in bricks.iter() {
+                self.occupied.or_mask(*brick, mask);
+            }
+        }
         self.counts.add(&counts);
         self.seconds += start.elapsed().as_secs_f64();
     }
