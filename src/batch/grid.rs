@@ -44,7 +44,17 @@ const BITS_PER_POINT: u64 = 2048;
 pub(super) struct KeyBox {
     pub min: [i32; 3],
     pub size: [u32; 3],
+    /// Whether the box is small next to its scan: at most [`BYTE_CELLS`] cells, and at most
+    /// [`COMPACT_CELLS_PER_POINT`] per point of each part. Work over the whole box then costs
+    /// little next to casting, so that the packets mark their cells as bytes of its grid
+    /// ([`DenseGrid::byte_marks`]), folded into the bits after the cast, and their end cells
+    /// in a grid of their own.
+    pub compact: bool,
 }
+
+/// Cells a compact box has at most per point of a part (see [`KeyBox::compact`]): folding its
+/// bytes then reads 64 bytes a point, at most.
+const COMPACT_CELLS_PER_POINT: u64 = 64;
 
 impl KeyBox {
     /// The box for the rays from `origin` to the finite `points` (within `maxrange`, when it is
@@ -108,7 +118,9 @@ impl KeyBox {
         }
         // A box of more than 65536 keys along an axis would hold some keys twice.
         let unique = size.iter().all(|&s| s <= 1 << 16);
-        (bits <= limit && unique).then_some(KeyBox { min, size })
+        let per_part = points.len() as u64 / parts.max(1) as u64;
+        let compact = bits <= (BYTE_CELLS as u64).min(COMPACT_CELLS_PER_POINT * per_part);
+        (bits <= limit && unique).then_some(KeyBox { min, size, compact })
     }
 
     /// The bit of each axis' unit step: `[1, nx, nx ny]`.
@@ -220,9 +232,8 @@ fn transpose_bytes(rows: &mut [u64; 8]) {
     }
 }
 
-/// Cells of the largest box whose grid also keeps a byte per cell for the packets (see
-/// [`DenseGrid::byte_marks`]): 2 MiB of bytes, which are cleared and folded into the words once
-/// per scan.
+/// Cells of the largest box whose grid keeps a byte per cell for the packets (see
+/// [`KeyBox::compact`]): 2 MiB of bytes at most.
 const BYTE_CELLS: usize = 1 << 21;
 
 /// The bit grid of one [`KeyBox`], or of none (the empty box, holding no cell) for a scan whose
@@ -233,9 +244,9 @@ pub(super) struct DenseGrid {
     /// The box's words first; their number is a power of two, so that [`DenseGrid::set`] keeps
     /// any index inside with one `and` (the words beyond the box's are never read).
     words: Vec<u64>,
-    /// A byte per cell, 1 for a marked one, for a box of at most [`BYTE_CELLS`] cells where the
-    /// packets run; empty otherwise. Their number is a power of two, as that of the words.
-    /// All 0 outside a cast: [`DenseGrid::fold_bytes`] moves their marks into the words.
+    /// A byte per cell, 1 for a marked one, for a compact box where the packets run; made on
+    /// first use and kept. Their number is a power of two, as that of the words. All 0 outside
+    /// a cast: [`DenseGrid::fold_bytes`] moves their marks into the words.
     bytes: Vec<u8>,
     /// Whether `bytes` may hold marks (they were handed out since the last fold).
     bytes_marked: bool,
@@ -270,20 +281,15 @@ impl DenseGrid {
             // (A cast that unwound left its marks.)
             self.bytes.fill(0);
         }
-        if bits > BYTE_CELLS {
-            // (No memory kept for bytes that a box this large does not use.)
-            self.bytes = Vec::new();
-        }
     }
 
     /// The grid's bytes, for a walk that marks a cell at bit `index` by setting byte
-    /// `index & mask` (see [`ByteMarks`]), where the box is small enough to have them (made on
-    /// first use, so that a grid never asked for them has none); until
+    /// `index & mask` (see [`ByteMarks`]), where the box is compact; until
     /// [`DenseGrid::fold_bytes`], such marks are not yet cells of the grid.
     #[cfg(target_arch = "x86_64")]
     pub fn byte_marks(&mut self) -> Option<ByteMarks<'_>> {
         let bits = self.key_box.bits();
-        if !(super::avx2() && bits > 0 && bits <= BYTE_CELLS) {
+        if !(self.key_box.compact && super::avx2() && bits > 0 && bits <= BYTE_CELLS) {
             return None;
         }
         let len = bits.next_power_of_two();
@@ -546,6 +552,7 @@ mod tests {
         let key_box = KeyBox {
             min: [32704, 32704, 32704],
             size: [128, 64, 40],
+            compact: true,
         };
         let mut grid = DenseGrid::default();
         grid.reset(Some(key_box));
@@ -574,12 +581,12 @@ mod tests {
         grid.reset(Some(key_box));
         grid.fold_bytes();
         assert!(fold(&grid).sorted_keys().is_empty());
-        // A box too large for bytes has none, and frees them.
+        // A box that is not compact has none.
         grid.reset(Some(KeyBox {
-            min: key_box.min,
-            size: [256, 128, 128],
+            compact: false,
+            ..key_box
         }));
-        assert!(grid.byte_marks().is_none() && grid.bytes.is_empty());
+        assert!(grid.byte_marks().is_none());
     }
 
     #[test]
@@ -711,6 +718,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn boxes_are_compact_where_they_have_few_cells_per_point() {
+        let solo = Team::new(1).unwrap();
+        let km = KeyMath::new(0.1).unwrap();
+        let near = scan(&[[1.0, -1.0, 1.0], [-1.0, 1.0, -1.0]], [0.0; 3]);
+        let far = scan(&[[6.0, -6.0, 6.0], [-6.0, 6.0, -6.0]], [0.0; 3]);
+        let of = |points: &[Point3], parts| {
+            KeyBox::of_scan(&km, [0.0; 3], -1.0, points, parts, &solo).expect("a box")
+        };
+        // About 37 thousand cells for 4000 points, of one part or two; for 100 parts, 40 points
+        // each; about 2 million cells for 4000 points.
+        assert!(of(&near, 1).compact && of(&near, 2).compact);
+        assert!(!of(&near, 100).compact);
+        assert!(!of(&far, 1).compact);
     }
 
     #[test]

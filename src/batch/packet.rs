@@ -20,6 +20,7 @@
 
 use std::arch::x86_64::*;
 
+use super::bricks::BrickWriter;
 use super::cast::Caster;
 use super::grid::{ByteMarks, DenseGrid, MARGIN};
 use crate::key::{Point3, TREE_MAX_VAL};
@@ -113,15 +114,15 @@ impl Packets {
     }
 
     /// Casts the plain rays among `points`, whole packets, [`BATCH`] of them at most: their
-    /// free cells go to `free`, their end cells to `ends`, a grid of the same box. The other
-    /// points are left to the caller.
+    /// free cells go to `free`, their end cells to `ends`. The other points are left to the
+    /// caller.
     ///
     /// On a CPU with AVX-512 (F and VL) the same code runs as built for it: its 256-bit
     /// operations then blend with mask registers and keep the walk's state in 32 vector
     /// registers, which took 5 % off the cast on the corridor scans at 0.05 m and 2 % at 0.2 m
     /// (on an Intel Xeon of the Ice Lake generation). Both builds do the very same operations
     /// on the lanes.
-    pub fn cast(&self, points: &[Point3], free: &mut DenseGrid, ends: &mut DenseGrid) -> Cast {
+    pub fn cast(&self, points: &[Point3], free: &mut DenseGrid, ends: &mut impl EndCells) -> Cast {
         assert!(
             points.len() % LANES == 0 && points.len() <= BATCH * LANES,
             "{} points are not whole packets, {BATCH} at most",
@@ -142,7 +143,7 @@ impl Packets {
         &self,
         points: &[Point3],
         free: &mut DenseGrid,
-        ends: &mut DenseGrid,
+        ends: &mut impl EndCells,
     ) -> Cast {
         self.cast_lanes(points, free, ends)
     }
@@ -152,7 +153,7 @@ impl Packets {
         &self,
         points: &[Point3],
         free: &mut DenseGrid,
-        ends: &mut DenseGrid,
+        ends: &mut impl EndCells,
     ) -> Cast {
         self.cast_lanes(points, free, ends)
     }
@@ -164,7 +165,7 @@ impl Packets {
         &self,
         points: &[Point3],
         free: &mut DenseGrid,
-        ends: &mut DenseGrid,
+        ends: &mut impl EndCells,
     ) -> Cast {
         let mut ready = [const { std::mem::MaybeUninit::<Ready>::uninit() }; BATCH];
         let mut cast = Cast::default();
@@ -195,14 +196,14 @@ impl Packets {
         cast
     }
 
-    /// Sets up the walk of the plain rays among the four points `p`, whose end cells it marks
-    /// in `ends`, and marks the origin's cell in `free` where one walks.
+    /// Sets up the walk of the plain rays among the four points `p`, whose end cells it adds to
+    /// `ends`, and marks the origin's cell in `free` where one walks.
     #[inline(always)]
     unsafe fn set_up(
         &self,
         p: &[Point3; LANES],
         free: &mut DenseGrid,
-        ends: &mut DenseGrid,
+        ends: &mut impl EndCells,
     ) -> Ready {
         let axis = |i: usize| _mm_set_ps(p[3][i], p[2][i], p[1][i], p[0][i]);
         let point = [axis(0), axis(1), axis(2)];
@@ -216,6 +217,7 @@ impl Packets {
         );
         let mut plain = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
         let mut end = _mm256_setzero_si256();
+        let mut end_keys = [[0i32; LANES]; 3];
         for (i, &c) in point.iter().enumerate() {
             let scaled = _mm256_floor_pd(_mm256_mul_pd(_mm256_cvtps_pd(c), factor));
             let inside = _mm256_and_pd(
@@ -225,6 +227,7 @@ impl Packets {
             plain = _mm256_and_pd(plain, inside);
             // Outside the range the conversion gives garbage, which the mask discards.
             let key = _mm_add_epi32(_mm256_cvttpd_epi32(scaled), _mm_set1_epi32(TREE_MAX_VAL));
+            _mm_storeu_si128(end_keys[i].as_mut_ptr().cast(), key);
             let offset = _mm_sub_epi32(key, _mm_set1_epi32(self.box_min[i]));
             // A ray reaches a cell beyond its end cell, so the end cell must lie that far
             // inside the grid.
@@ -298,14 +301,13 @@ impl Packets {
             );
         }
 
-        // The end cells of the plain rays are occupied: marked in a grid of their own, which
-        // took 7 % off inserting the corridor scans at 0.2 m and 3 % at 0.1 m (AMD Zen 3) over
-        // adding them to a brick set one by one.
+        // The end cells of the plain rays are occupied.
         let mut end_bits = [0u64; LANES];
         _mm256_storeu_si256(end_bits.as_mut_ptr().cast(), end);
         let mut lanes = walkable;
         while lanes != 0 {
-            ends.set(end_bits[lanes.trailing_zeros() as usize]);
+            let lane = lanes.trailing_zeros() as usize;
+            ends.add(end_bits[lane], end_keys.map(|keys| keys[lane] as u16));
             lanes &= lanes - 1;
         }
         if active != 0 {
@@ -376,6 +378,28 @@ impl Packets {
             cells += active.count_ones() as u64;
         }
         cells
+    }
+}
+
+/// Where the packets put the end cells of their rays: a grid of the scan's box, for a compact
+/// box (see [`super::grid::KeyBox::compact`]), which took 7 % off inserting the corridor scans
+/// at 0.2 m and 3 % at 0.1 m (AMD Zen 3), or a brick set, one key at a time.
+pub(super) trait EndCells {
+    /// Adds the end cell at grid bit `bit`, of key `key`.
+    fn add(&mut self, bit: u64, key: [u16; 3]);
+}
+
+impl EndCells for DenseGrid {
+    #[inline(always)]
+    fn add(&mut self, bit: u64, _: [u16; 3]) {
+        self.set(bit);
+    }
+}
+
+impl EndCells for BrickWriter<'_> {
+    #[inline(always)]
+    fn add(&mut self, _: u64, [x, y, z]: [u16; 3]) {
+        self.insert(x, y, z);
     }
 }
 
@@ -455,6 +479,7 @@ mod tests {
         let key_box = KeyBox {
             min,
             size: [128, 88, 88],
+            compact: true,
         };
         let caster = Caster {
             keys,
@@ -488,13 +513,15 @@ mod tests {
     /// scalar walk: the points left to the caller are those that are not plain, and the grid
     /// holds the cells of `compute_ray_keys` of the others, counted once per ray, their end
     /// cells occupied. Does so with the AVX2 build of the walk and, where the CPU has AVX-512,
-    /// with that one, each into a grid of `key_box`, which marks its bytes, and into one of a
-    /// box too large for bytes, whose bits it marks. Returns the rays the packets walked into
-    /// the first.
+    /// with that one, each into a grid of the compact `key_box`, which marks its bytes and
+    /// its end cells in a grid, and into one of a box that is not compact, which marks its bits
+    /// and adds its end cells to a brick set. Returns the rays the packets walked into the
+    /// first.
     fn check(caster: &Caster, key_box: KeyBox, points: &[Point3]) -> u32 {
         let wide = KeyBox {
             min: key_box.min,
             size: [256, 96, 96],
+            compact: false,
         };
         let mut walked = Vec::new();
         for key_box in [key_box, wide] {
@@ -525,11 +552,16 @@ mod tests {
             let (batch, after) = rest.split_at((size * LANES).min(rest.len()));
             rest = after;
             grid.reset(Some(key_box));
-            let mut end_grid = DenseGrid::default();
-            end_grid.reset(Some(key_box));
-            let cast = packets.cast(batch, &mut grid, &mut end_grid);
             let mut occupied = BrickSet::new();
-            end_grid.or_into(&mut occupied);
+            let cast = if key_box.compact {
+                let mut end_grid = DenseGrid::default();
+                end_grid.reset(Some(key_box));
+                let cast = packets.cast(batch, &mut grid, &mut end_grid);
+                end_grid.or_into(&mut occupied);
+                cast
+            } else {
+                packets.cast(batch, &mut grid, &mut BrickWriter::new(&mut occupied))
+            };
             grid.fold_bytes();
             let (mut free, mut ends, mut cells) = (BrickSet::new(), BrickSet::new(), 0);
             for (i, &p) in batch.iter().enumerate() {

@@ -55,8 +55,8 @@ pub(super) struct Part {
     /// The free cells inside the scan's key box, when it has a grid; the merge takes them from
     /// there. `free` then holds only the cells outside the box.
     pub grid: DenseGrid,
-    /// The end cells of the rays cast in packets, a grid of the same box, added to `occupied`
-    /// after the cast.
+    /// The end cells of the rays cast in packets into a compact box (see
+    /// [`KeyBox::compact`]), a grid of the same box, added to `occupied` after the cast.
     ends: DenseGrid,
     /// Scratch space for moving `ends` into `occupied`: one row of bricks, and the bricks.
     brick_row: Vec<Mask>,
@@ -107,7 +107,7 @@ impl Part {
         self.counts = Counts::default();
         self.seconds = 0.0;
         self.grid.reset(key_box);
-        self.ends.reset(key_box);
+        self.ends.reset(key_box.filter(|b| b.compact));
     }
 
     /// Casts `points` into the part's sets, emptied and with the grid over `key_box` first.
@@ -143,14 +143,17 @@ impl Part {
             .as_deref()
             .and_then(|grid| Packets::new(caster, grid))
         {
-            let ends = &mut self.ends;
+            let mut ends = self.ends.key_box().is_some().then_some(&mut self.ends);
             let mut batch = [[0.0; 3]; BATCH * LANES];
             let mut cast_batch = |batch: &[Point3], sink: &mut PartSink, counts: &mut Counts| {
                 let grid = sink
                     .grid
                     .as_deref_mut()
                     .expect("packets cast into the grid");
-                let cast = packets.cast(batch, grid, ends);
+                let cast = match ends.as_deref_mut() {
+                    Some(ends) => packets.cast(batch, grid, ends),
+                    None => packets.cast(batch, grid, &mut sink.occupied),
+                };
                 sink.traversed += cast.cells;
                 counts.rays += cast.rays as u64;
                 let mut left = cast.left;
