@@ -20,6 +20,7 @@
 //! `auto` (the default) adapts.
 
 use std::any::Any;
+use std::mem::MaybeUninit;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -435,7 +436,7 @@ impl Team {
 
     /// Sets `out` to `f` of each of `input`, in chunks of at least `min` items. Unwinds with
     /// [`crate::memory::OutOfMemory`] when `out` cannot hold `input.len()` items.
-    pub fn map_into<A: Sync, B: Send + Copy + Default>(
+    pub fn map_into<A: Sync, B: Send>(
         &self,
         input: &[A],
         min: usize,
@@ -444,13 +445,19 @@ impl Team {
     ) {
         out.clear();
         crate::memory::reserve_or_unwind(out, input.len(), "a per-point array");
-        out.resize(input.len(), B::default());
         let size = input.len().div_ceil(4 * self.threads()).max(min).max(1);
-        let mut chunks: Vec<&mut [B]> = out.chunks_mut(size).collect();
+        // Written straight into the room beyond `out`'s (none of it filled first).
+        let room = &mut out.spare_capacity_mut()[..input.len()];
+        let mut chunks: Vec<&mut [MaybeUninit<B>]> = room.chunks_mut(size).collect();
         self.for_each_mut(&mut chunks, |c, chunk| {
             let from = &input[c * size..];
-            chunk.iter_mut().zip(from).for_each(|(b, a)| *b = f(a));
+            chunk.iter_mut().zip(from).for_each(|(b, a)| {
+                b.write(f(a));
+            });
         });
+        // SAFETY: the chunks cover the first `input.len()` elements of the room, and every
+        // element of every chunk was written above (a panic there would not get here).
+        unsafe { out.set_len(input.len()) };
     }
 }
 
@@ -680,6 +687,15 @@ mod tests {
                 team.map_into(&input, min, &mut out, |&x| x * 3);
                 assert_eq!(out, input.iter().map(|x| x * 3).collect::<Vec<_>>());
             }
+            // A map that unwinds leaves `out` empty, not half written.
+            let input: Vec<u64> = (0..5000).collect();
+            let unwound = catch_unwind(AssertUnwindSafe(|| {
+                team.map_into(&input, 100, &mut out, |&x| {
+                    assert_ne!(x, 4321, "a failing item");
+                    x
+                })
+            }));
+            assert!(unwound.is_err() && out.is_empty());
         }
     }
 
