@@ -56,6 +56,8 @@ pub(super) struct Packets {
     strides: [i64; 3],
     box_min: [i32; 3],
     box_size: [u32; 3],
+    /// The origin's key.
+    key_origin: [i32; 3],
     maxrange: f64,
     /// Whether to run the walk's AVX-512 build (see [`Packets::cast`]).
     #[cfg_attr(not(octobatch_avx512), allow(dead_code))]
@@ -108,6 +110,7 @@ impl Packets {
             strides: key_box.strides(),
             box_min: key_box.min,
             box_size: key_box.size,
+            key_origin: caster.key_origin.k.map(i32::from),
             maxrange: caster.maxrange,
             avx512: avx512(),
         })
@@ -218,6 +221,7 @@ impl Packets {
         let mut plain = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
         let mut end = _mm256_setzero_si256();
         let mut end_keys = [[0i32; LANES]; 3];
+        let mut distance = _mm_setzero_si128();
         for (i, &c) in point.iter().enumerate() {
             let scaled = _mm256_floor_pd(_mm256_mul_pd(_mm256_cvtps_pd(c), factor));
             let inside = _mm256_and_pd(
@@ -228,6 +232,8 @@ impl Packets {
             // Outside the range the conversion gives garbage, which the mask discards.
             let key = _mm_add_epi32(_mm256_cvttpd_epi32(scaled), _mm_set1_epi32(TREE_MAX_VAL));
             _mm_storeu_si128(end_keys[i].as_mut_ptr().cast(), key);
+            let apart = _mm_sub_epi32(key, _mm_set1_epi32(self.key_origin[i]));
+            distance = _mm_add_epi32(distance, _mm_abs_epi32(apart));
             let offset = _mm_sub_epi32(key, _mm_set1_epi32(self.box_min[i]));
             // A ray reaches a cell beyond its end cell, so the end cell must lie that far
             // inside the grid.
@@ -313,6 +319,11 @@ impl Packets {
         if active != 0 {
             free.set(self.cell_origin);
         }
+        let mut distances = [0u32; LANES];
+        _mm_storeu_si128(distances.as_mut_ptr().cast(), distance);
+        let steps = (0..LANES)
+            .map(|l| distances[l] & 0u32.wrapping_sub(active >> l & 1))
+            .fold(0, u32::max);
         Ready {
             t,
             delta,
@@ -321,6 +332,7 @@ impl Packets {
             length: _mm256_cvtps_pd(length),
             walkable,
             active,
+            steps,
         }
     }
 
@@ -335,6 +347,7 @@ impl Packets {
             end,
             length,
             mut active,
+            steps,
             ..
         } = *packet;
         let mut key = _mm256_set1_epi64x(self.cell_origin as i64);
@@ -348,34 +361,50 @@ impl Packets {
             _mm256_and_si256(_mm256_set1_epi64x(active as i64), lane_bits),
             lane_bits,
         );
+        // The packet takes as many steps as its farthest lane's key distance, then one at a
+        // time while a lane that missed its end cell by rounding walks on. The count ends the
+        // first loop before the walk's last step has finished, so the CPU finds the loop's end
+        // (which it mispredicts) early and goes on to the next packet. Against one loop until
+        // `active` is empty, on the corridor scans (AMD Zen 5), the cast took 7 % less time at
+        // 0.2 m and 3 % at 0.1 m in the AVX2 build, 9 % at both in the AVX-512 build. The step
+        // is a macro, as one loop with both exits made the compiler shuffle the AVX2 build's
+        // registers (28 % slower).
+        macro_rules! step {
+            () => {
+                let [m0, m1, not2] = masks;
+                t0 = _mm256_add_pd(t0, _mm256_and_pd(m0, d0));
+                t1 = _mm256_add_pd(t1, _mm256_and_pd(m1, d1));
+                t2 = _mm256_add_pd(t2, _mm256_andnot_pd(not2, d2));
+                let moved = _mm256_blendv_pd(
+                    _mm256_blendv_pd(_mm256_castsi256_pd(s2), _mm256_castsi256_pd(s1), m1),
+                    _mm256_castsi256_pd(s0),
+                    m0,
+                );
+                let next = _mm256_add_epi64(key, _mm256_castpd_si256(moved));
+                let at_end = _mm256_castsi256_pd(_mm256_cmpeq_epi64(next, end));
+                masks = axis_masks(t0, t1, t2);
+                let t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
+                let beyond = _mm256_cmp_pd::<_CMP_GT_OQ>(t_min, length);
+                let stop = _mm256_castpd_si256(_mm256_or_pd(at_end, beyond));
+                alive = _mm256_andnot_si256(stop, alive);
+                active &= _mm256_movemask_pd(_mm256_castsi256_pd(alive)) as u32;
+                key = _mm256_blendv_epi8(key, next, alive);
+                // The cells' bits, taken out of the lanes one by one and marked with the scalar
+                // ports: a fifth less time at 0.05 m than finding the words and bits in the lanes
+                // and reading both back from memory (AMD Zen 3), as there are fewer loads.
+                free.set(_mm256_extract_epi64::<0>(key) as u64);
+                free.set(_mm256_extract_epi64::<1>(key) as u64);
+                free.set(_mm256_extract_epi64::<2>(key) as u64);
+                free.set(_mm256_extract_epi64::<3>(key) as u64);
+                // (`active` holds the lanes that walked this step.)
+                cells += active.count_ones() as u64;
+            };
+        }
+        for _ in 0..steps {
+            step!();
+        }
         while active != 0 {
-            let [m0, m1, not2] = masks;
-            t0 = _mm256_add_pd(t0, _mm256_and_pd(m0, d0));
-            t1 = _mm256_add_pd(t1, _mm256_and_pd(m1, d1));
-            t2 = _mm256_add_pd(t2, _mm256_andnot_pd(not2, d2));
-            let moved = _mm256_blendv_pd(
-                _mm256_blendv_pd(_mm256_castsi256_pd(s2), _mm256_castsi256_pd(s1), m1),
-                _mm256_castsi256_pd(s0),
-                m0,
-            );
-            let next = _mm256_add_epi64(key, _mm256_castpd_si256(moved));
-            let at_end = _mm256_castsi256_pd(_mm256_cmpeq_epi64(next, end));
-            masks = axis_masks(t0, t1, t2);
-            let t_min = _mm256_min_pd(_mm256_min_pd(t0, t1), t2);
-            let beyond = _mm256_cmp_pd::<_CMP_GT_OQ>(t_min, length);
-            let stop = _mm256_castpd_si256(_mm256_or_pd(at_end, beyond));
-            alive = _mm256_andnot_si256(stop, alive);
-            active &= _mm256_movemask_pd(_mm256_castsi256_pd(alive)) as u32;
-            key = _mm256_blendv_epi8(key, next, alive);
-            // The cells' bits, taken out of the lanes one by one and marked with the scalar
-            // ports: a fifth less time at 0.05 m than finding the words and bits in the lanes
-            // and reading both back from memory (AMD Zen 3), as there are fewer loads.
-            free.set(_mm256_extract_epi64::<0>(key) as u64);
-            free.set(_mm256_extract_epi64::<1>(key) as u64);
-            free.set(_mm256_extract_epi64::<2>(key) as u64);
-            free.set(_mm256_extract_epi64::<3>(key) as u64);
-            // (`active` holds the lanes that walked this step.)
-            cells += active.count_ones() as u64;
+            step!();
         }
         cells
     }
@@ -438,6 +467,8 @@ struct Ready {
     walkable: u32,
     /// Bit `l` set: lane `l` walks (a plain ray that leaves the origin's cell).
     active: u32,
+    /// The longest key distance (L1) of the walking lanes' ends from the origin's cell.
+    steps: u32,
 }
 
 /// The masks of where each lane steps along axis 0, along axis 1 and not along axis 2 next,
@@ -665,6 +696,35 @@ mod tests {
                 let walked = check(&caster, key_box, &points(&caster, &key_box, scale));
                 assert!(walked > 40, "res {resolution}: {walked} rays walked");
             }
+        }
+    }
+
+    #[test]
+    fn packets_walk_rays_that_miss_their_end_cell() {
+        if !crate::batch::avx2() {
+            return;
+        }
+        // Rays to cell corners, some of which pass their end cell by rounding and take more
+        // steps than their key distance: each fills a packet, so that its lanes walk on after
+        // the counted steps.
+        let mut rng = crate::testing::Rng(0x9E37_79B9_7F4A_7C15);
+        let mut ray = Vec::new();
+        for (resolution, origin) in [(0.1, [0.03, -0.21, 1.0]), (1.0, [2.5; 3])] {
+            let (caster, key_box) = setup(resolution, origin, -1.0);
+            let res = resolution as f32;
+            let mut points = Vec::new();
+            while points.len() < 8 * LANES {
+                let p = [0, 1, 2]
+                    .map(|a| ((origin[a] + rng.signed() * 20.0 * res) / res).round() * res);
+                let key_end = caster.keys.point_to_key(p);
+                let distance =
+                    crate::ray::step_budget(caster.key_origin, key_end) - crate::ray::STEP_SLACK;
+                compute_ray_keys(&caster.keys, origin, p, &mut ray).unwrap();
+                if ray.len() as u32 > distance {
+                    points.extend([p; LANES]);
+                }
+            }
+            assert_eq!(check(&caster, key_box, &points), 8 * LANES as u32);
         }
     }
 
