@@ -123,8 +123,8 @@ impl Packets {
     /// On a CPU with AVX-512 (F and VL) the same code runs as built for it: its 256-bit
     /// operations then blend with mask registers and keep the walk's state in 32 vector
     /// registers, which took 5 % off the cast on the corridor scans at 0.05 m and 2 % at 0.2 m
-    /// (on an Intel Xeon of the Ice Lake generation). Both builds do the very same operations
-    /// on the lanes.
+    /// (on an Intel Xeon of the Ice Lake generation); on an AMD Zen 5 the two builds are level,
+    /// within 3 % either way. Both builds do the very same operations on the lanes.
     pub fn cast(&self, points: &[Point3], free: &mut DenseGrid, ends: &mut impl EndCells) -> Cast {
         assert!(
             points.len() % LANES == 0 && points.len() <= BATCH * LANES,
