@@ -53,7 +53,7 @@ impl CellVisitor for Vec<OcTreeKey> {
 /// A degenerate ray, whose `f32` length rounds to 0 or overflows (ends `1e-30` apart across a
 /// cell border, say), has NaN or infinite direction components and never reaches its end:
 /// OctoMap's loop then runs until it overruns its `KeyRay`. Such a ray stops after this budget.
-pub(crate) const STEP_SLACK: u32 = 8;
+const STEP_SLACK: u32 = 8;
 
 /// The most steps the walk from `a` to `b` takes: their L1 key distance plus [`STEP_SLACK`].
 #[inline]

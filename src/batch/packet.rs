@@ -716,11 +716,9 @@ mod tests {
             while points.len() < 8 * LANES {
                 let p = [0, 1, 2]
                     .map(|a| ((origin[a] + rng.signed() * 20.0 * res) / res).round() * res);
-                let key_end = caster.keys.point_to_key(p);
-                let distance =
-                    crate::ray::step_budget(caster.key_origin, key_end) - crate::ray::STEP_SLACK;
                 compute_ray_keys(&caster.keys, origin, p, &mut ray).unwrap();
-                if ray.len() as u32 > distance {
+                // (The workload of a ray within reach is its key distance.)
+                if ray.len() as u32 > caster.workload(p) {
                     points.extend([p; LANES]);
                 }
             }
