@@ -13,8 +13,9 @@
 #      does for the C++ side.
 #   3. Miri: the unit tests of the modules with `unsafe` (team, grid, merge, store, the parallel
 #      apply's map tests, the C ABI's poisoning) and the C ABI test (tests/ffi.rs), on small inputs (`cfg!(miri)`),
-#      compiled with AVX2 enabled so that the AVX2 code of packet.rs and grid.rs is interpreted
-#      too, under Stacked Borrows (Miri's default, the stricter model) with its leak check.
+#      compiled with AVX2 and POPCNT enabled, under Stacked Borrows (Miri's default, the
+#      stricter model) with its leak check. packet.rs and grid.rs take their AVX2 paths only with
+#      BMI2 too, which this build leaves off: interpreted, they are too slow for CI.
 # Each step first checks that its tools are there (nightly, the miri and rust-src components,
 # the sanitizer runtimes, by a tiny compile and run) and otherwise prints a visible
 #   SKIPPED: <step> (<reason>)
@@ -155,7 +156,8 @@ asan_rust() {
 }
 
 miri() {
-  # AVX2 and POPCNT on, for Miri's x86 intrinsics: the packets and the grid's AVX2 code run.
+  # AVX2 and POPCNT on, for Miri's x86 intrinsics (without BMI2 the packets and the grid's AVX2
+  # paths are not chosen: see the top of this file).
   cargo "+$nightly" miri setup
   local cargo=(env RUSTFLAGS="-Ctarget-feature=+avx2,+popcnt"
     cargo "+$nightly" miri test "${library[@]}" --target-dir "$target_dir/miri")
