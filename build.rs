@@ -29,7 +29,9 @@ fn main() {
     }
     println!("cargo:rustc-check-cfg=cfg(octobatch_avx512)");
     if std::env::var("CARGO_CFG_TARGET_ARCH").as_deref() == Ok("x86_64") {
-        let avx512 = "#[target_feature(enable = \"avx512f,avx512vl\")] pub unsafe fn probe() {}";
+        // (Allowing warnings, as under `cargo clippy -- -D warnings` the probe is linted too.)
+        let avx512 = "#![allow(warnings)] #[target_feature(enable = \"avx512f,avx512vl\")] \
+                      pub unsafe fn probe() {}";
         if autocfg::new().probe_raw(avx512).is_ok() {
             println!("cargo:rustc-cfg=octobatch_avx512");
         }

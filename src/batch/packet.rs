@@ -11,7 +11,8 @@
 //! per cell ([`DenseGrid::byte_marks`]). A packet walks until its longest ray ends; consecutive
 //! points of a scan lie side by side, so their rays are about equally long (on the corridor
 //! scans the lanes do useful work 90 % of the time). Packets are set up [`BATCH`] at a time,
-//! then walked.
+//! then walked; where the CPU has AVX-512, two at a time in its eight lanes
+//! ([`Packets::walk_pair`]).
 //!
 //! Only plain rays are walked here: finite end points inside the key range, within `maxrange` and
 //! inside the grid (with a margin), with a direction whose `f32` length is finite and positive,
@@ -120,11 +121,12 @@ impl Packets {
     /// free cells go to `free`, their end cells to `ends`. The other points are left to the
     /// caller.
     ///
-    /// On a CPU with AVX-512 (F and VL) the same code runs as built for it: its 256-bit
-    /// operations then blend with mask registers and keep the walk's state in 32 vector
-    /// registers, which took 5 % off the cast on the corridor scans at 0.05 m and 2 % at 0.2 m
-    /// (on an Intel Xeon of the Ice Lake generation); on an AMD Zen 5 the two builds are level,
-    /// within 3 % either way. Both builds do the very same operations on the lanes.
+    /// On a CPU with AVX-512 (F and VL) the same code runs as built for it, and the packets
+    /// walk in pairs, in the eight lanes of 512-bit vectors whose masks live in mask registers
+    /// ([`Packets::walk_pair`]): a step then takes about as many operations for eight lanes as
+    /// for four. Against the AVX-512 build walking one packet at a time, that took 22 % off the
+    /// cast of the corridor scans at 0.2 m, 23 % at 0.1 m and 7 % at 0.05 m (AMD Zen 5). Every
+    /// build does the very same operations on the lanes.
     pub fn cast(&self, points: &[Point3], free: &mut DenseGrid, ends: &mut impl EndCells) -> Cast {
         assert!(
             points.len() % LANES == 0 && points.len() <= BATCH * LANES,
@@ -148,7 +150,7 @@ impl Packets {
         free: &mut DenseGrid,
         ends: &mut impl EndCells,
     ) -> Cast {
-        self.cast_lanes(points, free, ends)
+        self.cast_lanes::<true>(points, free, ends)
     }
 
     #[target_feature(enable = "avx2,bmi2,popcnt")]
@@ -158,13 +160,13 @@ impl Packets {
         free: &mut DenseGrid,
         ends: &mut impl EndCells,
     ) -> Cast {
-        self.cast_lanes(points, free, ends)
+        self.cast_lanes::<false>(points, free, ends)
     }
 
     /// The cast, inlined into each build of [`Packets::cast`]: all packets set up, then each
     /// walked.
     #[inline(always)]
-    unsafe fn cast_lanes(
+    unsafe fn cast_lanes<const WIDE: bool>(
         &self,
         points: &[Point3],
         free: &mut DenseGrid,
@@ -185,18 +187,32 @@ impl Packets {
         let ready = unsafe { &*(ready as *const [_] as *const [Ready]) };
         // (Loops, not closures, which would not be compiled for the CPU features.)
         match free.byte_marks() {
-            Some(mut bytes) => {
-                for packet in ready {
-                    cast.cells += self.walk(packet, &mut bytes);
-                }
-            }
-            None => {
-                for packet in ready {
-                    cast.cells += self.walk(packet, free);
-                }
-            }
+            Some(mut bytes) => cast.cells += self.walk_all::<WIDE>(ready, &mut bytes),
+            None => cast.cells += self.walk_all::<WIDE>(ready, free),
         }
         cast
+    }
+
+    /// Walks the `ready` packets into `free`, two at a time in the eight lanes of AVX-512
+    /// where `WIDE` (the AVX-512 build), else one at a time; returns the cells marked, with
+    /// duplicates.
+    #[inline(always)]
+    unsafe fn walk_all<const WIDE: bool>(&self, ready: &[Ready], free: &mut impl Marks) -> u64 {
+        let mut cells = 0;
+        #[cfg_attr(not(octobatch_avx512), allow(unused_mut))]
+        let mut rest = ready;
+        #[cfg(octobatch_avx512)]
+        if WIDE {
+            let mut pairs = ready.chunks_exact(2);
+            for pair in &mut pairs {
+                cells += self.walk_pair(&pair[0], &pair[1], free);
+            }
+            rest = pairs.remainder();
+        }
+        for packet in rest {
+            cells += self.walk(packet, free);
+        }
+        cells
     }
 
     /// Sets up the walk of the plain rays among the four points `p`, whose end cells it adds to
@@ -408,7 +424,81 @@ impl Packets {
         }
         cells
     }
+
+    /// Walks the rays of packets `a` and `b` as [`Packets::walk`] does, side by side in the
+    /// eight `f64` lanes of AVX-512 (`a` in the low four): the axis masks, the stop and the
+    /// alive lanes are mask registers, and a lane steps by a masked addition. Both packets take
+    /// the larger of their counted steps, then one at a time while a lane walks on.
+    ///
+    /// (The cfg `octobatch_avx512` is set only where the compiler has AVX-512, from Rust 1.89.)
+    #[cfg(octobatch_avx512)]
+    #[clippy::msrv = "1.89"]
+    #[inline]
+    #[target_feature(enable = "avx2,bmi2,popcnt,avx512f,avx512vl")]
+    unsafe fn walk_pair(&self, a: &Ready, b: &Ready, free: &mut impl Marks) -> u64 {
+        let pd = |x: __m256d, y: __m256d| _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(x), y);
+        let epi = |x: __m256i, y: __m256i| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(x), y);
+        let [mut t0, mut t1, mut t2] = [0, 1, 2].map(|i| pd(a.t[i], b.t[i]));
+        let [d0, d1, d2] = [0, 1, 2].map(|i| pd(a.delta[i], b.delta[i]));
+        let [s0, s1, s2] = [0, 1, 2].map(|i| epi(a.step[i], b.step[i]));
+        let (end, length) = (epi(a.end, b.end), pd(a.length, b.length));
+        let mut key = _mm512_set1_epi64(self.cell_origin as i64);
+        let mut alive: __mmask8 = (a.active | b.active << LANES) as u8;
+        let mut cells = 0;
+        let mut bits = Bits([0; 2 * LANES]);
+        // The masks of the lanes that step along axis 0, along axis 1 and along axis 2 next,
+        // as [`axis_masks`], each a comparison under the mask of another, so that they stay in
+        // mask registers: axis 0 where t0 < t1 and t0 < t2, axis 1 where not t0 < t1 and
+        // t1 < t2, axis 2 where neither t0 < t2 nor t1 < t2 (`_CMP_NLT_UQ` is the negation of
+        // `_CMP_LT_OQ`, NaN included, so the lanes step as in `walk`).
+        let masks = |t0, t1, t2| {
+            let t0_lt_t1 = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(t0, t1);
+            let t0_ge_t1 = _mm512_cmp_pd_mask::<_CMP_NLT_UQ>(t0, t1);
+            let t0_ge_t2 = _mm512_cmp_pd_mask::<_CMP_NLT_UQ>(t0, t2);
+            [
+                _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(t0_lt_t1, t0, t2),
+                _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(t0_ge_t1, t1, t2),
+                _mm512_mask_cmp_pd_mask::<_CMP_NLT_UQ>(t0_ge_t2, t1, t2),
+            ]
+        };
+        let mut m = masks(t0, t1, t2);
+        macro_rules! step {
+            () => {
+                let [m0, m1, m2] = m;
+                t0 = _mm512_mask_add_pd(t0, m0, t0, d0);
+                t1 = _mm512_mask_add_pd(t1, m1, t1, d1);
+                t2 = _mm512_mask_add_pd(t2, m2, t2, d2);
+                let moved = _mm512_mask_blend_epi64(m0, _mm512_mask_blend_epi64(m1, s2, s1), s0);
+                let next = _mm512_add_epi64(key, moved);
+                m = masks(t0, t1, t2);
+                let t_min = _mm512_min_pd(_mm512_min_pd(t0, t1), t2);
+                // The lanes that walk on: not at the end cell, and not beyond the ray's end.
+                alive = _mm512_mask_cmpneq_epi64_mask(alive, next, end);
+                alive = _mm512_mask_cmp_pd_mask::<_CMP_NGT_UQ>(alive, t_min, length);
+                key = _mm512_mask_mov_epi64(key, alive, next);
+                // The cells' bits, stored and read back one by one (fewer operations than
+                // taking them out of the lanes).
+                _mm512_store_si512(bits.0.as_mut_ptr().cast(), key);
+                for bit in &bits.0 {
+                    free.set(std::ptr::read_volatile(bit));
+                }
+                cells += alive.count_ones() as u64;
+            };
+        }
+        for _ in 0..a.steps.max(b.steps) {
+            step!();
+        }
+        while alive != 0 {
+            step!();
+        }
+        cells
+    }
 }
+
+/// The eight lanes' grid bits, aligned for one store.
+#[cfg(octobatch_avx512)]
+#[repr(align(64))]
+struct Bits([u64; 2 * LANES]);
 
 /// Where the packets put the end cells of their rays: a grid of the scan's box, for a compact
 /// box (see [`super::grid::KeyBox::compact`]), which took 7 % off inserting the corridor scans
