@@ -113,12 +113,14 @@ impl Governor {
 
     /// Takes the machine for busy from now on, as team batches whose members got too little of
     /// their time would: the next [`PROBE`] batches run alone (for tests). The governor then
-    /// keeps verdicts of its own, so that the other tests' updaters go on as before.
+    /// goes on with verdicts of the tests that assume a busy machine, so that the other tests'
+    /// updaters go on as before.
     #[cfg(test)]
     pub fn assume_busy(&mut self) {
-        let verdicts = Box::leak(Box::new(Verdicts::new()));
-        verdicts.wait.store(PROBE, Ordering::Relaxed);
-        self.verdicts = verdicts;
+        static BUSY: Verdicts = Verdicts::new();
+        BUSY.wait.store(PROBE, Ordering::Relaxed);
+        BUSY.alone.store(0, Ordering::Relaxed);
+        self.verdicts = &BUSY;
     }
 
     /// Records that a batch ran `way`; `share_times` are the team's after it.
