@@ -199,16 +199,17 @@ impl Packets {
     #[inline(always)]
     unsafe fn walk_all<const WIDE: bool>(&self, ready: &[Ready], free: &mut impl Marks) -> u64 {
         let mut cells = 0;
-        #[cfg_attr(not(octobatch_avx512), allow(unused_mut))]
-        let mut rest = ready;
-        #[cfg(octobatch_avx512)]
-        if WIDE {
-            let mut pairs = ready.chunks_exact(2);
-            for pair in &mut pairs {
-                cells += self.walk_pair(&pair[0], &pair[1], free);
+        let rest = match WIDE {
+            #[cfg(octobatch_avx512)]
+            true => {
+                let mut pairs = ready.chunks_exact(2);
+                for pair in &mut pairs {
+                    cells += self.walk_pair(&pair[0], &pair[1], free);
+                }
+                pairs.remainder()
             }
-            rest = pairs.remainder();
-        }
+            _ => ready,
+        };
         for packet in rest {
             cells += self.walk(packet, free);
         }
