@@ -12,7 +12,8 @@
 //! points of a scan lie side by side, so their rays are about equally long (on the corridor
 //! scans the lanes do useful work 90 % of the time). Packets are set up [`BATCH`] at a time,
 //! then walked; where the CPU has AVX-512, two at a time in its eight lanes
-//! ([`Packets::walk_pair`]).
+//! ([`Packets::walk_pair`]), and into a byte grid two such pairs side by side
+//! ([`Packets::walk_two_pairs`]).
 //!
 //! Only plain rays are walked here: finite end points inside the key range, within `maxrange` and
 //! inside the grid (with a margin), with a direction whose `f32` length is finite and positive,
@@ -125,7 +126,11 @@ impl Packets {
     /// walk in pairs, in the eight lanes of 512-bit vectors whose masks live in mask registers
     /// ([`Packets::walk_pair`]): a step then takes about as many operations for eight lanes as
     /// for four. Against the AVX-512 build walking one packet at a time, that took 22 % off the
-    /// cast of the corridor scans at 0.2 m, 23 % at 0.1 m and 7 % at 0.05 m (AMD Zen 5). Every
+    /// cast of the corridor scans at 0.2 m, 23 % at 0.1 m and 7 % at 0.05 m (AMD Zen 5). Into a
+    /// byte grid, two pairs then walk side by side, their steps interleaved
+    /// ([`Packets::walk_two_pairs`]): a further 17 % off at 0.2 m and 18 % at 0.1 m (corridor,
+    /// Zen 5). Into a bit grid that was 0 to 10 % slower (at 0.05 m), as the lanes of both pairs
+    /// then update the same words one after the other, so there pairs walk one at a time. Every
     /// build does the very same operations on the lanes.
     pub fn cast(&self, points: &[Point3], free: &mut DenseGrid, ends: &mut impl EndCells) -> Cast {
         assert!(
@@ -187,22 +192,33 @@ impl Packets {
         let ready = unsafe { &*(ready as *const [_] as *const [Ready]) };
         // (Loops, not closures, which would not be compiled for the CPU features.)
         match free.byte_marks() {
-            Some(mut bytes) => cast.cells += self.walk_all::<WIDE>(ready, &mut bytes),
-            None => cast.cells += self.walk_all::<WIDE>(ready, free),
+            Some(mut bytes) => cast.cells += self.walk_all::<WIDE, _>(ready, &mut bytes),
+            None => cast.cells += self.walk_all::<WIDE, _>(ready, free),
         }
         cast
     }
 
     /// Walks the `ready` packets into `free`, two at a time in the eight lanes of AVX-512
-    /// where `WIDE` (the AVX-512 build), else one at a time; returns the cells marked, with
+    /// where `WIDE` (the AVX-512 build), and two such pairs side by side where `free` is a byte
+    /// grid ([`Marks::TWO_PAIRS`]), else one at a time; returns the cells marked, with
     /// duplicates.
     #[inline(always)]
-    unsafe fn walk_all<const WIDE: bool>(&self, ready: &[Ready], free: &mut impl Marks) -> u64 {
+    unsafe fn walk_all<const WIDE: bool, M: Marks>(&self, ready: &[Ready], free: &mut M) -> u64 {
         let mut cells = 0;
         let rest = match WIDE {
             #[cfg(octobatch_avx512)]
             true => {
-                let mut pairs = ready.chunks_exact(2);
+                let mut quads = ready.chunks_exact(4);
+                let mut pairs = match M::TWO_PAIRS {
+                    true => {
+                        for quad in &mut quads {
+                            cells += self.walk_two_pairs(quad, free);
+                        }
+                        quads.remainder()
+                    }
+                    false => ready,
+                }
+                .chunks_exact(2);
                 for pair in &mut pairs {
                     cells += self.walk_pair(&pair[0], &pair[1], free);
                 }
@@ -427,9 +443,8 @@ impl Packets {
     }
 
     /// Walks the rays of packets `a` and `b` as [`Packets::walk`] does, side by side in the
-    /// eight `f64` lanes of AVX-512 (`a` in the low four): the axis masks, the stop and the
-    /// alive lanes are mask registers, and a lane steps by a masked addition. Both packets take
-    /// the larger of their counted steps, then one at a time while a lane walks on.
+    /// eight `f64` lanes of AVX-512 ([`Pair`]); both take the larger of their counted steps,
+    /// then one at a time while a lane walks on.
     ///
     /// (The cfg `octobatch_avx512` is set only where the compiler has AVX-512, from Rust 1.89.)
     #[cfg(octobatch_avx512)]
@@ -437,62 +452,133 @@ impl Packets {
     #[inline]
     #[target_feature(enable = "avx2,bmi2,popcnt,avx512f,avx512vl")]
     unsafe fn walk_pair(&self, a: &Ready, b: &Ready, free: &mut impl Marks) -> u64 {
+        let mut pair = Pair::new(self.cell_origin, a, b);
+        pair.finish(free);
+        pair.cells
+    }
+
+    /// Walks two pairs of packets (`p[0]` with `p[1]`, `p[2]` with `p[3]`) as
+    /// [`Packets::walk_pair`] does, their steps interleaved while both have counted steps left,
+    /// then each on its own. A step's chain of dependences (the tMax, their comparisons, the
+    /// masked additions) is longer than its operations take to issue, so two independent chains
+    /// side by side take about the time of one.
+    #[cfg(octobatch_avx512)]
+    #[clippy::msrv = "1.89"]
+    #[inline]
+    #[target_feature(enable = "avx2,bmi2,popcnt,avx512f,avx512vl")]
+    unsafe fn walk_two_pairs(&self, p: &[Ready], free: &mut impl Marks) -> u64 {
+        let mut a = Pair::new(self.cell_origin, &p[0], &p[1]);
+        let mut b = Pair::new(self.cell_origin, &p[2], &p[3]);
+        let common = a.steps.min(b.steps);
+        for _ in 0..common {
+            a.step(free);
+            b.step(free);
+        }
+        a.steps -= common;
+        b.steps -= common;
+        a.finish(free);
+        b.finish(free);
+        a.cells + b.cells
+    }
+}
+
+/// Two packets walking side by side in the eight `f64` lanes of AVX-512 (the first in the low
+/// four): the axis masks, the stop and the alive lanes are mask registers, and a lane steps by
+/// a masked addition.
+#[cfg(octobatch_avx512)]
+#[clippy::msrv = "1.89"]
+struct Pair {
+    /// Per axis: the lanes' tMax, tDelta and the bit offset of a step.
+    t: [__m512d; 3],
+    delta: [__m512d; 3],
+    step: [__m512i; 3],
+    /// The grid bit of the lanes' end cells and of their current cells.
+    end: __m512i,
+    key: __m512i,
+    /// The lanes' ray lengths.
+    length: __m512d,
+    /// The lanes still walking.
+    alive: __mmask8,
+    /// The counted steps left.
+    steps: u32,
+    /// The cells marked, with duplicates.
+    cells: u64,
+    /// The current cells' bits, for reading them back one by one.
+    bits: Bits,
+}
+
+#[cfg(octobatch_avx512)]
+#[clippy::msrv = "1.89"]
+impl Pair {
+    /// Packets `a` and `b` at the cell `origin` (a grid bit), with the larger of their counted
+    /// steps.
+    #[inline(always)]
+    unsafe fn new(origin: u64, a: &Ready, b: &Ready) -> Self {
         let pd = |x: __m256d, y: __m256d| _mm512_insertf64x4::<1>(_mm512_castpd256_pd512(x), y);
         let epi = |x: __m256i, y: __m256i| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(x), y);
-        let [mut t0, mut t1, mut t2] = [0, 1, 2].map(|i| pd(a.t[i], b.t[i]));
-        let [d0, d1, d2] = [0, 1, 2].map(|i| pd(a.delta[i], b.delta[i]));
-        let [s0, s1, s2] = [0, 1, 2].map(|i| epi(a.step[i], b.step[i]));
-        let (end, length) = (epi(a.end, b.end), pd(a.length, b.length));
-        let mut key = _mm512_set1_epi64(self.cell_origin as i64);
-        let mut alive: __mmask8 = (a.active | b.active << LANES) as u8;
-        let mut cells = 0;
-        let mut bits = Bits([0; 2 * LANES]);
-        // The masks of the lanes that step along axis 0, along axis 1 and along axis 2 next,
-        // as [`axis_masks`], each a comparison under the mask of another, so that they stay in
+        Self {
+            t: [0, 1, 2].map(|i| pd(a.t[i], b.t[i])),
+            delta: [0, 1, 2].map(|i| pd(a.delta[i], b.delta[i])),
+            step: [0, 1, 2].map(|i| epi(a.step[i], b.step[i])),
+            end: epi(a.end, b.end),
+            key: _mm512_set1_epi64(origin as i64),
+            length: pd(a.length, b.length),
+            alive: (a.active | b.active << LANES) as u8,
+            steps: a.steps.max(b.steps),
+            cells: 0,
+            bits: Bits([0; 2 * LANES]),
+        }
+    }
+
+    /// One step of every alive lane, marking the cells in `free`.
+    #[inline(always)]
+    unsafe fn step(&mut self, free: &mut impl Marks) {
+        let [t0, t1, t2] = self.t;
+        // The masks of the lanes that step along axis 0, along axis 1 and along axis 2, as
+        // [`axis_masks`], each a comparison under the mask of another, so that they stay in
         // mask registers: axis 0 where t0 < t1 and t0 < t2, axis 1 where not t0 < t1 and
         // t1 < t2, axis 2 where neither t0 < t2 nor t1 < t2 (`_CMP_NLT_UQ` is the negation of
         // `_CMP_LT_OQ`, NaN included, so the lanes step as in `walk`).
-        let masks = |t0, t1, t2| {
-            let t0_lt_t1 = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(t0, t1);
-            let t0_ge_t1 = _mm512_cmp_pd_mask::<_CMP_NLT_UQ>(t0, t1);
-            let t0_ge_t2 = _mm512_cmp_pd_mask::<_CMP_NLT_UQ>(t0, t2);
-            [
-                _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(t0_lt_t1, t0, t2),
-                _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(t0_ge_t1, t1, t2),
-                _mm512_mask_cmp_pd_mask::<_CMP_NLT_UQ>(t0_ge_t2, t1, t2),
-            ]
-        };
-        let mut m = masks(t0, t1, t2);
-        macro_rules! step {
-            () => {
-                let [m0, m1, m2] = m;
-                t0 = _mm512_mask_add_pd(t0, m0, t0, d0);
-                t1 = _mm512_mask_add_pd(t1, m1, t1, d1);
-                t2 = _mm512_mask_add_pd(t2, m2, t2, d2);
-                let moved = _mm512_mask_blend_epi64(m0, _mm512_mask_blend_epi64(m1, s2, s1), s0);
-                let next = _mm512_add_epi64(key, moved);
-                m = masks(t0, t1, t2);
-                let t_min = _mm512_min_pd(_mm512_min_pd(t0, t1), t2);
-                // The lanes that walk on: not at the end cell, and not beyond the ray's end.
-                alive = _mm512_mask_cmpneq_epi64_mask(alive, next, end);
-                alive = _mm512_mask_cmp_pd_mask::<_CMP_NGT_UQ>(alive, t_min, length);
-                key = _mm512_mask_mov_epi64(key, alive, next);
-                // The cells' bits, stored and read back one by one (fewer operations than
-                // taking them out of the lanes).
-                _mm512_store_si512(bits.0.as_mut_ptr().cast(), key);
-                for bit in &bits.0 {
-                    free.set(std::ptr::read_volatile(bit));
-                }
-                cells += alive.count_ones() as u64;
-            };
+        let t0_lt_t1 = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(t0, t1);
+        let t0_ge_t1 = _mm512_cmp_pd_mask::<_CMP_NLT_UQ>(t0, t1);
+        let t0_ge_t2 = _mm512_cmp_pd_mask::<_CMP_NLT_UQ>(t0, t2);
+        let m0 = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(t0_lt_t1, t0, t2);
+        let m1 = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(t0_ge_t1, t1, t2);
+        let m2 = _mm512_mask_cmp_pd_mask::<_CMP_NLT_UQ>(t0_ge_t2, t1, t2);
+        let [d0, d1, d2] = self.delta;
+        let [s0, s1, s2] = self.step;
+        let t = [
+            _mm512_mask_add_pd(t0, m0, t0, d0),
+            _mm512_mask_add_pd(t1, m1, t1, d1),
+            _mm512_mask_add_pd(t2, m2, t2, d2),
+        ];
+        self.t = t;
+        let moved = _mm512_mask_blend_epi64(m0, _mm512_mask_blend_epi64(m1, s2, s1), s0);
+        let next = _mm512_add_epi64(self.key, moved);
+        let t_min = _mm512_min_pd(_mm512_min_pd(t[0], t[1]), t[2]);
+        // The lanes that walk on: not at the end cell, and not beyond the ray's end.
+        let alive = _mm512_mask_cmpneq_epi64_mask(self.alive, next, self.end);
+        let alive = _mm512_mask_cmp_pd_mask::<_CMP_NGT_UQ>(alive, t_min, self.length);
+        self.alive = alive;
+        self.key = _mm512_mask_mov_epi64(self.key, alive, next);
+        // The cells' bits, stored and read back one by one (fewer operations than taking them
+        // out of the lanes).
+        _mm512_store_si512(self.bits.0.as_mut_ptr().cast(), self.key);
+        for bit in &self.bits.0 {
+            free.set(std::ptr::read_volatile(bit));
         }
-        for _ in 0..a.steps.max(b.steps) {
-            step!();
+        self.cells += alive.count_ones() as u64;
+    }
+
+    /// The counted steps left, then one at a time while a lane walks on.
+    #[inline(always)]
+    unsafe fn finish(&mut self, free: &mut impl Marks) {
+        for _ in 0..self.steps {
+            self.step(free);
         }
-        while alive != 0 {
-            step!();
+        while self.alive != 0 {
+            self.step(free);
         }
-        cells
     }
 }
 
@@ -525,11 +611,14 @@ impl EndCells for BrickWriter<'_> {
 
 /// Where a walk marks the cells at grid bits: the grid's words or, where it has them, its bytes.
 trait Marks {
+    /// Whether pairs of packets walk two at a time ([`Packets::walk_two_pairs`]).
+    const TWO_PAIRS: bool;
     /// Marks the cell at bit `index`.
     fn set(&mut self, index: u64);
 }
 
 impl Marks for DenseGrid {
+    const TWO_PAIRS: bool = false;
     #[inline(always)]
     fn set(&mut self, index: u64) {
         DenseGrid::set(self, index)
@@ -537,6 +626,7 @@ impl Marks for DenseGrid {
 }
 
 impl Marks for ByteMarks<'_> {
+    const TWO_PAIRS: bool = true;
     #[inline(always)]
     fn set(&mut self, index: u64) {
         ByteMarks::set(self, index)
