@@ -53,8 +53,8 @@ pub(super) struct KeyBox {
 }
 
 /// Cells a compact box has at most per point of a part (see [`KeyBox::compact`]): folding its
-/// bytes then reads 64 bytes a point, at most.
-const COMPACT_CELLS_PER_POINT: u64 = 64;
+/// bytes then reads 256 bytes a point, at most, a few cycles next to the cast of its ray.
+const COMPACT_CELLS_PER_POINT: u64 = 256;
 
 impl KeyBox {
     /// The box for the rays from `origin` to the finite `points` (within `maxrange`, when it is
@@ -233,8 +233,12 @@ fn transpose_bytes(rows: &mut [u64; 8]) {
 }
 
 /// Cells of the largest box whose grid keeps a byte per cell for the packets (see
-/// [`KeyBox::compact`]): 2 MiB of bytes at most.
-const BYTE_CELLS: usize = 1 << 21;
+/// [`KeyBox::compact`]): 16 MiB of bytes at most, per part. With 2 MiB and 64 cells a point
+/// (until December 2026), the corridor scans at 0.05 m (5 to 8 million cells a box, 60 to 90 a
+/// point) marked bits; as bytes, their cast took 36 % less time on one thread and 19 % less on
+/// two (AMD Zen 5, AVX-512 build, with [`super::packet::Packets::walk_two_pairs`]), 11 % less
+/// in the AVX2 build, and `scan.dat` at 0.1 m (10 million cells) 15 % less.
+const BYTE_CELLS: usize = 1 << 24;
 
 /// The bit grid of one [`KeyBox`], or of none (the empty box, holding no cell) for a scan whose
 /// rays are not cast into grids.
@@ -453,7 +457,8 @@ impl DenseGrid {
 /// The bytes of a [`DenseGrid`], handed to a packet walk, which marks a cell with one byte
 /// store: no read of the word before, no wait for the store of a lane that marked the same
 /// word. That took a tenth off the cast of the corridor scans at 0.1 m and a seventh at 0.2 m
-/// (AMD Zen 3), where the box's bytes stay in the cache.
+/// (AMD Zen 3), where the box's bytes stay in the cache, and, on AMD Zen 5, a third at 0.05 m,
+/// where they do not (see [`BYTE_CELLS`]).
 #[cfg(target_arch = "x86_64")]
 pub(super) struct ByteMarks<'a> {
     bytes: &'a mut [u8],
