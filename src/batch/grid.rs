@@ -44,11 +44,11 @@ const BITS_PER_POINT: u64 = 2048;
 pub(super) struct KeyBox {
     pub min: [i32; 3],
     pub size: [u32; 3],
-    /// Whether the box is small next to its scan: at most [`BYTE_CELLS`] cells, and at most
-    /// [`COMPACT_CELLS_PER_POINT`] per point of each part. Work over the whole box then costs
-    /// little next to casting, so that the packets mark their cells as bytes of its grid
-    /// ([`DenseGrid::byte_marks`]), folded into the bits after the cast, and their end cells
-    /// in a grid of their own.
+    /// Whether the box is small next to its scan: at most [`BYTE_CELLS`] cells, at most
+    /// [`ALL_BYTE_CELLS`] for all parts together, and at most [`COMPACT_CELLS_PER_POINT`] per
+    /// point of each part. Work over the whole box then costs little next to casting, so that
+    /// the packets mark their cells as bytes of its grid ([`DenseGrid::byte_marks`]), folded
+    /// into the bits after the cast, and their end cells in a grid of their own.
     pub compact: bool,
 }
 
@@ -119,7 +119,8 @@ impl KeyBox {
         // A box of more than 65536 keys along an axis would hold some keys twice.
         let unique = size.iter().all(|&s| s <= 1 << 16);
         let per_part = points.len() as u64 / parts.max(1) as u64;
-        let compact = bits <= (BYTE_CELLS as u64).min(COMPACT_CELLS_PER_POINT * per_part);
+        let bytes = (BYTE_CELLS as u64).min(ALL_BYTE_CELLS / parts.max(1) as u64);
+        let compact = bits <= bytes.min(COMPACT_CELLS_PER_POINT * per_part);
         (bits <= limit && unique).then_some(KeyBox { min, size, compact })
     }
 
@@ -239,6 +240,10 @@ fn transpose_bytes(rows: &mut [u64; 8]) {
 /// two (AMD Zen 5, AVX-512 build, with [`super::packet::Packets::walk_two_pairs`]), 11 % less
 /// in the AVX2 build, and `scan.dat` at 0.1 m (10 million cells) 15 % less.
 const BYTE_CELLS: usize = 1 << 24;
+
+/// Cells of the byte grids of all parts together, at most (see [`KeyBox::compact`]): 32 MiB, so
+/// that many threads keep no more bytes than two (16 threads 2 MiB each).
+const ALL_BYTE_CELLS: u64 = 1 << 25;
 
 /// The bit grid of one [`KeyBox`], or of none (the empty box, holding no cell) for a scan whose
 /// rays are not cast into grids.
@@ -739,6 +744,12 @@ mod tests {
         assert!(of(&near, 1).compact && of(&near, 2).compact);
         assert!(!of(&near, 100).compact);
         assert!(!of(&far, 1).compact);
+        // About 4.4 million cells for 300 thousand points: bytes for 4 parts, not for 16, whose
+        // byte grids would hold more than [`ALL_BYTE_CELLS`] together.
+        let mut wide = vec![[0.0f32; 3]; 300_000];
+        wide[0] = [7.0, -7.0, 7.0];
+        wide[1] = [-7.0, 7.0, -7.0];
+        assert!(of(&wide, 4).compact && !of(&wide, 16).compact);
     }
 
     #[test]
