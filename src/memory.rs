@@ -53,6 +53,54 @@ pub(crate) fn reserve_or_unwind<T>(v: &mut Vec<T>, additional: usize, what: &str
     }
 }
 
+/// `len` zero bytes in memory that the system hands out zeroed, so that a page costs nothing
+/// until it is touched (a `resize` would write every page at once), with huge pages asked for
+/// ([`huge_pages`]); unwinds as [`reserve_or_unwind`] does where it cannot be had.
+pub(crate) fn zeroed_bytes_or_unwind(len: usize, what: &str) -> Vec<u8> {
+    let Ok(layout) = std::alloc::Layout::array::<u8>(len) else {
+        unwind_out_of_memory(what, len as u128)
+    };
+    if len == 0 {
+        return Vec::new();
+    }
+    // SAFETY: the layout's size is not zero.
+    let ptr = unsafe { std::alloc::alloc_zeroed(layout) };
+    if ptr.is_null() {
+        unwind_out_of_memory(what, len as u128)
+    }
+    huge_pages(ptr, len);
+    // SAFETY: the global allocator gave `ptr` for the layout of `len` bytes, all of them
+    // initialized (to zero); a `Vec<u8>` of capacity `len` gives it back with that layout.
+    unsafe { Vec::from_raw_parts(ptr, len, len) }
+}
+
+/// Asks Linux to back the `bytes` bytes from `start` with huge pages (2 MiB) where it can
+/// (`madvise(MADV_HUGEPAGE)`, which transparent huge pages need in their default `madvise`
+/// mode): for large grids and arrays whose items are touched all over, so that they fault in and
+/// miss the TLB far less. Only whole huge pages inside the range are asked for; elsewhere, or
+/// where the kernel says no, nothing changes. The range must lie in one allocation.
+pub(crate) fn huge_pages(start: *mut u8, bytes: usize) {
+    #[cfg(all(target_os = "linux", not(miri)))]
+    {
+        const HUGE: usize = 2 << 20;
+        let (start, end) = (start as usize, start as usize + bytes);
+        let (first, last) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+        if first < last {
+            // SAFETY: the range lies inside the caller's allocation; the advice changes how the
+            // kernel backs it, not its contents.
+            unsafe {
+                libc::madvise(
+                    first as *mut libc::c_void,
+                    last - first,
+                    libc::MADV_HUGEPAGE,
+                )
+            };
+        }
+    }
+    #[cfg(not(all(target_os = "linux", not(miri))))]
+    let _ = (start, bytes);
+}
+
 /// Unwinds with [`OutOfMemory`]: `bytes` more bytes for `what` could not be had.
 pub(crate) fn unwind_out_of_memory(what: &str, bytes: u128) -> ! {
     let e = Error::new(
@@ -101,5 +149,29 @@ mod tests {
         assert_eq!(catch(|| Ok(5)), Ok(5));
         let other = std::panic::catch_unwind(|| catch(|| -> Result<()> { panic!("other") }));
         assert!(other.is_err(), "other panics go on");
+    }
+
+    #[test]
+    fn zeroed_bytes_are_zero_or_the_error() {
+        for len in [0, 1, 4095, 5 << 20] {
+            let mut v = zeroed_bytes_or_unwind(len, "a grid");
+            assert_eq!((v.len(), v.capacity()), (len, len));
+            assert!(v.iter().all(|&b| b == 0));
+            // The memory is the vector's own: written, grown and dropped as any other.
+            v.iter_mut().step_by(4096).for_each(|b| *b = 1);
+            v.push(2);
+            assert_eq!(
+                v.iter().filter(|&&b| b != 0).count(),
+                len.div_ceil(4096) + 1
+            );
+        }
+        // (A size the allocator is asked for and refuses would stop a sanitizer's run.)
+        let e = catch(|| -> Result<()> {
+            zeroed_bytes_or_unwind(usize::MAX, "a grid");
+            unreachable!("so many bytes cannot be had")
+        })
+        .unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::OutOfMemory);
+        assert!(e.message().contains("a grid"), "{}", e.message());
     }
 }

@@ -304,9 +304,14 @@ impl DenseGrid {
         let len = bits.next_power_of_two();
         if self.bytes.len() < len {
             debug_assert!(!self.bytes_marked, "bytes marked before the box took bytes");
-            self.bytes.clear();
-            crate::memory::reserve_or_unwind(&mut self.bytes, len, "the key box's byte grid");
-            self.bytes.resize(len, 0);
+            // Zeroed by the system, in huge pages where it has them. Written with `resize`, the
+            // grids of 8 and 16 MiB for the 16 corridor scans at 0.05 m faulted in 4 KiB at a
+            // time, 9 to 10 ms in all, a tenth of their cast, and the marks scattered over them
+            // missed the TLB. In huge pages the scans took 6 % less time (the cast 11 % less)
+            // on one thread, with a fifth fewer page faults; zeroed 4 KiB pages alone gained
+            // nothing to measure (AMD Zen 5, a new map each time).
+            self.bytes = Vec::new();
+            self.bytes = crate::memory::zeroed_bytes_or_unwind(len, "the key box's byte grid");
         }
         self.bytes_marked = true;
         let mask = self.bytes.len() as u64 - 1;
