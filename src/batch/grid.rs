@@ -45,16 +45,21 @@ pub(super) struct KeyBox {
     pub min: [i32; 3],
     pub size: [u32; 3],
     /// Whether the box is small next to its scan: at most [`BYTE_CELLS`] cells, at most
-    /// [`ALL_BYTE_CELLS`] for all parts together, and at most [`COMPACT_CELLS_PER_POINT`] per
-    /// point of each part. Work over the whole box then costs little next to casting, so that
-    /// the packets mark their cells as bytes of its grid ([`DenseGrid::byte_marks`]), folded
-    /// into the bits after the cast, and their end cells in a grid of their own.
+    /// [`ALL_BYTE_CELLS`] for all parts together, and at most [`COMPACT_PER_CELL_CAST`] times
+    /// the cells that each part's rays cross (as the sample estimates them). Work over the whole
+    /// box then costs little next to casting, so that the packets mark their cells as bytes of
+    /// its grid ([`DenseGrid::byte_marks`]), folded into the bits after the cast, and their end
+    /// cells in a grid of their own.
     pub compact: bool,
 }
 
-/// Cells a compact box has at most per point of a part (see [`KeyBox::compact`]): folding its
-/// bytes then reads 256 bytes a point, at most, a few cycles next to the cast of its ray.
-const COMPACT_CELLS_PER_POINT: u64 = 256;
+/// Cells a compact box has at most per cell that a part's rays cross (see
+/// [`KeyBox::compact`]). Folding a byte grid took 0.04 ns a cell of the box, and a cell walked
+/// into bytes 0.7 ns less than into bits (the corridor scans at 0.05 m, AMD Zen 5), so bytes pay
+/// up to about 19 cells of the box per cell cast; 4 leaves room for slower memory. (With a
+/// limit of 256 cells a point of a part, until December 2026, two of the 16 corridor boxes at
+/// 0.05 m, 3.4 cells a cell cast, took bits on two threads, where a cell cost 1.7x.)
+const COMPACT_PER_CELL_CAST: f64 = 4.0;
 
 impl KeyBox {
     /// The box for the rays from `origin` to the finite `points` (within `maxrange`, when it is
@@ -87,10 +92,10 @@ impl KeyBox {
             [pick(l0, l1, f32::min), pick(h0, h1, f32::max)]
         };
         let members = if stride > 1 { team.threads() } else { 1 };
+        let sample = || points.chunks(block).step_by(stride);
         let mut shares = vec![[origin; 2]; members];
         team.for_each_mut(&mut shares, |m, share| {
-            let sample = points.chunks(block).step_by(stride);
-            for run in sample.skip(m).step_by(members) {
+            for run in sample().skip(m).step_by(members) {
                 *share = unite(*share, bounds(origin, run, reach));
             }
         });
@@ -118,9 +123,19 @@ impl KeyBox {
         }
         // A box of more than 65536 keys along an axis would hold some keys twice.
         let unique = size.iter().all(|&s| s <= 1 << 16);
-        let per_part = points.len() as u64 / parts.max(1) as u64;
+        // Bytes where the box has at most COMPACT_PER_CELL_CAST cells per cell that a part's
+        // rays cross: at least one a point; else as many as the sample says, where that decides.
         let bytes = (BYTE_CELLS as u64).min(ALL_BYTE_CELLS / parts.max(1) as u64);
-        let compact = bits <= bytes.min(COMPACT_CELLS_PER_POINT * per_part);
+        let fits =
+            |crossed: f64| bits as f64 <= COMPACT_PER_CELL_CAST * crossed / parts.max(1) as f64;
+        let crossed = || {
+            let (cells, sampled) = sample().fold((0.0, 0), |(cells, sampled), run| {
+                let run_cells = cells_to_cross(keys, origin, maxrange, run, reach);
+                (cells + run_cells, sampled + run.len())
+            });
+            cells / sampled.max(1) as f64 * points.len() as f64
+        };
+        let compact = bits <= bytes && (fits(points.len() as f64) || fits(crossed()));
         (bits <= limit && unique).then_some(KeyBox { min, size, compact })
     }
 
@@ -144,6 +159,32 @@ impl KeyBox {
     fn bits(&self) -> usize {
         self.size.iter().map(|&s| s as usize).product()
     }
+}
+
+/// About the cells that the rays from `origin` to `points` cross, each cut at `maxrange` where it
+/// is not negative: a ray steps once per key along each axis, so its key distance (the sum over
+/// the axes), plus its end cell. Points with a coordinate not below `reach` in magnitude (NaN
+/// and infinities too) count one cell.
+fn cells_to_cross(
+    keys: &KeyMath,
+    origin: Point3,
+    maxrange: f64,
+    points: &[Point3],
+    reach: f32,
+) -> f64 {
+    let sum: f64 = (points.iter())
+        .filter(|p| p.iter().all(|c| c.abs() < reach))
+        .map(|p| {
+            let d = [0, 1, 2].map(|i| (p[i] as f64 - origin[i] as f64).abs());
+            let keys = (d[0] + d[1] + d[2]) * keys.resolution_factor();
+            let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            match maxrange >= 0.0 && length > maxrange {
+                true => keys * maxrange / length,
+                false => keys,
+            }
+        })
+        .sum();
+    sum + points.len() as f64
 }
 
 /// The smallest and largest coordinates of `origin` and `points` of magnitude below `reach` (so
@@ -736,25 +777,51 @@ mod tests {
     }
 
     #[test]
-    fn boxes_are_compact_where_they_have_few_cells_per_point() {
+    fn boxes_are_compact_where_their_rays_cross_many_cells() {
         let solo = Team::new(1).unwrap();
         let km = KeyMath::new(0.1).unwrap();
-        let near = scan(&[[1.0, -1.0, 1.0], [-1.0, 1.0, -1.0]], [0.0; 3]);
-        let far = scan(&[[6.0, -6.0, 6.0], [-6.0, 6.0, -6.0]], [0.0; 3]);
         let of = |points: &[Point3], parts| {
             KeyBox::of_scan(&km, [0.0; 3], -1.0, points, parts, &solo).expect("a box")
         };
-        // About 37 thousand cells for 4000 points, of one part or two; for 100 parts, 40 points
-        // each; about 2 million cells for 4000 points.
+        // 4000 rays to points `far` apart (each end in turn), the rest of `n` points at the
+        // origin.
+        let rays = |far: f32, n: usize| {
+            let mut points = vec![[0.0f32; 3]; n];
+            for (i, p) in points.iter_mut().take(4000).enumerate() {
+                let s = if i % 2 == 0 { far } else { -far };
+                *p = [s, -s, s];
+            }
+            points
+        };
+        // About 37 thousand cells; 4000 rays of 30 cells, of one part or two; of 100 parts, 40
+        // rays each.
+        let near = rays(1.0, 4000);
         assert!(of(&near, 1).compact && of(&near, 2).compact);
         assert!(!of(&near, 100).compact);
-        assert!(!of(&far, 1).compact);
-        // About 4.4 million cells for 300 thousand points: bytes for 4 parts, not for 16, whose
-        // byte grids would hold more than [`ALL_BYTE_CELLS`] together.
+        // About 2.1 million cells: 4000 rays of 181 cells cross enough of them for one part,
+        // not for two; 2 such rays among 3998 points at the origin not even for one.
+        let far = rays(6.0, 4000);
+        assert!(of(&far, 1).compact && !of(&far, 2).compact);
+        let mut short = vec![[0.0f32; 3]; 4000];
+        (short[0], short[1]) = (far[0], far[1]);
+        assert!(!of(&short, 1).compact);
+        // About 4.4 million cells for 300 thousand rays of 211 cells: bytes for 4 parts, not
+        // for 16, whose byte grids would hold more than [`ALL_BYTE_CELLS`] together.
         let mut wide = vec![[0.0f32; 3]; 300_000];
-        wide[0] = [7.0, -7.0, 7.0];
-        wide[1] = [-7.0, 7.0, -7.0];
+        for (i, p) in wide.iter_mut().enumerate() {
+            let s = if i % 2 == 0 { 7.0 } else { -7.0 };
+            *p = [s, -s, s];
+        }
         assert!(of(&wide, 4).compact && !of(&wide, 16).compact);
+        // Each ray crosses its key distance and its end cell; a maxrange cuts it, and points
+        // beyond the key range count their cell alone.
+        let reach = 3276.8;
+        let cells =
+            |maxrange, points: &[Point3]| cells_to_cross(&km, [0.0; 3], maxrange, points, reach);
+        assert!((cells(-1.0, &far[..2]) - 2.0 * 181.0).abs() < 1e-3);
+        let cut = 180.0 * 6.0 / (108.0f64).sqrt() + 1.0;
+        assert!((cells(6.0, &far[..2]) - 2.0 * cut).abs() < 1e-3);
+        assert_eq!(cells(-1.0, &[[f32::NAN, 0.0, 0.0], [1e6, 0.0, 0.0]]), 2.0);
     }
 
     #[test]
