@@ -460,6 +460,8 @@ impl DenseGrid {
         let key_box = grids[0].key_box;
         let [nx, ny, _] = key_box.size.map(|s| s as usize);
         let (bricks_x, bricks_y, row_words) = (nx / 8, ny / 8, nx / 64);
+        /// Words of a row taken at a time: a register of AVX2.
+        const BLOCK: usize = 4;
         let mut twice = 0;
         for row in rows {
             let (slab, by) = (row / bricks_y, row % bricks_y);
@@ -472,24 +474,43 @@ impl DenseGrid {
                 // rows of the brick row, transposed as 8 x 8 bytes, are word `z` of the masks of
                 // bricks `8 w .. 8 w + 8`.
                 let first = ((8 * slab + z) * ny + 8 * by) * row_words;
-                for w in 0..row_words {
-                    let (mut rows, mut again) = ([0u64; 8], [0u64; 8]);
+                for w0 in (0..row_words).step_by(BLOCK) {
+                    // The words `w0 .. w0 + n` of the eight rows, united over the grids, and
+                    // the cells found again; a block at a time, so that the compiler unites
+                    // whole registers of words.
+                    let n = BLOCK.min(row_words - w0);
+                    let (mut rows, mut again) = ([[0u64; BLOCK]; 8], [[0u64; BLOCK]; 8]);
                     for grid in grids {
                         for (y, (r, a)) in rows.iter_mut().zip(&mut again).enumerate() {
-                            let word = grid.words[first + y * row_words + w];
-                            *a |= *r & word;
-                            *r |= word;
+                            let at = first + y * row_words + w0;
+                            let mut words = [0u64; BLOCK];
+                            match n == BLOCK {
+                                true => words.copy_from_slice(&grid.words[at..at + BLOCK]),
+                                false => words[..n].copy_from_slice(&grid.words[at..at + n]),
+                            }
+                            for l in 0..BLOCK {
+                                a[l] |= r[l] & words[l];
+                                r[l] |= words[l];
+                            }
                         }
                     }
-                    if rows == [0; 8] {
+                    let mut any = [0u64; BLOCK];
+                    for r in &rows {
+                        for l in 0..BLOCK {
+                            any[l] |= r[l];
+                        }
+                    }
+                    if any == [0; BLOCK] {
                         continue;
                     }
-                    if again != [0; 8] {
-                        twice += again.iter().map(|a| a.count_ones() as u64).sum::<u64>();
-                    }
-                    transpose_bytes(&mut rows);
-                    for (mask, word) in scratch[8 * w..8 * w + 8].iter_mut().zip(rows) {
-                        mask[z] = word;
+                    for l in (0..n).filter(|&l| any[l] != 0) {
+                        let mut cells: [u64; 8] = std::array::from_fn(|y| rows[y][l]);
+                        twice += again.iter().map(|a| a[l].count_ones() as u64).sum::<u64>();
+                        transpose_bytes(&mut cells);
+                        let w = w0 + l;
+                        for (mask, word) in scratch[8 * w..8 * w + 8].iter_mut().zip(cells) {
+                            mask[z] = word;
+                        }
                     }
                 }
             }
