@@ -110,21 +110,26 @@ impl Part {
         self.ends.reset(key_box.filter(|b| b.compact));
     }
 
-    /// Casts `points` into the part's sets, emptied and with the grid over `key_box` first.
-    pub fn batch(
+    /// Casts the points of `runs` into the part's sets, emptied and with the grid over `key_box`
+    /// first.
+    pub fn batch<'a>(
         &mut self,
         caster: &Caster,
         key_box: Option<KeyBox>,
-        points: impl Iterator<Item = Point3>,
+        runs: impl Iterator<Item = &'a [Point3]>,
     ) {
         self.start(key_box);
-        self.add(caster, points);
+        self.add(caster, runs);
     }
 
-    /// Casts `points` into the part's sets, adding to what they hold: plain rays in packets
-    /// where the CPU has them, every other point one at a time; free cells inside the grid's box
-    /// (where it covers one) into the grid.
-    pub fn add(&mut self, caster: &Caster, mut points: impl Iterator<Item = Point3>) {
+    /// Casts the points of `runs` (runs of a scan, in any order) into the part's sets, adding to
+    /// what they hold: plain rays in packets where the CPU has them, every other point one at a
+    /// time; free cells inside the grid's box (where it covers one) into the grid. Runs come as
+    /// slices, so that the packets take whole batches of a long run where it lies, and copy
+    /// only the points of short runs (the auto method's thread claimed points one by one through
+    /// an iterator until December 2026: 6 % more instructions in the cast of the corridor scans at
+    /// 0.2 m on two threads, callgrind).
+    pub fn add<'a>(&mut self, caster: &Caster, mut runs: impl Iterator<Item = &'a [Point3]>) {
         let start = Instant::now();
         let mut sink = PartSink {
             grid: self.grid.key_box().is_some().then_some(&mut self.grid),
@@ -163,12 +168,24 @@ impl Part {
                 }
             };
             let mut filled = 0;
-            for p in points.by_ref() {
-                batch[filled] = p;
-                filled += 1;
-                if filled == batch.len() {
-                    filled = 0;
-                    cast_batch(&batch, &mut sink, &mut counts);
+            for mut run in runs.by_ref() {
+                while !run.is_empty() {
+                    if filled == 0 && run.len() >= batch.len() {
+                        // Whole batches straight from the run.
+                        let (whole, rest) = run.split_at(run.len() / batch.len() * batch.len());
+                        for points in whole.chunks_exact(batch.len()) {
+                            cast_batch(points, &mut sink, &mut counts);
+                        }
+                        run = rest;
+                        continue;
+                    }
+                    let n = (batch.len() - filled).min(run.len());
+                    batch[filled..filled + n].copy_from_slice(&run[..n]);
+                    (filled, run) = (filled + n, &run[n..]);
+                    if filled == batch.len() {
+                        filled = 0;
+                        cast_batch(&batch, &mut sink, &mut counts);
+                    }
                 }
             }
             let (packed, rest) = batch[..filled].split_at(filled / LANES * LANES);
@@ -176,7 +193,8 @@ impl Part {
             rest.iter().for_each(|&p| scalar(p, &mut sink, &mut counts));
         }
         // Every point without packets (none is left after them).
-        points.for_each(|p| scalar(p, &mut sink, &mut counts));
+        runs.flatten()
+            .for_each(|&p| scalar(p, &mut sink, &mut counts));
         counts.traversed = sink.traversed;
         drop(sink);
         self.grid.fold_bytes();
@@ -207,7 +225,7 @@ mod tests {
         points: &[Point3],
     ) -> (Vec<OcTreeKey>, Vec<OcTreeKey>, Counts) {
         let mut part = Part::default();
-        part.batch(caster, key_box, points.iter().copied());
+        part.batch(caster, key_box, std::iter::once(points));
         let mut free = part.free.clone();
         part.grid.or_into(&mut free);
         (free.sorted_keys(), part.occupied.sorted_keys(), part.counts)

@@ -25,10 +25,6 @@ pub(super) fn batch(
 ) {
     let next = AtomicUsize::new(0);
     let runs = points.chunks(RUN);
-    let claimed = || {
-        std::iter::from_fn(|| runs.clone().nth(next.fetch_add(1, Ordering::Relaxed)))
-            .flatten()
-            .copied()
-    };
+    let claimed = || std::iter::from_fn(|| runs.clone().nth(next.fetch_add(1, Ordering::Relaxed)));
     team.for_each_mut(parts, |_, part| part.batch(caster, key_box, claimed()));
 }

@@ -21,6 +21,10 @@ pub(super) fn batch(
 ) {
     team.for_each_mut(parts, |t, part| {
         let rays = distribution.rays_of(t).iter();
-        part.batch(caster, key_box, rays.map(|&i| points[i as usize]))
+        part.batch(
+            caster,
+            key_box,
+            rays.map(|&i| std::slice::from_ref(&points[i as usize])),
+        )
     });
 }

@@ -7,5 +7,5 @@ use crate::key::Point3;
 
 /// Casts `points`, in order, into `part`, with its grid over `key_box`.
 pub(super) fn batch(caster: &Caster, key_box: Option<KeyBox>, points: &[Point3], part: &mut Part) {
-    part.batch(caster, key_box, points.iter().copied());
+    part.batch(caster, key_box, std::iter::once(points));
 }
