@@ -179,14 +179,34 @@ impl Packets {
     ) -> Cast {
         let mut ready = [const { std::mem::MaybeUninit::<Ready>::uninit() }; BATCH];
         let mut cast = Cast::default();
-        for (i, (p, ready)) in points.chunks_exact(LANES).zip(&mut ready).enumerate() {
-            let p = p.try_into().expect("a packet");
-            let packet = ready.write(self.set_up(p, free, ends));
+        let packets = points.len() / LANES;
+        let mut account = |i: usize, packet: &Ready| {
             cast.left |= ((!packet.walkable & 0xF) as u64) << (i * LANES);
             cast.rays += packet.walkable.count_ones();
             cast.cells += packet.active.count_ones() as u64;
+        };
+        let mut i = 0;
+        while i < packets {
+            let p = &points[i * LANES..];
+            match WIDE {
+                // Two packets at a time in the AVX-512 build.
+                #[cfg(octobatch_avx512)]
+                true if i + 1 < packets => {
+                    let pair =
+                        self.set_up_pair(p[..2 * LANES].try_into().expect("two"), free, ends);
+                    for (j, packet) in pair.into_iter().enumerate() {
+                        account(i + j, ready[i + j].write(packet));
+                    }
+                    i += 2;
+                }
+                _ => {
+                    let packet = self.set_up(p[..LANES].try_into().expect("a packet"), free, ends);
+                    account(i, ready[i].write(packet));
+                    i += 1;
+                }
+            }
         }
-        let ready = &ready[..points.len() / LANES];
+        let ready = &ready[..packets];
         // SAFETY: the loop above set up these packets (`MaybeUninit<Ready>` is laid out as
         // `Ready`).
         let ready = unsafe { &*(ready as *const [_] as *const [Ready]) };
@@ -367,6 +387,163 @@ impl Packets {
             active,
             steps,
         }
+    }
+
+    /// [`Packets::set_up`] of the two packets of the eight points `p`, side by side in the
+    /// lanes of AVX-512: the same operations on eight lanes, about half the instructions.
+    #[cfg(octobatch_avx512)]
+    #[clippy::msrv = "1.89"]
+    #[inline(always)]
+    unsafe fn set_up_pair(
+        &self,
+        p: &[Point3; 2 * LANES],
+        free: &mut DenseGrid,
+        ends: &mut impl EndCells,
+    ) -> [Ready; 2] {
+        // (No intrinsics in closures, which are not compiled for the caller's CPU features.)
+        let coords: [[f32; 2 * LANES]; 3] = std::array::from_fn(|i| p.map(|p| p[i]));
+        let mut point = [_mm256_setzero_ps(); 3];
+        for i in 0..3 {
+            point[i] = _mm256_loadu_ps(coords[i].as_ptr());
+        }
+        let i32s = _mm256_set1_epi32;
+
+        // The end keys, as in `set_up`.
+        let factor = _mm512_set1_pd(self.resolution_factor);
+        let (low, high) = (
+            _mm512_set1_pd(-TREE_MAX_VAL as f64),
+            _mm512_set1_pd(TREE_MAX_VAL as f64),
+        );
+        let mut plain: __mmask8 = 0xFF;
+        let mut end = _mm512_setzero_si512();
+        let mut end_keys = [[0i32; 2 * LANES]; 3];
+        let mut distance = _mm256_setzero_si256();
+        for (i, &c) in point.iter().enumerate() {
+            const FLOOR: i32 = _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC;
+            let scaled = _mm512_roundscale_pd::<FLOOR>(_mm512_mul_pd(_mm512_cvtps_pd(c), factor));
+            plain &= _mm512_cmp_pd_mask::<_CMP_GE_OQ>(scaled, low)
+                & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(scaled, high);
+            let key = _mm256_add_epi32(_mm512_cvttpd_epi32(scaled), i32s(TREE_MAX_VAL));
+            _mm256_storeu_si256(end_keys[i].as_mut_ptr().cast(), key);
+            let apart = _mm256_sub_epi32(key, i32s(self.key_origin[i]));
+            distance = _mm256_add_epi32(distance, _mm256_abs_epi32(apart));
+            let offset = _mm256_sub_epi32(key, i32s(self.box_min[i]));
+            let in_grid = _mm256_and_si256(
+                _mm256_cmpgt_epi32(offset, i32s(MARGIN - 1)),
+                _mm256_cmpgt_epi32(i32s(self.box_size[i] as i32 - MARGIN), offset),
+            );
+            plain &= _mm256_movemask_ps(_mm256_castsi256_ps(in_grid)) as __mmask8;
+            let bit = _mm512_mul_epi32(
+                _mm512_cvtepi32_epi64(offset),
+                _mm512_set1_epi64(self.strides[i]),
+            );
+            end = _mm512_add_epi64(end, bit);
+        }
+
+        // Direction and length, as in `set_up`.
+        let origin = self.origin;
+        let mut direction = point;
+        for i in 0..3 {
+            direction[i] = _mm256_sub_ps(point[i], _mm256_set1_ps(origin[i]));
+        }
+        let squares = _mm256_add_ps(
+            _mm256_add_ps(
+                _mm256_mul_ps(direction[0], direction[0]),
+                _mm256_mul_ps(direction[1], direction[1]),
+            ),
+            _mm256_mul_ps(direction[2], direction[2]),
+        );
+        let norm = _mm512_sqrt_pd(_mm512_cvtps_pd(squares));
+        if self.maxrange >= 0.0 {
+            plain &= _mm512_cmp_pd_mask::<_CMP_LE_OQ>(norm, _mm512_set1_pd(self.maxrange));
+        }
+        let length = _mm512_cvtpd_ps(norm);
+        let normal = _mm256_cmp_ps_mask::<_CMP_GT_OQ>(length, _mm256_setzero_ps())
+            & _mm256_cmp_ps_mask::<_CMP_LT_OQ>(length, _mm256_set1_ps(f32::INFINITY));
+        let walkable = plain & normal;
+        let at_origin = _mm512_cmpeq_epi64_mask(end, _mm512_set1_epi64(self.cell_origin as i64));
+        let active = walkable & !at_origin;
+
+        // tMax, tDelta and steps, as in `set_up`.
+        let mut t = [_mm512_setzero_pd(); 3];
+        let mut delta = [_mm512_setzero_pd(); 3];
+        let mut step = [_mm512_setzero_si512(); 3];
+        let (zero, none) = (_mm512_setzero_pd(), _mm512_set1_pd(f64::MAX));
+        let resolution = _mm512_set1_pd(self.resolution);
+        for i in 0..3 {
+            direction[i] = _mm256_div_ps(direction[i], length);
+            let d = _mm512_cvtps_pd(direction[i]);
+            let positive = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d, zero);
+            let negative = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(d, zero);
+            let moves = positive | negative;
+            let border = _mm512_mask_blend_pd(
+                positive,
+                _mm512_set1_pd(self.border[i][0]),
+                _mm512_set1_pd(self.border[i][1]),
+            );
+            t[i] = _mm512_mask_blend_pd(moves, none, _mm512_div_pd(border, d));
+            let magnitude = _mm512_abs_pd(d);
+            delta[i] = _mm512_mask_blend_pd(moves, none, _mm512_div_pd(resolution, magnitude));
+            let stride = self.strides[i];
+            step[i] = _mm512_mask_blend_epi64(
+                positive,
+                _mm512_maskz_mov_epi64(negative, _mm512_set1_epi64(-stride)),
+                _mm512_set1_epi64(stride),
+            );
+        }
+
+        // The end cells of the plain rays are occupied.
+        let mut end_bits = [0u64; 2 * LANES];
+        _mm512_storeu_si512(end_bits.as_mut_ptr().cast(), end);
+        let mut lanes = walkable as u32;
+        while lanes != 0 {
+            let lane = lanes.trailing_zeros() as usize;
+            ends.add(end_bits[lane], end_keys.map(|keys| keys[lane] as u16));
+            lanes &= lanes - 1;
+        }
+        if active != 0 {
+            free.set(self.cell_origin);
+        }
+        let mut distances = [0u32; 2 * LANES];
+        _mm256_storeu_si256(distances.as_mut_ptr().cast(), distance);
+        let steps = |packet: usize| {
+            (packet * LANES..(packet + 1) * LANES)
+                .map(|l| distances[l] & 0u32.wrapping_sub(active as u32 >> l & 1))
+                .fold(0, u32::max)
+        };
+        let length = _mm512_cvtps_pd(length);
+        // The packets' halves of the lanes: the low and the high four.
+        macro_rules! low {
+            (pd $v:expr) => {
+                _mm512_castpd512_pd256($v)
+            };
+            (epi $v:expr) => {
+                _mm512_castsi512_si256($v)
+            };
+        }
+        macro_rules! high {
+            (pd $v:expr) => {
+                _mm512_extractf64x4_pd::<1>($v)
+            };
+            (epi $v:expr) => {
+                _mm512_extracti64x4_epi64::<1>($v)
+            };
+        }
+        macro_rules! half {
+            ($packet:literal, $lanes:ident) => {
+                Ready {
+                    t: [$lanes!(pd t[0]), $lanes!(pd t[1]), $lanes!(pd t[2])],
+                    delta: [$lanes!(pd delta[0]), $lanes!(pd delta[1]), $lanes!(pd delta[2])],
+                    step: [$lanes!(epi step[0]), $lanes!(epi step[1]), $lanes!(epi step[2])],
+                    end: $lanes!(epi end),
+                    length: $lanes!(pd length),
+                    walkable: (walkable as u32 >> ($packet * LANES)) & 0xF,
+                    active: (active as u32 >> ($packet * LANES)) & 0xF,
+                    steps: steps($packet),
+                }
+            };
+        }
+        [half!(0, low), half!(1, high)]
     }
 
     /// Walks the rays of `packet`, every lane along its axis of the smallest tMax until its ray
