@@ -819,21 +819,28 @@ mod tests {
         let near = rays(1.0, 4000);
         assert!(of(&near, 1).compact && of(&near, 2).compact);
         assert!(!of(&near, 100).compact);
-        // About 2.1 million cells: 4000 rays of 181 cells cross enough of them for one part,
-        // not for two; 2 such rays among 3998 points at the origin not even for one.
+        // (The rest takes minutes under Miri, which the unsafe code above does not need.)
         let far = rays(6.0, 4000);
-        assert!(of(&far, 1).compact && !of(&far, 2).compact);
-        let mut short = vec![[0.0f32; 3]; 4000];
-        (short[0], short[1]) = (far[0], far[1]);
-        assert!(!of(&short, 1).compact);
-        // About 4.4 million cells for 300 thousand rays of 211 cells: bytes for 4 parts, not
-        // for 16, whose byte grids would hold more than [`ALL_BYTE_CELLS`] together.
-        let mut wide = vec![[0.0f32; 3]; 300_000];
-        for (i, p) in wide.iter_mut().enumerate() {
-            let s = if i % 2 == 0 { 7.0 } else { -7.0 };
-            *p = [s, -s, s];
+        if !cfg!(miri) {
+            // About 2.1 million cells: 4000 rays of 181 cells cross enough of them for one
+            // part, not for two; 2 such rays among 3998 points at the origin not even for one.
+            assert!(of(&far, 1).compact && !of(&far, 2).compact);
+            let mut short = vec![[0.0f32; 3]; 4000];
+            (short[0], short[1]) = (far[0], far[1]);
+            assert!(!of(&short, 1).compact);
+            // About 4.4 million cells for 300 thousand rays of 211 cells: bytes for 4 parts,
+            // not for 16, whose byte grids would hold more than [`ALL_BYTE_CELLS`] together.
+            let wide: Vec<Point3> = (0..300_000)
+                .map(|i| {
+                    if i % 2 == 0 {
+                        [7.0, -7.0, 7.0]
+                    } else {
+                        [-7.0, 7.0, -7.0]
+                    }
+                })
+                .collect();
+            assert!(of(&wide, 4).compact && !of(&wide, 16).compact);
         }
-        assert!(of(&wide, 4).compact && !of(&wide, 16).compact);
         // Each ray crosses its key distance and its end cell; a maxrange cuts it, and points
         // beyond the key range count their cell alone.
         let reach = 3276.8;
