@@ -5,7 +5,7 @@
 //! autogroups each session gets its share of the cores however many threads it runs, so two
 //! threads share the time one would have had, every step of the parallel path waits for its
 //! slowest (preempted) member, and the work that only the parallel path does (the threads'
-//! parts and their merge; in a [`crate::Map`], the apply's task copies) is pure cost. So the
+//! parts and their merge; in a [`crate::Map`], the apply's top walks) is pure cost. So the
 //! governor watches how much CPU time the team's members got in their shares of a team batch,
 //! against the wall time the shares took ([`crate::batch::Team::share_times`]). Where they got
 //! less than [`BUSY_SHARE`] of it in [`STRIKES`] team batches in a row (one alone may be a

@@ -12,9 +12,9 @@
 //! `scripts/sanitizers.sh` builds its TSan tests with that flag.)
 
 #[cfg(all(target_os = "linux", not(miri), not(octobatch_vec_arena)))]
-pub(crate) use linux::{grow, Pages};
+pub(crate) use linux::{grow, trim, Pages};
 #[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
-pub(crate) use vec::{grow, Pages};
+pub(crate) use vec::{grow, trim, Pages};
 
 /// The fallback: a `Vec` that grows by an eighth.
 #[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
@@ -31,6 +31,16 @@ mod vec {
                 let bytes = more as u128 * std::mem::size_of::<T>() as u128;
                 crate::memory::unwind_out_of_memory(what, bytes);
             }
+        }
+    }
+
+    /// Gives back the room of `v` beyond what growing it from a capacity of `before` items to
+    /// its length would have made (see the Linux `trim`).
+    pub(crate) fn trim<T: Copy>(v: &mut Pages<T>, before: usize) {
+        if v.len() > before {
+            v.shrink_to(v.len().max(before + before / 8));
+        } else {
+            v.shrink_to(before);
         }
     }
 }
@@ -56,6 +66,32 @@ mod linux {
         if v.try_reserve(additional).is_err() {
             let bytes = additional as u128 * std::mem::size_of::<T>() as u128;
             crate::memory::unwind_out_of_memory(what, bytes);
+        }
+    }
+
+    /// The bytes of a mapping of `bytes` that grows to hold `need` bytes: by at least a
+    /// thirty-second and by at least a page, in whole pages (`None` past `usize`).
+    fn grown(bytes: usize, need: usize) -> Option<usize> {
+        let page = page_size();
+        need.max(bytes + (bytes / 32).max(page))
+            .checked_next_multiple_of(page)
+    }
+
+    /// Gives back the room of `v` beyond what growing it from a capacity of `before` items to
+    /// its length would have made: after a reservation of more room than was used (a parallel
+    /// apply's), the array keeps what it would have kept had it grown item by item.
+    pub(crate) fn trim<T: Copy>(v: &mut Pages<T>, before: usize) {
+        let size = std::mem::size_of::<T>();
+        let before = before * size;
+        let need = v.len * size;
+        let keep = match need > before {
+            true => grown(before, need),
+            false => before
+                .max(page_size())
+                .checked_next_multiple_of(page_size()),
+        };
+        if let Some(keep) = keep {
+            v.shrink_to_bytes(keep);
         }
     }
 
@@ -100,9 +136,7 @@ mod linux {
                 return Ok(());
             }
             let bytes = need.checked_mul(std::mem::size_of::<T>()).ok_or(())?;
-            let page = page_size();
-            let bytes = bytes.max(self.bytes + (self.bytes / 32).max(page));
-            let bytes = bytes.checked_next_multiple_of(page).ok_or(())?;
+            let bytes = grown(self.bytes, bytes).ok_or(())?;
             if bytes > isize::MAX as usize {
                 return Err(());
             }
@@ -134,6 +168,28 @@ mod linux {
             self.ptr = NonNull::new(p.cast()).ok_or(())?;
             self.bytes = bytes;
             Ok(())
+        }
+
+        /// Gives back the mapping beyond `bytes` (a multiple of the page size, at least one
+        /// page and at least the bytes of the items); nothing where it is that long already.
+        fn shrink_to_bytes(&mut self, bytes: usize) {
+            debug_assert!(bytes % page_size() == 0 && bytes >= page_size());
+            debug_assert!(bytes >= self.len * std::mem::size_of::<T>());
+            if bytes >= self.bytes {
+                return;
+            }
+            // SAFETY: the mapping this array owns, `self.bytes` long, shrunk where it lies
+            // (no move); the items lie below `bytes`.
+            let p = unsafe { libc::mremap(self.ptr.as_ptr().cast(), self.bytes, bytes, 0) };
+            if p != libc::MAP_FAILED {
+                self.bytes = bytes;
+            }
+        }
+
+        /// The start of the mapping, valid for `capacity()` items (the first `len` of them
+        /// initialized), for writers of the room beyond the items.
+        pub fn as_mut_ptr(&mut self) -> *mut T {
+            self.ptr.as_ptr()
         }
 
         /// Appends `item`.

@@ -8,22 +8,25 @@
 //!    leaves expanded, except where every key of the task would return early at a pruned leaf
 //!    (then the task is dropped, as OctoMap leaves the leaf alone).
 //! 2. **Subtrees, parallel.** Each task runs the [`Walker`] on its subtree through a
-//!    [`TaskStore`]: it updates its subtree's blocks in place and allocates new ones of its own.
-//! 3. **Merge, serial.** New blocks are appended to the arena and their indices rewritten; the
-//!    subtree roots go back into their parents; change detection records are applied.
+//!    [`TaskStore`]: it updates its subtree's blocks in place, and writes the blocks it creates
+//!    into free blocks of the arena or into the arena's reserved room beyond its blocks, claimed
+//!    a few at a time ([`Room`]), where they stay.
+//! 3. **Merge, serial.** The arena counts the room the tasks claimed; the subtree roots go back
+//!    into their parents; change detection records are applied.
 //! 4. **Top, serial.** The nodes above the subtrees that a walk went through are finalized, deepest
 //!    first, exactly as the deferred walker finalizes its path.
 //!
 //! Nothing in a subtree depends on another subtree's keys (each update depends only on its own
 //! cell), so the tree equals the serial apply's for every thread count.
 
+use super::pages::{grow, trim};
 use super::store::{
-    no_data, relocate, Arena, Block, FreePool, Nodes, Payload, SharedBlocks, Store, TaskStore,
-    EMPTY, LEAF, LOCAL,
+    no_data, Arena, Block, FreePool, Nodes, Payload, Room, SharedBlocks, Store, TaskStore, EMPTY,
+    LEAF, MAX_BLOCKS, ROOM_RUN,
 };
 use super::update::{apply_keys, child_index, finalize, Bounds, Changes, FreeCells, Mode, Walker};
 use crate::batch::Team;
-use crate::key::OcTreeKey;
+use crate::key::{OcTreeKey, TREE_DEPTH};
 
 /// Subtrees are not cut deeper than this.
 const MAX_SPLIT_DEPTH: u32 = 13;
@@ -337,6 +340,36 @@ fn prepare<P: Payload>(
     tops
 }
 
+/// The most blocks that `task` can create, its container too: one for each node below the
+/// subtree's root (depths `depth..16`) on the way of some key, counted as the distinct prefixes
+/// of its Morton-ordered keys; for a brick of free keys, the nodes down to the brick's, and its
+/// own 1, 8 and 64 nodes. At any time, each block that a task created and did not release holds
+/// the children of one of those nodes (it takes the blocks it released again first), so the room
+/// holds them all. One pass over the keys, a few operations per key, where each key costs a walk.
+fn new_blocks(p: &ApplyParams<'_>, task: &Task) -> usize {
+    let mut blocks = 1;
+    for (list, run) in p.keys.lists().iter().zip(task.runs.clone()) {
+        // The levels of an entry's way that count (`depth..last`), and the nodes below them.
+        let (last, below) = match list {
+            ListRef::Free(FreeCells::Bricks(_)) => (TREE_DEPTH - 3, 1 + 8 + 64),
+            _ => (TREE_DEPTH, 0),
+        };
+        let mut prev = None;
+        for i in run {
+            let morton = list.morton(i);
+            // The first depth where this entry's way leaves the previous entry's: one more than
+            // the child indices they share.
+            let new = prev.map_or(task.depth, |q: u64| match morton ^ q {
+                0 => TREE_DEPTH,
+                diff => (diff.leading_zeros() - 16) / 3 + 1,
+            });
+            blocks += last.saturating_sub(new.max(task.depth)) as usize + below;
+            prev = Some(morton);
+        }
+    }
+    blocks
+}
+
 /// What one task hands back.
 struct Outcome<P> {
     store: TaskStore<P>,
@@ -372,18 +405,35 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
             Some((t, top, (blk.value[s], blk.child[s], d)))
         })
         .collect();
-    // The arena's free blocks go to the tasks that need them.
+    // The arena's free blocks go to the tasks that need them, then the room beyond its blocks,
+    // with the capacity for every block the tasks can create (and what their claims leave).
     let pool = FreePool::new(std::mem::take(&mut arena.free));
-    let shared = SharedBlocks::new(&mut arena.blocks, data, &pool);
+    let mut room_blocks: Vec<_> = jobs.iter().map(|&(task, ..)| (task, 0)).collect();
+    team.for_each_mut(&mut room_blocks, |_, (task, n)| {
+        *n = new_blocks(&p, task) + ROOM_RUN
+    });
+    let room_blocks: usize = room_blocks.iter().map(|(_, n)| n).sum();
+    let (base, capacity) = (arena.blocks.len(), arena.blocks.capacity());
+    assert!(
+        base + room_blocks < MAX_BLOCKS,
+        "octobatch map: more than 2^31 node blocks"
+    );
+    grow(&mut arena.blocks, room_blocks, "the map's nodes");
+    if !no_data::<P>() && data.capacity() - data.len() < room_blocks {
+        let more = room_blocks.max(data.len() / 8);
+        crate::memory::reserve_or_unwind(data, more, "the map's node data");
+    }
+    let room = Room::new(base, base + room_blocks);
+    let shared = SharedBlocks::new(&mut arena.blocks, data, &pool, &room);
     let detect = changes.as_deref();
     // Each task and what it comes to.
     let mut work: Vec<_> = jobs.iter().map(|job| (job, None)).collect();
     team.for_each_mut(&mut work, |_, (&(task, top, root), outcome)| {
-        let keys = task.keys(&p.keys.lists());
-        let mut store = TaskStore::new(shared, root, keys / 8);
+        let mut store = TaskStore::new(shared, root);
+        let container = store.container;
         let mut w = Walker::new(
             &mut store,
-            (LOCAL, 0),
+            (container, 0),
             task.depth,
             top.fresh,
             p.bounds,
@@ -407,70 +457,40 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         .collect();
     arena.free = pool.into_rest();
 
-    // Merge: new blocks go to the end of the arena, in task order.
-    let mut bases = Vec::with_capacity(outcomes.len());
-    let mut next = arena.blocks.len();
+    // Merge: the arena counts the claimed room; what the tasks' last claims left unused is
+    // written as empty blocks and goes to the free list, as do the containers and the blocks
+    // that the tasks freed.
+    let end = room.into_end();
     for o in &outcomes {
-        bases.push(next as u32);
-        next += o.store.local.len() - 1;
-    }
-    assert!(
-        next < LOCAL as usize,
-        "octobatch map: more than 2^31 node blocks"
-    );
-    let need = next - arena.blocks.len();
-    super::pages::grow(&mut arena.blocks, need, "the map's nodes");
-    if !no_data::<P>() {
-        // The new blocks' data, in the same order (the data hold one entry per block).
-        if data.capacity() - data.len() < need {
-            // Grown as the blocks are.
-            let more = need.max(data.len() / 8);
-            crate::memory::reserve_or_unwind(data, more, "the map's node data");
-        }
-        for o in &outcomes {
-            data.extend_from_slice(&o.store.local_data[1..]);
-        }
-    }
-    // The tasks' blocks are written straight into the room beyond the arena's, in parallel: a
-    // fill first would touch the new pages on one thread (on the first scan of `scan.dat` at
-    // 0.05 m, tens of megabytes).
-    let mut rest = &mut arena.blocks.spare_capacity_mut()[..need];
-    let mut slots = Vec::with_capacity(outcomes.len());
-    for o in &outcomes {
-        let (mine, others) = std::mem::take(&mut rest).split_at_mut(o.store.local.len() - 1);
-        slots.push(mine);
-        rest = others;
-    }
-    let mut copies: Vec<_> = outcomes.iter().zip(slots).zip(&bases).collect();
-    team.for_each_mut(&mut copies, |_, ((o, dst), base)| {
-        for (d, s) in dst.iter_mut().zip(&o.store.local[1..]) {
-            let mut block = *s;
-            for c in &mut block.child {
-                *c = relocate(*c, **base);
+        for b in o.store.unused.clone() {
+            arena.blocks.spare_capacity_mut()[b as usize - base].write(Block::NONE);
+            if !no_data::<P>() {
+                data.spare_capacity_mut()[b as usize - base].write([P::NEW; 8]);
             }
-            d.write(block);
+            arena.free.push(b);
         }
-    });
-    // SAFETY: the slots split the `need` items after the arena's blocks, each as long as its
-    // task's own blocks less the root's container, and the copies wrote every one of them;
-    // `grow` made the room.
-    unsafe { arena.blocks.set_len(next) };
-    for ((o, &base), &(_, top, _)) in outcomes.iter().zip(&bases).zip(&jobs) {
-        let st = &o.store;
-        for &(b, s) in &st.fixups {
-            let c = &mut arena.blocks[b as usize].child[s as usize];
-            *c = relocate(*c, base);
-        }
-        let (b, s) = (top.root.0 as usize, top.root.1 as usize);
-        arena.blocks[b].value[s] = st.local[0].value[0];
-        arena.blocks[b].child[s] = relocate(st.local[0].child[0], base);
+    }
+    // SAFETY: every index of `base..end` was claimed by a task, which wrote each block (and its
+    // data) that it took from there, or left it unused and written above; `grow` and the
+    // reserve made the room.
+    unsafe {
+        arena.blocks.set_len(end);
         if !no_data::<P>() {
-            data[b][s] = st.local_data[0][0];
+            data.set_len(end);
         }
-        arena.free.extend_from_slice(&st.freed_shared);
-        arena
-            .free
-            .extend(st.freed_local.iter().map(|&l| relocate(l, base)));
+    }
+    trim(&mut arena.blocks, capacity);
+    for (o, &(_, top, _)) in outcomes.iter().zip(&jobs) {
+        let st = &o.store;
+        let (b, s) = (top.root.0 as usize, top.root.1 as usize);
+        let root = arena.blocks[st.container as usize];
+        arena.blocks[b].value[s] = root.value[0];
+        arena.blocks[b].child[s] = root.child[0];
+        if !no_data::<P>() {
+            data[b][s] = data[st.container as usize][0];
+        }
+        arena.free.push(st.container);
+        arena.free.extend_from_slice(&st.freed);
         *size = (*size as i64 + o.size_delta) as usize;
     }
     if let Some(c) = changes {
@@ -517,4 +537,81 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         }
     }
     *size = (*size as i64 + removed) as usize;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::key::OcTreeKey;
+
+    /// The blocks that applying `keys` (free keys, or bricks) and `occupied` to an empty map
+    /// creates, on one walker from the root and without pruning, against [`new_blocks`] for the
+    /// task of them all.
+    fn created_and_bound(free: FreeCells<'_>, occupied: &[OcTreeKey]) -> (usize, usize) {
+        let (mut arena, mut data, mut size) = (Arena::default(), Vec::<[(); 8]>::new(), 0);
+        let p = ApplyParams {
+            keys: Keys::Batch { free, occupied },
+            miss: -0.4,
+            hit: 0.85,
+            bounds: Bounds {
+                min: -2.0,
+                max: 3.5,
+                occupied: 0.0,
+            },
+            mode: Mode::Lazy,
+            now: 0,
+        };
+        let task = Task {
+            prefix: 0,
+            depth: 0,
+            runs: [0..free.len(), 0..occupied.len()],
+        };
+        let target = Target {
+            arena: &mut arena,
+            data: &mut data,
+            size: &mut size,
+            changes: None,
+        };
+        apply_serial(target, p);
+        (arena.blocks.len() - 1, new_blocks(&p, &task))
+    }
+
+    #[test]
+    fn the_room_holds_every_block_a_task_creates() {
+        let mut rng = crate::testing::Rng(0x5EED_0FB1_0C00);
+        for spread in [2u32, 40, 3000, 65535] {
+            let mut keys: Vec<OcTreeKey> = (0..3000)
+                .map(|_| {
+                    let mut k = || (32768 - spread / 2 + rng.below(spread as u64) as u32) as u16;
+                    OcTreeKey::new(k(), k(), k())
+                })
+                .collect();
+            keys.sort_by_key(|k| k.morton());
+            keys.dedup();
+            // Distinct keys, each a leaf of an empty map: one block per node on their ways,
+            // and the container.
+            let (created, bound) = created_and_bound(FreeCells::Keys(&[]), &keys);
+            assert_eq!(created + 1, bound, "occupied keys, spread {spread}");
+            let (created, bound) = created_and_bound(FreeCells::Keys(&keys), &[]);
+            assert_eq!(created + 1, bound, "free keys, spread {spread}");
+            // Full bricks create all their blocks; others fewer; repeated bricks' ways count
+            // once more at most.
+            let mut bricks: Vec<crate::batch::FreeBrick> = keys
+                .iter()
+                .map(|k| {
+                    let full = rng.below(2) == 0;
+                    (k.morton() & !511, [if full { u64::MAX } else { 1 << 9 }; 8])
+                })
+                .collect();
+            bricks.dedup_by_key(|b| b.0);
+            let (created, bound) = created_and_bound(FreeCells::Bricks(&bricks), &keys);
+            assert!(
+                created < bound,
+                "bricks, spread {spread}: {created} of {bound}"
+            );
+            bricks.iter_mut().for_each(|b| b.1 = [u64::MAX; 8]);
+            let (created, bound) = created_and_bound(FreeCells::Bricks(&bricks), &[]);
+            assert_eq!(created + 1, bound, "full bricks, spread {spread}");
+        }
+    }
 }

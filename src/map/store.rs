@@ -10,7 +10,7 @@
 //!
 //! The walker that applies updates is generic over [`Store`], so that the same code runs on the
 //! map's own nodes ([`Nodes`]: the arena and its data) and, during a parallel apply, on a
-//! [`TaskStore`]: one subtree's view of the arena plus blocks of its own, merged back afterwards.
+//! [`TaskStore`]: one subtree's view of the arena, where it also writes the blocks it creates.
 
 use super::pages::{grow, Pages};
 
@@ -18,8 +18,9 @@ use super::pages::{grow, Pages};
 pub(crate) const EMPTY: u32 = u32::MAX;
 /// Marks a slot whose child exists and has no children of its own.
 pub(crate) const LEAF: u32 = u32::MAX - 1;
-/// Tags the index of a block that a [`TaskStore`] allocated itself (until the merge).
-pub(crate) const LOCAL: u32 = 1 << 31;
+/// The most blocks an arena holds (2^31, 128 GiB): indices are `u32`, and [`EMPTY`] and
+/// [`LEAF`] lie beyond.
+pub(crate) const MAX_BLOCKS: usize = 1 << 31;
 
 /// The eight children of one node: their log-odds and their own children.
 #[repr(C, align(64))]
@@ -416,10 +417,7 @@ impl Default for Arena {
 /// Fails loudly when the `u32` block indices run out (2^31 blocks, 128 GiB).
 #[inline]
 fn check_index(n: usize) -> u32 {
-    assert!(
-        n < LOCAL as usize,
-        "octobatch map: more than 2^31 node blocks"
-    );
+    assert!(n < MAX_BLOCKS, "octobatch map: more than 2^31 node blocks");
     n as u32
 }
 
@@ -534,13 +532,19 @@ impl<P: Payload> Store for Nodes<'_, P> {
 pub(crate) struct SharedBlocks<P> {
     ptr: *mut Block,
     data: *mut [P; 8],
+    /// The arena's blocks and its room: the bound of the indices.
     len: usize,
     pool: *const FreePool,
+    room: *const Room,
 }
 
 /// Free blocks a task takes from the [`FreePool`] at a time: a shared counter taken once a
 /// block would hold up the threads.
 const POOL_RUN: usize = 32;
+
+/// Blocks of the [`Room`] a task claims at a time: a shared counter taken once per 16 new
+/// blocks, and at most 15 blocks per task left over (given back to the arena's free list).
+pub(crate) const ROOM_RUN: usize = 16;
 
 /// The arena's free blocks during a parallel apply, which its tasks take as they need them (a
 /// share fixed up front would leave blocks with tasks that never allocate, and others to append
@@ -579,6 +583,45 @@ impl FreePool {
     }
 }
 
+/// The blocks beyond the arena's, in its reserved capacity, where the tasks of a parallel apply
+/// write the blocks they create, [`ROOM_RUN`] claimed at a time: so that a new block gets its
+/// place in the arena at once, and no merge copies it there and rewrites the indices that point
+/// to it (see `parallel.rs`).
+#[derive(Debug)]
+pub(crate) struct Room {
+    next: std::sync::atomic::AtomicUsize,
+    end: usize,
+}
+
+impl Room {
+    /// The room of the indices `start..end`; it must hold every claim of the apply's tasks
+    /// (for each task, the blocks it can create plus [`ROOM_RUN`]).
+    pub fn new(start: usize, end: usize) -> Self {
+        Self {
+            next: start.into(),
+            end,
+        }
+    }
+
+    /// The next [`ROOM_RUN`] indices, for one task alone.
+    #[inline]
+    fn claim(&self) -> std::ops::Range<u32> {
+        let i = self
+            .next
+            .fetch_add(ROOM_RUN, std::sync::atomic::Ordering::Relaxed);
+        assert!(
+            i + ROOM_RUN <= self.end,
+            "octobatch map: a parallel apply outgrew its room"
+        );
+        i as u32..(i + ROOM_RUN) as u32
+    }
+
+    /// The end of the indices claimed.
+    pub fn into_end(self) -> usize {
+        self.next.into_inner()
+    }
+}
+
 impl<P> Clone for SharedBlocks<P> {
     fn clone(&self) -> Self {
         *self
@@ -592,15 +635,25 @@ unsafe impl<P: Send> Send for SharedBlocks<P> {}
 unsafe impl<P: Send> Sync for SharedBlocks<P> {}
 
 impl<P: Payload> SharedBlocks<P> {
-    /// Shares `blocks`, their `data` (one entry per block, or none for `()`) and the `pool` of
-    /// the free ones for the duration of a parallel apply.
-    pub fn new(blocks: &mut [Block], data: &mut [[P; 8]], pool: &FreePool) -> Self {
+    /// Shares the arena's `blocks`, their `data` (one entry per block, or none for `()`), the
+    /// `pool` of the free ones and the `room` beyond them (which both must have the capacity
+    /// for) for the duration of a parallel apply.
+    pub fn new(
+        blocks: &mut Pages<Block>,
+        data: &mut Vec<[P; 8]>,
+        pool: &FreePool,
+        room: &Room,
+    ) -> Self {
         assert!(no_data::<P>() || data.len() == blocks.len());
+        assert!(room.next.load(std::sync::atomic::Ordering::Relaxed) == blocks.len());
+        assert!(blocks.capacity() >= room.end);
+        assert!(no_data::<P>() || data.capacity() >= room.end);
         Self {
             ptr: blocks.as_mut_ptr(),
             data: data.as_mut_ptr(),
-            len: blocks.len(),
+            len: room.end,
             pool,
+            room,
         }
     }
 
@@ -611,51 +664,64 @@ impl<P: Payload> SharedBlocks<P> {
         // blocks atomically.
         unsafe { &*self.pool }.take()
     }
+
+    /// Indices of the room, for one task alone.
+    #[inline]
+    fn claim(&self) -> std::ops::Range<u32> {
+        // SAFETY: as in `take_free`, for the room.
+        unsafe { &*self.room }.claim()
+    }
+
+    /// Block `b`'s address, checked to lie in the arena or its room.
+    #[inline(always)]
+    fn at(&self, b: u32) -> *mut Block {
+        assert!((b as usize) < self.len);
+        // SAFETY: in bounds of the arena's capacity (`new`).
+        unsafe { self.ptr.add(b as usize) }
+    }
+
+    /// The address of block `b`'s data, checked as [`SharedBlocks::at`].
+    #[inline(always)]
+    fn data_at(&self, b: u32) -> *mut [P; 8] {
+        assert!((b as usize) < self.len);
+        // SAFETY: in bounds of the data's capacity (`new`).
+        unsafe { self.data.add(b as usize) }
+    }
 }
 
 /// One subtree's store during a parallel apply: the arena's blocks (shared, of which it touches
-/// only those of its subtree) and blocks of its own, tagged with [`LOCAL`] until the merge.
-/// Local block 0 holds the subtree's root in slot 0.
+/// only those of its subtree and those it takes), in place. New blocks come from the blocks it
+/// released, then from the arena's free ones ([`FreePool`]), then from its claims of the
+/// [`Room`]. Its container block holds the subtree's root in slot 0.
 pub(crate) struct TaskStore<P> {
     shared: SharedBlocks<P>,
-    /// Own blocks; `local[0]` is the subtree root's container.
-    pub local: Vec<Block>,
-    /// The data of the own blocks (none for `()`).
-    pub local_data: Vec<[P; 8]>,
-    /// Free arena blocks this task owns: taken from the pool or released by it (reused first,
-    /// then given back to the arena).
-    pub freed_shared: Vec<u32>,
-    /// Own blocks this task released (tagged).
-    pub freed_local: Vec<u32>,
-    /// Arena slots `(block, slot)` that were set to a tagged index, to rewrite at the merge.
-    pub fixups: Vec<(u32, u8)>,
+    /// The block whose slot 0 is the subtree's root during the task (the merge writes it back
+    /// into the root's own slot, which shares its block with other tasks' roots).
+    pub container: u32,
+    /// Free blocks this task owns: taken from the pool or released by it (reused first, then
+    /// given back to the arena).
+    pub freed: Vec<u32>,
+    /// The indices of its last claim of the room not used yet.
+    pub unused: std::ops::Range<u32>,
+    /// Whether the pool had no block left for it.
+    pool_empty: bool,
 }
 
 impl<P: Payload> TaskStore<P> {
-    /// A store over `shared` whose subtree root is `(value, child)` with data `data`,
-    /// allocating from the blocks it released and the free arena blocks first, with room for
-    /// `expected` blocks of its own.
-    pub fn new(
-        shared: SharedBlocks<P>,
-        (value, child, data): (f32, u32, P),
-        expected: usize,
-    ) -> Self {
+    /// A store over `shared` whose subtree root is `(value, child)` with data `data`.
+    pub fn new(shared: SharedBlocks<P>, (value, child, data): (f32, u32, P)) -> Self {
+        let mut store = Self {
+            shared,
+            container: 0,
+            freed: Vec::new(),
+            unused: 0..0,
+            pool_empty: false,
+        };
         let mut root = Block::NONE;
         root.value[0] = value;
         root.child[0] = child;
-        let mut local = Vec::new();
-        crate::memory::reserve_or_unwind(&mut local, expected + 1, "the map's nodes");
-        local.push(root);
-        let mut local_data = Vec::new();
-        put_data(&mut local_data, 0, [data; 8]);
-        Self {
-            shared,
-            local,
-            local_data,
-            freed_shared: Vec::new(),
-            freed_local: Vec::new(),
-            fixups: Vec::new(),
-        }
+        store.container = store.alloc(root, [data; 8]);
+        store
     }
 }
 
@@ -663,114 +729,61 @@ impl<P: Payload> Store for TaskStore<P> {
     type P = P;
     #[inline(always)]
     fn block(&self, b: u32) -> &Block {
-        if b & LOCAL != 0 {
-            &self.local[(b & !LOCAL) as usize]
-        } else {
-            assert!((b as usize) < self.shared.len);
-            // SAFETY: in bounds; only this task accesses the blocks of its subtree, and the
-            // arena is not resized while tasks run.
-            unsafe { &*self.shared.ptr.add(b as usize) }
-        }
+        // SAFETY: in bounds (`at`) and written (an arena block, or one this task wrote when it
+        // took it); only this task accesses the blocks of its subtree and those it took, and the
+        // arena is not resized while tasks run.
+        unsafe { &*self.shared.at(b) }
     }
     #[inline(always)]
     fn block_mut(&mut self, b: u32) -> &mut Block {
-        if b & LOCAL != 0 {
-            &mut self.local[(b & !LOCAL) as usize]
-        } else {
-            assert!((b as usize) < self.shared.len);
-            // SAFETY: as in `block`; `&mut self` keeps this the only reference of this task.
-            unsafe { &mut *self.shared.ptr.add(b as usize) }
-        }
+        // SAFETY: as in `block`; `&mut self` keeps this the only reference of this task.
+        unsafe { &mut *self.shared.at(b) }
     }
     #[inline]
     fn alloc(&mut self, block: Block, data: [P; 8]) -> u32 {
-        if self.freed_shared.is_empty() && self.freed_local.is_empty() {
+        if self.freed.is_empty() && !self.pool_empty {
             let free = self.shared.take_free();
-            self.freed_shared.extend_from_slice(free);
+            self.pool_empty = free.is_empty();
+            self.freed.extend_from_slice(free);
         }
-        if let Some(b) = self.freed_shared.pop().or_else(|| self.freed_local.pop()) {
-            *self.block_mut(b) = block;
-            self.set_block_data(b, data);
-            return b;
+        let b = match self.freed.pop() {
+            Some(b) => b,
+            None => {
+                if self.unused.is_empty() {
+                    self.unused = self.shared.claim();
+                }
+                let b = self.unused.start;
+                self.unused.start += 1;
+                b
+            }
+        };
+        // SAFETY: in bounds (`at`); the block is this task's alone (released by it, taken from
+        // the pool, or claimed), and may not have been written yet (the room).
+        unsafe { self.shared.at(b).write(block) };
+        if !no_data::<P>() {
+            // SAFETY: as above, for its data.
+            unsafe { self.shared.data_at(b).write(data) };
         }
-        let b = check_index(self.local.len()) | LOCAL;
-        if self.local.len() == self.local.capacity() {
-            let more = self.local.len().max(64);
-            crate::memory::reserve_or_unwind(&mut self.local, more, "the map's nodes");
-        }
-        self.local.push(block);
-        put_data(&mut self.local_data, b & !LOCAL, data);
         b
     }
     #[inline]
     fn release(&mut self, b: u32) {
-        if b & LOCAL != 0 {
-            self.freed_local.push(b);
-        } else {
-            self.freed_shared.push(b);
-        }
-    }
-    #[inline]
-    fn link(&mut self, b: u32, slot: usize, child: u32) {
-        if b & LOCAL == 0 && child & LOCAL != 0 && child < LEAF {
-            self.fixups.push((b, slot as u8));
-        }
-        self.block_mut(b).child[slot] = child;
+        self.freed.push(b);
     }
     #[inline(always)]
     fn data(&self, b: u32) -> [P; 8] {
         if no_data::<P>() {
             return [P::NEW; 8];
         }
-        *self.data_ref(b)
+        // SAFETY: as in `block`, for the data.
+        unsafe { *self.shared.data_at(b) }
     }
     #[inline(always)]
     fn set_data(&mut self, b: u32, slot: usize, p: P) {
         if !no_data::<P>() {
-            self.data_mut(b)[slot] = p;
+            // SAFETY: as in `block_mut`, for the data.
+            unsafe { (*self.shared.data_at(b))[slot] = p };
         }
-    }
-}
-
-impl<P: Payload> TaskStore<P> {
-    /// The data of block `b` (a payload that takes room).
-    fn data_ref(&self, b: u32) -> &[P; 8] {
-        if b & LOCAL != 0 {
-            &self.local_data[(b & !LOCAL) as usize]
-        } else {
-            assert!((b as usize) < self.shared.len);
-            // SAFETY: as in `block`: the data have one entry per shared block.
-            unsafe { &*self.shared.data.add(b as usize) }
-        }
-    }
-
-    /// The data of block `b`, mutably.
-    fn data_mut(&mut self, b: u32) -> &mut [P; 8] {
-        if b & LOCAL != 0 {
-            &mut self.local_data[(b & !LOCAL) as usize]
-        } else {
-            assert!((b as usize) < self.shared.len);
-            // SAFETY: as in `block_mut`.
-            unsafe { &mut *self.shared.data.add(b as usize) }
-        }
-    }
-
-    /// Sets all of block `b`'s data.
-    fn set_block_data(&mut self, b: u32, d: [P; 8]) {
-        if !no_data::<P>() {
-            *self.data_mut(b) = d;
-        }
-    }
-}
-
-/// Rewrites a tagged index to its place after the merge: local block `i` goes to `base + i - 1`
-/// (local block 0, the root container, is not copied). Untagged entries stay as they are.
-#[inline]
-pub(crate) fn relocate(c: u32, base: u32) -> u32 {
-    if c & LOCAL != 0 && c < LEAF {
-        base + (c & !LOCAL) - 1
-    } else {
-        c
     }
 }
 
@@ -835,13 +848,5 @@ mod tests {
             let (max, reference) = (block.max_child(), block.max_child_scalar());
             assert_eq!(max.to_bits(), reference.to_bits(), "{block:?}");
         }
-    }
-
-    #[test]
-    fn relocation_touches_only_tagged_blocks() {
-        assert_eq!(relocate(LOCAL | 3, 100), 102);
-        assert_eq!(relocate(7, 100), 7);
-        assert_eq!(relocate(LEAF, 100), LEAF);
-        assert_eq!(relocate(EMPTY, 100), EMPTY);
     }
 }
