@@ -300,7 +300,17 @@ pub(super) struct DenseGrid {
     bytes: Vec<u8>,
     /// Whether `bytes` may hold marks (they were handed out since the last fold).
     bytes_marked: bool,
+    /// One bit per [`UNIT_WORDS`] words: set where one of them may hold a mark, so that
+    /// [`DenseGrid::union_rows`] passes over the rows of bricks without any (on the corridor
+    /// scans at 0.05 m, three in four units of the free cells' grids, nine in ten of the end
+    /// cells'). Their number is a power of two, as that of the words.
+    units: Vec<u64>,
+    /// Whether `units` note every mark ([`DenseGrid::set_words`] stops that until the next reset).
+    units_noted: bool,
 }
+
+/// Words of a [`DenseGrid`] per bit of its `units`: 2048 cells.
+const UNIT_WORDS: usize = 32;
 
 impl Default for DenseGrid {
     fn default() -> Self {
@@ -309,6 +319,8 @@ impl Default for DenseGrid {
             words: vec![0],
             bytes: Vec::new(),
             bytes_marked: false,
+            units: vec![0],
+            units_noted: true,
         }
     }
 }
@@ -327,6 +339,10 @@ impl DenseGrid {
         } else {
             self.words[..words].fill(0);
         }
+        let units = (self.words.len() / UNIT_WORDS).div_ceil(64).max(1);
+        self.units.clear();
+        self.units.resize(units, 0);
+        self.units_noted = true;
         if std::mem::take(&mut self.bytes_marked) {
             // (A cast that unwound left its marks.)
             self.bytes.fill(0);
@@ -374,7 +390,7 @@ impl DenseGrid {
             let words = self.key_box.bits() / 64;
             let (bytes, words) = (&mut self.bytes[..64 * words], &mut self.words[..words]);
             // SAFETY: this CPU has AVX2 (`avx2` checks it).
-            unsafe { fold_bytes_avx2(bytes, words) };
+            unsafe { fold_bytes_avx2(bytes, words, &mut self.units) };
         }
     }
 
@@ -400,6 +416,19 @@ impl DenseGrid {
     /// marks some bit of the grid's memory rather than write out of bounds).
     #[inline(always)]
     pub fn set(&mut self, index: u64) {
+        let word = self.set_words(index);
+        let unit = word / UNIT_WORDS;
+        // The mask keeps the unit inside: `units` holds a power of two of them, enough for the
+        // words (`reset`).
+        let at = (unit / 64) & (self.units.len() - 1);
+        // SAFETY: `at` is below the number of units' words.
+        unsafe { *self.units.get_unchecked_mut(at) |= 1 << (unit % 64) };
+    }
+
+    /// [`DenseGrid::set`] without noting the unit, for a walk that marks many cells, after
+    /// [`DenseGrid::forget_units`]; returns the word it set.
+    #[inline(always)]
+    pub fn set_words(&mut self, index: u64) -> usize {
         debug_assert!(
             index < self.key_box.bits() as u64,
             "bit {index} is beyond the grid of {} bits",
@@ -407,9 +436,23 @@ impl DenseGrid {
         );
         // The mask keeps the word inside: `words` holds a power of two of them (`default`,
         // `reset`).
-        let word = (index >> 6) & (self.words.len() as u64 - 1);
+        let word = ((index >> 6) & (self.words.len() as u64 - 1)) as usize;
         // SAFETY: `word` is below the number of words.
-        unsafe { *self.words.get_unchecked_mut(word as usize) |= 1 << (index & 63) };
+        unsafe { *self.words.get_unchecked_mut(word) |= 1 << (index & 63) };
+        word
+    }
+
+    /// Makes the union read every row of bricks until the next reset, for walks that mark
+    /// with [`DenseGrid::set_words`].
+    pub fn forget_units(&mut self) {
+        self.units_noted = false;
+    }
+
+    /// Whether some word of `words` may hold a mark.
+    #[inline(always)]
+    fn may_hold(&self, words: Range<usize>) -> bool {
+        (words.start / UNIT_WORDS..=(words.end - 1) / UNIT_WORDS)
+            .any(|unit| self.units[unit / 64] >> (unit % 64) & 1 != 0)
     }
 
     /// The rows of bricks of the box (bricks of equal y and z), numbered by z, then y, for
@@ -463,6 +506,7 @@ impl DenseGrid {
         /// Words of a row taken at a time: a register of AVX2.
         const BLOCK: usize = 4;
         let mut twice = 0;
+        let noted = grids.iter().all(|grid| grid.units_noted);
         for row in rows {
             let (slab, by) = (row / bricks_y, row % bricks_y);
             scratch.clear();
@@ -474,6 +518,11 @@ impl DenseGrid {
                 // rows of the brick row, transposed as 8 x 8 bytes, are word `z` of the masks of
                 // bricks `8 w .. 8 w + 8`.
                 let first = ((8 * slab + z) * ny + 8 * by) * row_words;
+                // (The eight rows lie one after the other.)
+                let span = first..first + 8 * row_words;
+                if noted && !grids.iter().any(|grid| grid.may_hold(span.clone())) {
+                    continue;
+                }
                 for w0 in (0..row_words).step_by(BLOCK) {
                     // The words `w0 .. w0 + n` of the eight rows, united over the grids, and
                     // the cells found again; a block at a time, so that the compiler unites
@@ -549,22 +598,31 @@ impl ByteMarks<'_> {
 }
 
 /// Ors each 64 bytes of `bytes` into the bits of their word of `words` (byte `i` to bit `i`,
-/// set where the byte is not 0) and sets them to 0.
+/// set where the byte is not 0), notes the word's unit in `units` where it does, and sets them
+/// to 0.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn fold_bytes_avx2(bytes: &mut [u8], words: &mut [u64]) {
+unsafe fn fold_bytes_avx2(bytes: &mut [u8], words: &mut [u64], units: &mut [u64]) {
     use std::arch::x86_64::*;
     let zero = _mm256_setzero_si256();
-    for (chunk, word) in bytes.chunks_exact_mut(64).zip(words) {
-        let [low, high] = [0, 32].map(|at| {
-            // SAFETY: the chunk holds 64 bytes.
-            let half = unsafe { _mm256_loadu_si256(chunk.as_ptr().add(at).cast()) };
-            !(_mm256_movemask_epi8(_mm256_cmpeq_epi8(half, zero)) as u32)
-        });
-        if low | high != 0 {
-            *word |= low as u64 | (high as u64) << 32;
-            chunk.fill(0);
+    let unit_chunks = bytes
+        .chunks_mut(64 * UNIT_WORDS)
+        .zip(words.chunks_mut(UNIT_WORDS));
+    for (unit, (bytes, words)) in unit_chunks.enumerate() {
+        let mut any = 0;
+        for (chunk, word) in bytes.chunks_exact_mut(64).zip(words) {
+            let [low, high] = [0, 32].map(|at| {
+                // SAFETY: the chunk holds 64 bytes.
+                let half = unsafe { _mm256_loadu_si256(chunk.as_ptr().add(at).cast()) };
+                !(_mm256_movemask_epi8(_mm256_cmpeq_epi8(half, zero)) as u32)
+            });
+            if low | high != 0 {
+                *word |= low as u64 | (high as u64) << 32;
+                chunk.fill(0);
+                any |= 1;
+            }
         }
+        units[unit / 64] |= any << (unit % 64);
     }
 }
 
@@ -664,6 +722,67 @@ mod tests {
             ..key_box
         }));
         assert!(grid.byte_marks().is_none());
+    }
+
+    #[test]
+    fn the_union_passes_over_units_without_marks_only() {
+        // A box of many units (its rows of bricks span 256 words), few of them marked.
+        let key_box = KeyBox {
+            min: [32000, 32000, 32000],
+            size: [512, 64, 64],
+            compact: true,
+        };
+        let bits = key_box.bits() as u64;
+        let marked = [0, 1, 4095, 4096, 70_000, 1 << 20, bits / 2 + 77, bits - 1];
+        let mut expected = Vec::new();
+        for &i in &marked {
+            let mut one = DenseGrid::default();
+            one.reset(Some(key_box));
+            one.set(i);
+            expected.extend(fold(&one).sorted_keys());
+        }
+        expected.sort_by_key(|k| k.morton());
+        expected.dedup();
+        assert_eq!(expected.len(), marked.len());
+        // Noted marks, alone and beside a grid without any.
+        let mut grid = DenseGrid::default();
+        grid.reset(Some(key_box));
+        marked.iter().for_each(|&i| grid.set(i));
+        let mut empty = DenseGrid::default();
+        empty.reset(Some(key_box));
+        let unite = |grids: &[&DenseGrid]| {
+            let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
+            let rows = 0..grids[0].brick_rows();
+            DenseGrid::union_rows(grids, rows, &mut scratch, &mut bricks);
+            let mut set = BrickSet::new();
+            bricks.iter().for_each(|(b, m)| set.or_mask(*b, m));
+            set.sorted_keys()
+        };
+        assert_eq!(unite(&[&grid]), expected);
+        assert_eq!(unite(&[&empty, &grid]), expected);
+        // Marks in the words alone: the union reads every row after `forget_units`, and passes
+        // over them all without it (the units are what it reads first).
+        let mut words = DenseGrid::default();
+        words.reset(Some(key_box));
+        marked.iter().for_each(|&i| {
+            words.set_words(i);
+        });
+        assert!(unite(&[&words]).is_empty());
+        words.forget_units();
+        assert_eq!(unite(&[&words]), expected);
+        assert_eq!(unite(&[&empty, &words]), expected);
+        // Folded bytes note their units.
+        if crate::batch::avx2() {
+            let mut folded = DenseGrid::default();
+            folded.reset(Some(key_box));
+            let mut bytes = folded.byte_marks().expect("a compact box has bytes");
+            marked.iter().for_each(|&i| bytes.set(i));
+            folded.fold_bytes();
+            assert_eq!(unite(&[&folded]), expected);
+        }
+        // A reset forgets the marks and their units.
+        grid.reset(Some(key_box));
+        assert!(unite(&[&grid]).is_empty());
     }
 
     #[test]

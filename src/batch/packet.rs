@@ -213,7 +213,10 @@ impl Packets {
         // (Loops, not closures, which would not be compiled for the CPU features.)
         match free.byte_marks() {
             Some(mut bytes) => cast.cells += self.walk_all::<WIDE, _>(ready, &mut bytes),
-            None => cast.cells += self.walk_all::<WIDE, _>(ready, free),
+            None => {
+                free.forget_units();
+                cast.cells += self.walk_all::<WIDE, _>(ready, free)
+            }
         }
         cast
     }
@@ -798,7 +801,7 @@ impl Marks for DenseGrid {
     const TWO_PAIRS: bool = false;
     #[inline(always)]
     fn set(&mut self, index: u64) {
-        DenseGrid::set(self, index)
+        DenseGrid::set_words(self, index);
     }
 }
 
