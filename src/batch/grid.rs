@@ -305,7 +305,8 @@ pub(super) struct DenseGrid {
     /// scans at 0.05 m, three in four units of the free cells' grids, nine in ten of the end
     /// cells'). Their number is a power of two, as that of the words.
     units: Vec<u64>,
-    /// Whether `units` note every mark ([`DenseGrid::set_words`] stops that until the next reset).
+    /// Whether `units` note every mark ([`DenseGrid::set_words`] stops that until the next
+    /// reset); then every word outside the noted units is 0.
     units_noted: bool,
 }
 
@@ -336,8 +337,20 @@ impl DenseGrid {
             self.words.clear();
             crate::memory::reserve_or_unwind(&mut self.words, len, "the key box's bit grid");
             self.words.resize(len, 0);
+        } else if self.units_noted {
+            // Only the noted units may hold marks (on the corridor scans at 0.05 m, a quarter
+            // of the free cells' grid and a tenth of the end cells'; the rest stays 0).
+            for (at, &bits) in self.units.iter().enumerate() {
+                let mut bits = bits;
+                while bits != 0 {
+                    let unit = 64 * at + bits.trailing_zeros() as usize;
+                    let end = (UNIT_WORDS * (unit + 1)).min(self.words.len());
+                    self.words[UNIT_WORDS * unit..end].fill(0);
+                    bits &= bits - 1;
+                }
+            }
         } else {
-            self.words[..words].fill(0);
+            self.words.fill(0);
         }
         let units = (self.words.len() / UNIT_WORDS).div_ceil(64).max(1);
         self.units.clear();
@@ -780,9 +793,19 @@ mod tests {
             folded.fold_bytes();
             assert_eq!(unite(&[&folded]), expected);
         }
-        // A reset forgets the marks and their units.
-        grid.reset(Some(key_box));
-        assert!(unite(&[&grid]).is_empty());
+        // A reset forgets the marks, noted or not, whatever box comes next (it clears only the
+        // noted units where the units note every mark).
+        let small = KeyBox {
+            size: [64, 8, 8],
+            ..key_box
+        };
+        for grid in [&mut grid, &mut words] {
+            grid.reset(Some(small));
+            assert!(unite(&[grid]).is_empty());
+            grid.reset(Some(key_box));
+            assert!(unite(&[grid]).is_empty());
+            assert!(grid.words.iter().all(|&w| w == 0));
+        }
     }
 
     #[test]
