@@ -580,7 +580,7 @@ mod tests {
     fn the_room_holds_every_block_a_task_creates() {
         let mut rng = crate::testing::Rng(0x5EED_0FB1_0C00);
         for spread in [2u32, 40, 3000, 65535] {
-            let mut keys: Vec<OcTreeKey> = (0..3000)
+            let mut keys: Vec<OcTreeKey> = (0..if cfg!(miri) { 200 } else { 3000 })
                 .map(|_| {
                     let mut k = || (32768 - spread / 2 + rng.below(spread as u64) as u32) as u16;
                     OcTreeKey::new(k(), k(), k())
