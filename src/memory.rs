@@ -79,7 +79,7 @@ pub(crate) fn zeroed_bytes_or_unwind(len: usize, what: &str) -> Vec<u8> {
 /// mode): for large grids and arrays whose items are touched all over, so that they fault in and
 /// miss the TLB far less. Only whole huge pages inside the range are asked for; elsewhere, or
 /// where the kernel says no, nothing changes. The range must lie in one allocation.
-pub(crate) fn huge_pages(start: *mut u8, bytes: usize) {
+fn huge_pages(start: *mut u8, bytes: usize) {
     #[cfg(all(target_os = "linux", not(miri)))]
     {
         const HUGE: usize = 2 << 20;

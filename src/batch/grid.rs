@@ -946,23 +946,22 @@ mod tests {
         let of = |points: &[Point3], parts| {
             KeyBox::of_scan(&km, [0.0; 3], -1.0, points, parts, &solo).expect("a box")
         };
-        // 4000 rays to points `far` apart (each end in turn), the rest of `n` points at the
-        // origin.
-        let rays = |far: f32, n: usize| {
-            let mut points = vec![[0.0f32; 3]; n];
-            for (i, p) in points.iter_mut().take(4000).enumerate() {
-                let s = if i % 2 == 0 { far } else { -far };
-                *p = [s, -s, s];
-            }
-            points
+        // 4000 rays to points `far` apart (each end in turn).
+        let rays = |far: f32| {
+            (0..4000)
+                .map(|i| {
+                    let s = if i % 2 == 0 { far } else { -far };
+                    [s, -s, s]
+                })
+                .collect::<Vec<Point3>>()
         };
         // About 37 thousand cells; 4000 rays of 30 cells, of one part or two; of 100 parts, 40
         // rays each.
-        let near = rays(1.0, 4000);
+        let near = rays(1.0);
         assert!(of(&near, 1).compact && of(&near, 2).compact);
         assert!(!of(&near, 100).compact);
         // (The rest takes minutes under Miri, which the unsafe code above does not need.)
-        let far = rays(6.0, 4000);
+        let far = rays(6.0);
         if !cfg!(miri) {
             // About 2.1 million cells: 4000 rays of 181 cells cross enough of them for one
             // part, not for two; 2 such rays among 3998 points at the origin not even for one.
