@@ -406,8 +406,8 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         })
         .collect();
     // The arena's free blocks go to the tasks that need them, then the room beyond its blocks,
-    // with the capacity for every block the tasks can create (and what their claims leave).
-    let pool = FreePool::new(std::mem::take(&mut arena.free));
+    // with the capacity for every block the tasks can create (and what their claims leave),
+    // made first (where memory runs out, the map keeps its free list).
     let mut room_blocks: Vec<_> = jobs.iter().map(|&(task, ..)| (task, 0)).collect();
     team.for_each_mut(&mut room_blocks, |_, (task, n)| {
         *n = new_blocks(&p, task) + ROOM_RUN
@@ -423,6 +423,7 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         let more = room_blocks.max(data.len() / 8);
         crate::memory::reserve_or_unwind(data, more, "the map's node data");
     }
+    let pool = FreePool::new(std::mem::take(&mut arena.free));
     let room = Room::new(base, base + room_blocks);
     let shared = SharedBlocks::new(&mut arena.blocks, data, &pool, &room);
     let detect = changes.as_deref();
