@@ -413,7 +413,8 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         *n = new_blocks(&p, task) + ROOM_RUN
     });
     let room_blocks: usize = room_blocks.iter().map(|(_, n)| n).sum();
-    let (base, capacity) = (arena.blocks.len(), arena.blocks.capacity());
+    let (base, capacity, data_capacity) =
+        (arena.blocks.len(), arena.blocks.capacity(), data.capacity());
     assert!(
         base + room_blocks < MAX_BLOCKS,
         "octobatch map: more than 2^31 node blocks"
@@ -481,6 +482,14 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
         }
     }
     trim(&mut arena.blocks, capacity);
+    if !no_data::<P>() {
+        // As the blocks, the data keep only what growing them to their length would have
+        // reserved (a stamped map's memory stays what it was before the room).
+        data.shrink_to(match end <= data_capacity {
+            true => data_capacity,
+            false => end.max(base + base / 8),
+        });
+    }
     for (o, &(_, top, _)) in outcomes.iter().zip(&jobs) {
         let st = &o.store;
         let (b, s) = (top.root.0 as usize, top.root.1 as usize);

@@ -887,3 +887,38 @@ fn new_leaves_are_changes_where_a_clamping_bound_is_zero() {
         check_same(&format!("{threads} threads"), &reference, &m);
     }
 }
+
+#[test]
+fn parallel_applies_hold_the_memory_of_serial_ones() {
+    // The room that a parallel apply reserves for the blocks its tasks can create (many times
+    // what they create) is given back: blocks and node data hold what a serial apply's do, but
+    // for the blocks that the tasks' last claims left (on the free list, at most 16 a task).
+    let steps = if cfg!(miri) { 1 } else { 6 };
+    for kind in [MapKind::OcTree, MapKind::OcTreeStamped] {
+        let mut rng = Rng(0x00A1_10C8);
+        let options = |threads| Options {
+            threads,
+            method: crate::Method::KdBalanced,
+            ..Options::default()
+        };
+        let mut serial = Map::with_kind(0.1, options(1), kind).unwrap();
+        let mut parallel = Map::with_kind(0.1, options(3), kind).unwrap();
+        parallel.min_task_keys = 64;
+        let mut tasks = 0;
+        for step in 0..steps {
+            let side = if cfg!(miri) { 6 } else { 24 + 8 * step as u16 };
+            let (free, occ) = random_batch(&mut rng, 32768 - side / 2, side, 70, 10);
+            let bricks = free_bricks(&free);
+            for m in [&mut serial, &mut parallel] {
+                m.apply_keys(FreeCells::Bricks(&bricks), &occ, Mode::Deferred);
+            }
+            tasks += parallel.last_apply().tasks;
+            check_same(&format!("{kind:?} step {step}"), &serial, &parallel);
+        }
+        assert!(tasks > steps, "{kind:?}: the applies ran in parallel");
+        let (s, p) = (serial.memory_usage(), parallel.memory_usage());
+        let data = if kind == MapKind::OcTree { 0 } else { 32 };
+        let slack = tasks * 16 * (64 + data) + 4096;
+        assert!(p <= s + slack, "{kind:?}: {p} bytes against {s}");
+    }
+}
