@@ -904,6 +904,10 @@ fn parallel_applies_hold_the_memory_of_serial_ones() {
         let mut serial = Map::with_kind(0.1, options(1), kind).unwrap();
         let mut parallel = Map::with_kind(0.1, options(3), kind).unwrap();
         parallel.min_task_keys = 64;
+        // (A clock of its own, for equal stamps, and for Miri, which has no system clock.)
+        for m in [&mut serial, &mut parallel] {
+            m.set_clock(Some(std::sync::Arc::new(|| 7)));
+        }
         let mut tasks = 0;
         for step in 0..steps {
             let side = if cfg!(miri) { 6 } else { 24 + 8 * step as u16 };
