@@ -49,6 +49,18 @@ impl OcTreeKey {
     }
 }
 
+/// The depth of the deepest node on the ways from the root to the leaves of Morton codes `a`
+/// and `b` (made by [`OcTreeKey::morton`]): the child indices the two ways share, [`TREE_DEPTH`]
+/// where the codes are equal.
+#[inline]
+pub(crate) fn shared_depth(a: u64, b: u64) -> u32 {
+    match a ^ b {
+        0 => TREE_DEPTH,
+        // Codes have 3 TREE_DEPTH = 48 bits, the root's child index in the highest three.
+        diff => (diff.leading_zeros() - (64 - 3 * TREE_DEPTH)) / 3,
+    }
+}
+
 /// [`spread`] of every byte: a key's Morton code from six lookups (a third of the operations
 /// of spreading its bits arithmetically).
 static SPREAD8: [u64; 256] = {
@@ -200,6 +212,18 @@ impl KeyMath {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shared_depth_counts_the_child_indices_two_ways_share() {
+        let code = |x, y, z| OcTreeKey::new(x, y, z).morton();
+        let a = code(0x8123, 0x0456, 0x7fff);
+        assert_eq!(shared_depth(a, a), TREE_DEPTH);
+        // The leaf level (bit 0) differs: every inner node is shared.
+        assert_eq!(shared_depth(a, code(0x8122, 0x0456, 0x7fff)), TREE_DEPTH - 1);
+        // The root's child index (bit 15) differs: only the root is shared.
+        assert_eq!(shared_depth(a, code(0x8123, 0x0456, 0xffff)), 0);
+        assert_eq!(shared_depth(a, code(0x8123, 0x0476, 0x7fff)), 10);
+    }
 
     #[test]
     fn morton_round_trips_and_orders_like_octree_children() {

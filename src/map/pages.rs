@@ -16,6 +16,16 @@ pub(crate) use linux::{grow, trim, Pages};
 #[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
 pub(crate) use vec::{grow, trim, Pages};
 
+/// Gives back the room of the `Vec` `v` beyond what growing it by an eighth from a capacity of
+/// `before` items to its length would have made: after a step that reserved room for the most
+/// it could need, its capacity is what pushing item by item gives.
+pub(crate) fn trim_vec<T>(v: &mut Vec<T>, before: usize) {
+    v.shrink_to(match v.len() <= before {
+        true => before,
+        false => v.len().max(before + before / 8),
+    });
+}
+
 /// The fallback: a `Vec` that grows by an eighth.
 #[cfg(not(all(target_os = "linux", not(miri), not(octobatch_vec_arena))))]
 mod vec {
@@ -37,11 +47,7 @@ mod vec {
     /// Gives back the room of `v` beyond what growing it from a capacity of `before` items to
     /// its length would have made (see the Linux `trim`).
     pub(crate) fn trim<T: Copy>(v: &mut Pages<T>, before: usize) {
-        if v.len() > before {
-            v.shrink_to(v.len().max(before + before / 8));
-        } else {
-            v.shrink_to(before);
-        }
+        super::trim_vec(v, before);
     }
 }
 

@@ -19,14 +19,14 @@
 //! Nothing in a subtree depends on another subtree's keys (each update depends only on its own
 //! cell), so the tree equals the serial apply's for every thread count.
 
-use super::pages::{grow, trim};
+use super::pages::{grow, trim, trim_vec};
 use super::store::{
     no_data, Arena, Block, FreePool, Nodes, Payload, Room, SharedBlocks, Store, TaskStore, EMPTY,
     LEAF, MAX_BLOCKS, ROOM_RUN,
 };
 use super::update::{apply_keys, child_index, finalize, Bounds, Changes, FreeCells, Mode, Walker};
 use crate::batch::Team;
-use crate::key::{OcTreeKey, TREE_DEPTH};
+use crate::key::{shared_depth, OcTreeKey, TREE_DEPTH};
 
 /// Subtrees are not cut deeper than this.
 const MAX_SPLIT_DEPTH: u32 = 13;
@@ -359,9 +359,8 @@ fn new_blocks(p: &ApplyParams<'_>, task: &Task) -> usize {
             let morton = list.morton(i);
             // The first depth where this entry's way leaves the previous entry's: one more than
             // the child indices they share.
-            let new = prev.map_or(task.depth, |q: u64| match morton ^ q {
-                0 => TREE_DEPTH,
-                diff => (diff.leading_zeros() - 16) / 3 + 1,
+            let new = prev.map_or(task.depth, |q| {
+                (shared_depth(morton, q) + 1).min(TREE_DEPTH)
             });
             blocks += last.saturating_sub(new.max(task.depth)) as usize + below;
             prev = Some(morton);
@@ -485,10 +484,7 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
     if !no_data::<P>() {
         // As the blocks, the data keep only what growing them to their length would have
         // reserved (a stamped map's memory stays what it was before the room).
-        data.shrink_to(match end <= data_capacity {
-            true => data_capacity,
-            false => end.max(base + base / 8),
-        });
+        trim_vec(data, data_capacity);
     }
     for (o, &(_, top, _)) in outcomes.iter().zip(&jobs) {
         let st = &o.store;
@@ -522,10 +518,7 @@ fn run_parallel<P: Payload>(t: Target<'_, P>, p: ApplyParams<'_>, team: &Team, t
     for (o, &(task, top, _)) in outcomes.iter().zip(&jobs) {
         let keep = match prev {
             None => 0,
-            Some(p) => {
-                let shared = ((p ^ task.prefix).leading_zeros() - 16) / 3;
-                stack.len().min(shared as usize + 1)
-            }
+            Some(p) => stack.len().min(shared_depth(p, task.prefix) as usize + 1),
         };
         while stack.len() > keep {
             let (b, s, dirty) = stack.pop().expect("non-empty");

@@ -25,7 +25,7 @@ use brick::{brick_cell, BrickKeys, BRICK_DEPTH};
 
 use super::store::{Block, Payload, Store, EMPTY, LEAF};
 use crate::batch::FreeBrick;
-use crate::key::{OcTreeKey, TREE_DEPTH};
+use crate::key::{shared_depth, OcTreeKey, TREE_DEPTH};
 
 /// The occupancy thresholds that an update needs.
 #[derive(Clone, Copy, Debug)]
@@ -304,12 +304,7 @@ impl<'a, S: Store> Walker<'a, S> {
             self.len = 1;
             return;
         }
-        let diff = morton ^ self.prev;
-        let shared = if diff == 0 {
-            TREE_DEPTH
-        } else {
-            (diff.leading_zeros() - 16) / 3
-        };
+        let shared = shared_depth(morton, self.prev);
         let keep = self.len.min((shared + 1 - self.base) as usize);
         self.pop_to(keep);
     }
