@@ -141,7 +141,7 @@ tsan_rust() {
     TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1"
     cargo "+$nightly" test -Zbuild-std --target "$host" --release -j "$jobs" "${library[@]}"
     --target-dir "$target_dir/sanitize-thread")
-  "${cargo[@]}" --lib -- batch::team map::tests
+  "${cargo[@]}" --lib -- batch::team batch::method::auto map::tests
   "${cargo[@]}" --test ffi
   # The methods on 1 to 16 threads: the team's every step (prepare, cast, merge) with real work.
   "${cargo[@]}" --test methods -- repeated_calls degenerate_scans cross_thread_duplicates
@@ -161,7 +161,7 @@ miri() {
   cargo "+$nightly" miri setup
   local cargo=(env RUSTFLAGS="-Ctarget-feature=+avx2,+popcnt"
     cargo "+$nightly" miri test "${library[@]}" --target-dir "$target_dir/miri")
-  "${cargo[@]}" --lib -- batch::team batch::grid batch::merge map::store map::tests ffi::tests
+  "${cargo[@]}" --lib -- batch::team batch::method::auto batch::grid batch::merge map::store map::tests ffi::tests
   "${cargo[@]}" --test ffi -- batches_through bad_arguments a_map
 }
 

@@ -219,7 +219,10 @@ mod tests {
         let a = code(0x8123, 0x0456, 0x7fff);
         assert_eq!(shared_depth(a, a), TREE_DEPTH);
         // The leaf level (bit 0) differs: every inner node is shared.
-        assert_eq!(shared_depth(a, code(0x8122, 0x0456, 0x7fff)), TREE_DEPTH - 1);
+        assert_eq!(
+            shared_depth(a, code(0x8122, 0x0456, 0x7fff)),
+            TREE_DEPTH - 1
+        );
         // The root's child index (bit 15) differs: only the root is shared.
         assert_eq!(shared_depth(a, code(0x8123, 0x0456, 0xffff)), 0);
         assert_eq!(shared_depth(a, code(0x8123, 0x0476, 0x7fff)), 10);

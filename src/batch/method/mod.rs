@@ -6,7 +6,8 @@
 //! * [`shared`]: OctoMap's OpenMP scheme, one block of rays per thread into shared sets behind
 //!   locks (the paper's baseline);
 //! * [`kd`]: the paper's k-d distribution over spherical coordinates, a cluster per thread;
-//! * [`auto`]: short runs claimed by whichever thread is free (the default).
+//! * [`auto`]: short runs of the scan, a stretch of them per thread, and the rest of a slow
+//!   thread's stretch taken by the others (the default).
 
 mod auto;
 mod kd;
