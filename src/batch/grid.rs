@@ -520,6 +520,10 @@ impl DenseGrid {
         const BLOCK: usize = 4;
         let mut twice = 0;
         let noted = grids.iter().all(|grid| grid.units_noted);
+        // The grids that may hold marks in the rows at hand: with noted units, those whose
+        // units say so (the parts of `auto` and of the k-d methods cast rays of their own
+        // stretch of the scan, which mark cells of their own stretch of the box).
+        let mut live: Vec<&DenseGrid> = Vec::with_capacity(grids.len());
         for row in rows {
             let (slab, by) = (row / bricks_y, row % bricks_y);
             scratch.clear();
@@ -533,7 +537,9 @@ impl DenseGrid {
                 let first = ((8 * slab + z) * ny + 8 * by) * row_words;
                 // (The eight rows lie one after the other.)
                 let span = first..first + 8 * row_words;
-                if noted && !grids.iter().any(|grid| grid.may_hold(span.clone())) {
+                live.clear();
+                live.extend((grids.iter()).filter(|grid| !noted || grid.may_hold(span.clone())));
+                if live.is_empty() {
                     continue;
                 }
                 for w0 in (0..row_words).step_by(BLOCK) {
@@ -542,7 +548,7 @@ impl DenseGrid {
                     // whole registers of words.
                     let n = BLOCK.min(row_words - w0);
                     let (mut rows, mut again) = ([[0u64; BLOCK]; 8], [[0u64; BLOCK]; 8]);
-                    for grid in grids {
+                    for grid in &live {
                         for (y, (r, a)) in rows.iter_mut().zip(&mut again).enumerate() {
                             let at = first + y * row_words + w0;
                             let mut words = [0u64; BLOCK];
@@ -773,6 +779,20 @@ mod tests {
         };
         assert_eq!(unite(&[&grid]), expected);
         assert_eq!(unite(&[&empty, &grid]), expected);
+        // Marks split over two grids, each read only where its own units note some; the cells
+        // marked in both are counted.
+        let mut halves = [DenseGrid::default(), DenseGrid::default()];
+        halves.iter_mut().for_each(|h| h.reset(Some(key_box)));
+        for (n, &i) in marked.iter().enumerate() {
+            halves[n % 2].set(i);
+        }
+        halves[0].set(marked[1]);
+        assert_eq!(unite(&[&halves[0], &halves[1]]), expected);
+        let (mut scratch, mut bricks) = (Vec::new(), Vec::new());
+        let rows = 0..grid.brick_rows();
+        let twice =
+            DenseGrid::union_rows(&[&halves[0], &halves[1]], rows, &mut scratch, &mut bricks);
+        assert_eq!(twice, 1);
         // Marks in the words alone: the union reads every row after `forget_units`, and passes
         // over them all without it (the units are what it reads first).
         let mut words = DenseGrid::default();
