@@ -4,6 +4,7 @@
 //! section has the most left, so that a busy or slow thread simply casts fewer runs. No
 //! distribution step.
 
+use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::batch::cast::Caster;
@@ -20,12 +21,9 @@ const RUN: usize = 256;
 /// take the same run.
 struct Section(AtomicU64);
 
-/// Runs of a section, numbered from the scan's first (fewer than 2^32: a scan holds fewer than
-/// 2^40 points, 12 TiB of them).
-type Range = std::ops::Range<u64>;
-
-/// The word of a section's runs left.
-fn pack(runs: Range) -> u64 {
+/// The word of a section's runs left, `runs`, numbered from the scan's first (fewer than 2^32:
+/// a scan holds fewer than 2^40 points, 12 TiB of them).
+fn pack(runs: Range<u64>) -> u64 {
     runs.start | runs.end << 32
 }
 
@@ -35,7 +33,7 @@ fn unpack(state: u64) -> (u64, u64) {
 }
 
 impl Section {
-    fn new(runs: Range) -> Self {
+    fn new(runs: Range<u64>) -> Self {
         Self(AtomicU64::new(pack(runs)))
     }
 
