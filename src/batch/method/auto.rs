@@ -33,6 +33,7 @@ fn unpack(state: u64) -> (u64, u64) {
 }
 
 impl Section {
+    /// A section of the runs `runs`, none claimed.
     fn new(runs: Range<u64>) -> Self {
         Self(AtomicU64::new(pack(runs)))
     }
@@ -84,7 +85,7 @@ fn claim(sections: &[Section], own: usize) -> Option<usize> {
 /// thus stay mostly in one stretch of the scan, whose cells lie together: a thread's walk
 /// writes into about its share of its grid's memory, not all of it, and the threads compete
 /// less for the shared cache. (Runs claimed in turn from one counter, until December 2026, cast
-/// the corridor scans at 0.05 m in 6-15 % more time on two threads.)
+/// the corridor scans at 0.05 m in 6 to 17 % more time on two threads, AMD Zen 5.)
 pub(super) fn batch(
     caster: &Caster,
     key_box: Option<KeyBox>,
