@@ -519,10 +519,10 @@ impl DenseGrid {
         /// Words of a row taken at a time: a register of AVX2.
         const BLOCK: usize = 4;
         let mut twice = 0;
-        let noted = grids.iter().all(|grid| grid.units_noted);
-        // The grids that may hold marks in the rows at hand: with noted units, those whose
-        // units say so (the parts of `auto` and of the k-d methods cast rays of their own
-        // stretch of the scan, which mark cells of their own stretch of the box).
+        // The grids that may hold marks in the rows at hand: those whose units say so (the
+        // parts of `auto` and of the k-d methods cast rays of their own stretch of the scan,
+        // which mark cells of their own stretch of the box), and those whose units do not note
+        // every mark.
         let mut live: Vec<&DenseGrid> = Vec::with_capacity(grids.len());
         for row in rows {
             let (slab, by) = (row / bricks_y, row % bricks_y);
@@ -538,7 +538,9 @@ impl DenseGrid {
                 // (The eight rows lie one after the other.)
                 let span = first..first + 8 * row_words;
                 live.clear();
-                live.extend((grids.iter()).filter(|grid| !noted || grid.may_hold(span.clone())));
+                let live_here =
+                    |grid: &&DenseGrid| !grid.units_noted || grid.may_hold(span.clone());
+                live.extend(grids.iter().copied().filter(live_here));
                 if live.is_empty() {
                     continue;
                 }
